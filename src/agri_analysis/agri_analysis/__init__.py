@@ -1,0 +1,1 @@
+"""Bag replay, metrics and the mission report (Table 2 reproduction)."""

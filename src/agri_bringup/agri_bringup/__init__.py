@@ -1,0 +1,4 @@
+"""Fleet bring-up.
+
+shell scripts, parameter files, the MCAP recorder, the demo and mission lifecycle.
+"""

@@ -1,0 +1,210 @@
+"""Spray coverage raster: one module serves planning (planned coverage of the
+formation's trajectories) and reporting (coverage flown in a recorded bag).
+
+Spray model:
+
+- While its valve is on, a drone sprays a disc of radius ``radius_m`` (3 m by
+  default) around its ground projection (the z coordinate is ignored).
+- The ground is rasterised in square cells of ``resolution_m`` (0.1 m); a cell
+  is covered by a footprint when its centre is inside it.
+- A *pass* is one contiguous run of samples with the valve on. The footprint of a
+  pass is the union of the discs along it: the union of the capsules around each
+  segment between consecutive samples, which is exact for straight-line motion
+  between samples.
+- Each cell counts the number of distinct passes (of any drone) that covered it:
+  0 is under-sprayed, 1 is right, 2 or more is over-sprayed (two drones, or the
+  same drone in two separate passes).
+- Only cells inside the field boundary count. Cells over obstacles (within R0)
+  and inside no-spray zones are *excluded*: they are neither under- nor
+  over-sprayed. Percentages are of the whole field area (the paper's convention).
+- Cells outside the field that were sprayed are reported as ``outside_m2``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString
+
+from agri_common.errors import CoverageError
+from agri_common.field import Field
+from agri_common.types import BoolArray, FloatArray, IntArray
+
+DEFAULT_RESOLUTION_M = 0.1
+DEFAULT_SPRAY_RADIUS_M = 3.0
+_SIMPLIFY_TOLERANCE_M = 0.002
+
+
+@dataclass(frozen=True)
+class SprayTrack:
+    """Ground track of one drone with its valve state, per sample.
+
+    ``xy_m`` is (N, 2) or (N, 3) ENU positions (m); ``spray`` is (N,) valve state.
+    """
+
+    drone_id: int
+    xy_m: FloatArray
+    spray: BoolArray
+    radius_m: float = DEFAULT_SPRAY_RADIUS_M
+
+    def __post_init__(self) -> None:
+        xy = np.asarray(self.xy_m, dtype=np.float64)
+        if xy.ndim != 2 or xy.shape[1] not in (2, 3):
+            raise CoverageError(f"track {self.drone_id}: xy_m must be (N, 2) or (N, 3), got {xy.shape}")
+        spray = np.asarray(self.spray, dtype=np.bool_).reshape(-1)
+        if spray.shape[0] != xy.shape[0]:
+            raise CoverageError(f"track {self.drone_id}: spray has {spray.shape[0]} samples, xy {xy.shape[0]}")
+        if not np.all(np.isfinite(xy)):
+            raise CoverageError(f"track {self.drone_id}: positions contain NaN or inf")
+        if not self.radius_m > 0:
+            raise CoverageError(f"track {self.drone_id}: radius_m must be > 0")
+        object.__setattr__(self, "xy_m", np.ascontiguousarray(xy[:, :2]))
+        object.__setattr__(self, "spray", spray)
+
+    def passes(self) -> Iterator[FloatArray]:
+        """The (M, 2) polylines of each contiguous valve-on run."""
+        on = self.spray.astype(np.int8)
+        edges = np.diff(np.concatenate(([0], on, [0])))
+        starts = np.flatnonzero(edges == 1)
+        stops = np.flatnonzero(edges == -1)
+        for a, b in zip(starts, stops, strict=True):
+            yield self.xy_m[a:b]
+
+
+@dataclass(frozen=True)
+class CoverageGrid:
+    """A raster over the field's bounding box, padded by ``pad_m``.
+
+    Cell (row i, column j) has its centre at
+    ``(x0 + (j + 0.5) * res, y0 + (i + 0.5) * res)``.
+    """
+
+    x0_m: float
+    y0_m: float
+    resolution_m: float
+    shape: tuple[int, int]
+    in_field: BoolArray
+    excluded: BoolArray
+    field_area_m2: float
+
+    @property
+    def cell_area_m2(self) -> float:
+        """Area of one cell (m^2)."""
+        return self.resolution_m * self.resolution_m
+
+    def centers(self) -> tuple[FloatArray, FloatArray]:
+        """Cell-centre coordinates along x (columns) and y (rows) (m)."""
+        ny, nx = self.shape
+        xs = self.x0_m + (np.arange(nx) + 0.5) * self.resolution_m
+        ys = self.y0_m + (np.arange(ny) + 0.5) * self.resolution_m
+        return xs.astype(np.float64), ys.astype(np.float64)
+
+
+def make_grid(field: Field, resolution_m: float = DEFAULT_RESOLUTION_M, pad_m: float = 10.0) -> CoverageGrid:
+    """Raster the field: which cells are inside it and which are excluded."""
+    if not (np.isfinite(resolution_m) and resolution_m > 0):
+        raise CoverageError(f"resolution_m must be > 0, got {resolution_m}")
+    minx, miny, maxx, maxy = field.bounds_m
+    x0, y0 = minx - pad_m, miny - pad_m
+    nx = int(np.ceil((maxx - minx + 2 * pad_m) / resolution_m))
+    ny = int(np.ceil((maxy - miny + 2 * pad_m) / resolution_m))
+    xs = x0 + (np.arange(nx) + 0.5) * resolution_m
+    ys = y0 + (np.arange(ny) + 0.5) * resolution_m
+    gx, gy = np.meshgrid(xs, ys)
+    in_field = shapely.contains_xy(field.boundary, gx, gy)
+    excluded = np.zeros_like(in_field)
+    for ob in field.obstacles:
+        excluded |= (gx - ob.center_m[0]) ** 2 + (gy - ob.center_m[1]) ** 2 <= ob.radius_m**2
+    for zone in field.no_spray_zones:
+        excluded |= shapely.contains_xy(zone, gx, gy)
+    return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
+
+
+def _paint_capsule(mask: BoolArray, grid: CoverageGrid, a: FloatArray, b: FloatArray, r: float) -> None:
+    """Set every cell whose centre is within ``r`` of segment a-b."""
+    res = grid.resolution_m
+    ny, nx = grid.shape
+    lo = np.minimum(a, b) - r
+    hi = np.maximum(a, b) + r
+    j0 = max(int(np.floor((lo[0] - grid.x0_m) / res)), 0)
+    j1 = min(int(np.ceil((hi[0] - grid.x0_m) / res)) + 1, nx)
+    i0 = max(int(np.floor((lo[1] - grid.y0_m) / res)), 0)
+    i1 = min(int(np.ceil((hi[1] - grid.y0_m) / res)) + 1, ny)
+    if j0 >= j1 or i0 >= i1:
+        return
+    xs = grid.x0_m + (np.arange(j0, j1) + 0.5) * res
+    ys = grid.y0_m + (np.arange(i0, i1) + 0.5) * res
+    d = b - a
+    dd = float(d @ d)
+    px = xs[None, :] - a[0]
+    py = ys[:, None] - a[1]
+    if dd > 0.0:
+        t = np.clip((px * d[0] + py * d[1]) / dd, 0.0, 1.0)
+    else:
+        t = np.zeros((ys.size, xs.size))
+    ex = px - t * d[0]
+    ey = py - t * d[1]
+    mask[i0:i1, j0:j1] |= ex * ex + ey * ey <= r * r
+
+
+def pass_mask(grid: CoverageGrid, polyline_m: FloatArray, radius_m: float) -> BoolArray:
+    """Cells covered by one pass (union of discs along the polyline)."""
+    mask = np.zeros(grid.shape, dtype=np.bool_)
+    pts = np.asarray(polyline_m, dtype=np.float64)
+    if len(pts) >= 2:
+        simplified = np.asarray(LineString(pts).simplify(_SIMPLIFY_TOLERANCE_M).coords)
+        pts = simplified if len(simplified) >= 2 else pts[[0, -1]]
+    if len(pts) == 1:
+        _paint_capsule(mask, grid, pts[0], pts[0], radius_m)
+    for a, b in itertools.pairwise(pts):
+        _paint_capsule(mask, grid, a, b, radius_m)
+    return mask
+
+
+def coverage_counts(grid: CoverageGrid, tracks: Iterable[SprayTrack]) -> IntArray:
+    """Per cell, the number of distinct passes that covered it."""
+    counts = np.zeros(grid.shape, dtype=np.int16)
+    for track in tracks:
+        for poly in track.passes():
+            counts += pass_mask(grid, poly, track.radius_m)
+    return counts
+
+
+@dataclass(frozen=True)
+class CoverageStats:
+    """Coverage summary. Percentages are of the whole field area (m^2)."""
+
+    field_area_m2: float
+    sprayable_area_m2: float
+    over_spray_m2: float
+    under_spray_m2: float
+    outside_m2: float
+
+    @property
+    def over_spray_pct(self) -> float:
+        """Over-sprayed share of the field (%)."""
+        return 100.0 * self.over_spray_m2 / self.field_area_m2
+
+    @property
+    def under_spray_pct(self) -> float:
+        """Under-sprayed share of the field (%)."""
+        return 100.0 * self.under_spray_m2 / self.field_area_m2
+
+
+def coverage_stats(grid: CoverageGrid, counts: IntArray) -> CoverageStats:
+    """Over-, under- and outside-spray areas from a count raster."""
+    if counts.shape != grid.shape:
+        raise CoverageError(f"counts shape {counts.shape} does not match grid {grid.shape}")
+    sprayable = grid.in_field & ~grid.excluded
+    a = grid.cell_area_m2
+    return CoverageStats(
+        field_area_m2=grid.field_area_m2,
+        sprayable_area_m2=float(np.count_nonzero(sprayable)) * a,
+        over_spray_m2=float(np.count_nonzero(sprayable & (counts >= 2))) * a,
+        under_spray_m2=float(np.count_nonzero(sprayable & (counts == 0))) * a,
+        outside_m2=float(np.count_nonzero(~grid.in_field & (counts >= 1))) * a,
+    )

@@ -1,0 +1,1 @@
+"""MAVLink 2 bridge between agri_msgs and ArduPilot Copter / PX4 flight controllers."""

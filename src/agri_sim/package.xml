@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>agri_sim</name>
+  <version>0.1.0</version>
+  <description>Fleet quadrotor dynamics simulator (paper model, wind, payload depletion, lockstep clock) and a MAVLink vehicle endpoint.</description>
+  <maintainer email="maintainers@agri-swarm.invalid">agri-swarm maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>agri_common</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>agri_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
