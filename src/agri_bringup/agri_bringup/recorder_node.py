@@ -1,0 +1,172 @@
+"""recorder_node: record every topic of the graph to a rosbag2 MCAP bag.
+
+- Graph discovery every ``discovery_period_s`` (wall): each topic with at least one
+  publisher gets a *raw* (serialized, never deserialised) subscription whose QoS
+  matches its publishers: reliable when all of them are reliable, transient local
+  when all of them are (the latched topics of ARCHITECTURE.md), else best effort /
+  volatile. The publishers' QoS profiles are stored as the channel's
+  ``offered_qos_profiles`` so replay can offer the same.
+- Times: the log time of each message is this node's ROS clock. The fleet runs with
+  ``use_sim_time: true``, so log times are mission (sim) time from ``/clock``
+  (0 until the first ``/clock``); without a sim it is wall time. The receive wall
+  time is stored as each message's MCAP ``publish_time``.
+- Durability: the open chunk is flushed every ``flush_period_s`` (wall), so SIGKILL
+  loses at most that much; SIGINT/SIGTERM close the bag completely (summary,
+  ``metadata.yaml``). ``./agri bag repair`` recovers a killed bag.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+import time
+from datetime import UTC, datetime
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from agri_bringup.recorder_bag import DEFAULT_FLUSH_PERIOD_S, BagWriter, TopicInfo, make_qos
+from agri_bringup.recorder_errors import MessageDefinitionError, RecorderError
+from agri_bringup.recorder_msgdefs import MessageDefinitions
+
+SUBSCRIPTION_DEPTH = 1000
+"""Queue depth of volatile subscriptions: bursts at 100 Hz x 5 drones never drop."""
+
+
+def _desc(text: str, kind: int) -> ParameterDescriptor:
+    return ParameterDescriptor(description=text, type=kind, read_only=True)
+
+
+def _msg_class(msgtype: str) -> Any:
+    pkg, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def _offered(endpoint_qos: QoSProfile) -> Any:
+    reliable = endpoint_qos.reliability == ReliabilityPolicy.RELIABLE
+    latched = endpoint_qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    return make_qos(reliable, latched, max(int(endpoint_qos.depth), 1))
+
+
+class RecorderNode(Node):
+    """Subscribes to every topic (raw) and writes one MCAP bag."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        dbl, st, i64 = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_INTEGER
+        self.declare_parameter("bag_path", "", _desc("bag directory to create; '' = bags/agri_<UTC time>", st))
+        self.declare_parameter(
+            "flush_period_s", DEFAULT_FLUSH_PERIOD_S, _desc("max wall time data waits before reaching the file (s)", dbl)
+        )
+        self.declare_parameter("chunk_size_kib", 256, _desc("MCAP chunk size limit (KiB)", i64))
+        self.declare_parameter("discovery_period_s", 0.5, _desc("graph discovery period, wall (s)", dbl))
+        self.declare_parameter("exclude_regex", "", _desc("topics matching this regex are not recorded", st))
+        self.declare_parameter(
+            "fsync", False, _desc("fsync after each flush (survives power loss)", ParameterType.PARAMETER_BOOL)
+        )
+        self.add_on_set_parameters_callback(self._on_set)
+        p = self.get_parameter
+        flush_s = float(p("flush_period_s").value)
+        disc_s = float(p("discovery_period_s").value)
+        chunk_kib = int(p("chunk_size_kib").value)
+        pattern = str(p("exclude_regex").value)
+        if not (flush_s > 0 and disc_s > 0 and chunk_kib > 0):
+            raise RecorderError("flush_period_s, discovery_period_s and chunk_size_kib must be > 0")
+        try:
+            self._exclude = re.compile(pattern) if pattern else None
+        except re.error as exc:
+            raise RecorderError(f"exclude_regex {pattern!r} is not a regular expression ({exc})") from exc
+        path = str(p("bag_path").value) or f"bags/agri_{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}"
+        self.defs = MessageDefinitions()
+        self.bag = BagWriter(
+            Path(path), chunk_size_b=chunk_kib * 1024, flush_period_s=flush_s, fsync=bool(p("fsync").value)
+        ).open(time.monotonic())
+        self._subs: dict[str, Any] = {}
+        self._skipped: set[str] = set()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(min(flush_s, 0.1), self._on_flush_timer, clock=steady)
+        self.create_timer(disc_s, self._discover, clock=steady)
+        self.get_logger().info(f"recording to {self.bag.bag_dir}")
+        self._discover()
+
+    def _on_set(self, params: list[Any]) -> SetParametersResult:
+        names = ", ".join(x.name for x in params if x.name != "use_sim_time")
+        if names:
+            return SetParametersResult(successful=False, reason=f"{names}: read-only while recording")
+        return SetParametersResult(successful=True)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._skipped:
+                continue
+            if self._exclude is not None and self._exclude.search(topic):
+                self._skipped.add(topic)
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue  # only subscribers so far: no QoS to match yet
+            self._subscribe(topic, types[0], [e.qos_profile for e in pubs])
+
+    def _subscribe(self, topic: str, msgtype: str, pub_qos: list[QoSProfile]) -> None:
+        try:
+            cls = _msg_class(msgtype)
+            msgdef, type_hash = self.defs.get(msgtype)
+        except (ImportError, AttributeError, ValueError, MessageDefinitionError) as exc:
+            self.get_logger().warning(f"not recording {topic} ({msgtype}): {exc}")
+            self._skipped.add(topic)
+            return
+        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in pub_qos)
+        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in pub_qos)
+        depth = max(int(q.depth) for q in pub_qos) if latched else SUBSCRIPTION_DEPTH
+        qos = QoSProfile(
+            depth=max(depth, 1),
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+        offered = tuple(_offered(q) for q in pub_qos)
+        self.bag.add_topic(TopicInfo(topic, msgtype, offered, msgdef, type_hash))
+        self._subs[topic] = self.create_subscription(cls, topic, partial(self._on_message, topic), qos, raw=True)
+        self.get_logger().info(f"recording {topic} [{msgtype}]{' latched' if latched else ''}")
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.bag.write(topic, data, self.get_clock().now().nanoseconds, time.time_ns())
+
+    def _on_flush_timer(self) -> None:
+        self.bag.maybe_flush(time.monotonic())
+
+    def close(self) -> None:
+        """Close the bag (summary + metadata.yaml) and log what was written."""
+        if self.bag.is_open:
+            stats = self.bag.stats()
+            self.bag.close()
+            self.get_logger().info(f"closed {self.bag.bag_dir}: {stats.message_count} messages")
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point (``ros2 run agri_bringup recorder_node``)."""
+    rclpy.init(args=args)
+    node: RecorderNode | None = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RecorderError as exc:
+        print(f"recorder_node: {exc}", flush=True)
+        raise SystemExit(2) from exc
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
