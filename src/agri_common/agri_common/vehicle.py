@@ -13,9 +13,12 @@ take-off weight of about 40 kg):
   ``tank_inertia_per_kg_m2`` per kg of liquid;
 - arm length 0.9 m (1.8 m motor-to-motor diagonal); total maximum thrust 800 N
   (a thrust-to-weight ratio of 2 at full tank), roll/pitch moment limit
-  100 N m (about a quarter of one side's thrust margin on a 0.9 m arm, giving
-  about 50 rad/s^2 of angular acceleration, which the paper notes show is needed),
-  yaw moment limit 30 N m (rotor drag torque is a small fraction of thrust torque);
+  120 N m: in hover each of four rotor groups carries about 98 N, and on a
+  0.9 m arm at 45 deg (0.64 m lever) moving two groups by +-47 N (half the
+  hover thrust, keeping collective margin) gives 4 * 47 * 0.64 = 120 N m;
+  with the full-tank J_x = 2.32 kg m^2 that is 52 rad/s^2, the +-50 rad/s^2 the
+  paper notes show the attitude SMC needs. Yaw moment limit 30 N m (rotor drag
+  torque is a small fraction of thrust torque);
 - quadratic drag 0.5 N/(m/s)^2 horizontally (rho/2 * Cd * A with A about 0.8 m^2),
   0.8 vertically (the tank and booms present more area from above);
 - spray flow 2.6 L/min, which with the default mission empties about 40 % of the
@@ -51,7 +54,7 @@ class VehicleParams:
     arm_length_m: float = 0.9
     max_thrust_n: float = 800.0
     min_thrust_n: float = 0.0
-    max_moment_nm: tuple[float, float, float] = (100.0, 100.0, 30.0)
+    max_moment_nm: tuple[float, float, float] = (120.0, 120.0, 30.0)
     drag_coeff_n_per_mps2: tuple[float, float, float] = (0.5, 0.5, 0.8)
     spray_flow_l_per_min: float = 2.6
     motor_time_constant_s: float = 0.0

@@ -1,0 +1,57 @@
+"""The numba kernels against the pure-numpy reference (same maths, to 1e-12)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agri_common.vehicle import VehicleParams
+from agri_sim import kernels
+from agri_sim.disturbance import DisturbanceConfig, DisturbanceProcess
+from agri_sim.dynamics import NX, PlantParams
+from agri_sim.reference import advance_reference
+
+
+def _random_state(rng: np.random.Generator, n: int, vp: VehicleParams) -> np.ndarray:
+    x = np.zeros((n, NX))
+    x[:, 0:3] = rng.uniform(-20, 20, (n, 3))
+    x[:, 2] = rng.uniform(0.5, 10, n)
+    x[:, 3:6] = rng.uniform(-5, 5, (n, 3))
+    x[:, 6:8] = rng.uniform(-0.6, 0.6, (n, 2))
+    x[:, 8] = rng.uniform(-3, 3, n)
+    x[:, 9:12] = rng.uniform(-2, 2, (n, 3))
+    x[:, 12] = rng.uniform(0, vp.tank_volume_l, n)
+    x[:, 13] = rng.uniform(0, vp.max_thrust_n, n)
+    x[:, 14:17] = rng.uniform(-50, 50, (n, 3))
+    return x
+
+
+@pytest.mark.parametrize("tau_s", [0.0, 0.03])
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 8))
+def test_kernel_matches_numpy_reference(tau_s: float, seed: int, n: int) -> None:
+    vp = dataclasses.replace(VehicleParams(), motor_time_constant_s=tau_s)
+    params = PlantParams.from_vehicle(vp)
+    rng = np.random.default_rng(seed)
+    x = _random_state(rng, n, vp)
+    x[0, 2] = 0.01  # one drone about to touch the ground
+    x[0, 5] = -3.0
+    landed = rng.uniform(size=n) < 0.3
+    cmd = np.column_stack([rng.uniform(-100, 1000, n), rng.uniform(-200, 200, (n, 3)), rng.uniform(0, 1, n)])
+    dist = DisturbanceProcess(DisturbanceConfig(seed=seed), n)
+    gust = dist.gust.copy()
+    gust[:, 0] = rng.uniform(-0.5, 0.05, n)  # gusts active during the period
+    noise = dist.noise(0)
+    xk, lk, ck = x.copy(), landed.copy(), np.zeros(n)
+    xr, lr, cr = x.copy(), landed.copy(), np.zeros(n)
+    for period in range(3):
+        t0 = period * 0.01
+        kernels.advance(xk, lk, cmd, gust, dist.steady, noise, t0, 0.001, 10, params.vector, ck)
+        advance_reference(xr, lr, cmd, gust, dist.steady, noise, t0, 0.001, 10, params, cr)
+    np.testing.assert_array_equal(lk, lr)
+    np.testing.assert_allclose(xk, xr, rtol=0, atol=1e-12 * max(1.0, float(np.abs(xr).max())))
+    np.testing.assert_allclose(ck, cr, rtol=0, atol=1e-12)
