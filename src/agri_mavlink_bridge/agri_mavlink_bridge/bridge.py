@@ -1,0 +1,318 @@
+"""The bridge core: one vehicle, ROS-free (the node only converts messages and wires timers).
+
+Call :meth:`Bridge.poll` often (reads telemetry and ACKs), :meth:`Bridge.tick`
+at ``setpoint_rate_hz`` (failsafe decision, setpoint stream, spray valve, GCS
+HEARTBEAT, rate requests, reconnection), and the service methods
+(:meth:`arm`, :meth:`set_mode`, ...), which send a COMMAND_LONG and keep polling
+and ticking until its COMMAND_ACK or the timeout. All times are monotonic seconds.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from agri_common.trajectory import Trajectory
+from agri_common.types import ControlCommand, DroneStateCore
+from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
+from agri_mavlink_bridge.errors import BridgeConfigError
+from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
+from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
+from agri_mavlink_bridge.modes import set_mode_params
+from agri_mavlink_bridge.setpoints import (
+    CommandLong,
+    Setpoint,
+    attitude_target,
+    hold_target,
+    position_target,
+    spray_command,
+)
+from agri_mavlink_bridge.signing import SigningKey
+from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
+
+LOG = logging.getLogger("agri_mavlink_bridge.bridge")
+MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
+                    5: "IN_PROGRESS", 6: "CANCELLED"}
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_NAV_LAND = 21
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_DO_SET_MODE = 176
+STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_POSITION_INT", 33, 0.5),
+              ("SYS_STATUS", 1, 0.04), ("BATTERY_STATUS", 147, 0.04))
+"""(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
+SPRAY_REFRESH_S = 1.0
+
+
+@dataclass(frozen=True)
+class CommandResult:
+    """Outcome of a service call: success, and a message that says why not."""
+
+    success: bool
+    message: str
+    result: int = -1
+
+
+@dataclass
+class BridgeCounters:
+    """Counted faults (all logged once each)."""
+
+    wrong_system: int = 0
+    nacks: int = 0
+    ack_timeouts: int = 0
+    unexpected: int = 0
+    setpoints_sent: int = 0
+    holds_sent: int = 0
+
+
+class Bridge:
+    """One drone's bridge over a :class:`MavLink`."""
+
+    def __init__(self, config: BridgeConfig, key: SigningKey | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.config = config
+        self.clock = clock
+        self.link = MavLink(config, key)
+        self.failsafe = Failsafe(config.command_timeout_s, config.heartbeat_timeout_s)
+        self.telemetry = TelemetryTracker(config.autopilot, config.target_system)
+        self.counters = BridgeCounters()
+        self.decision = FailsafeDecision(LinkState.NO_LINK, HoldReason.NONE, spray_on=False)
+        self._reference: Trajectory | None = None
+        self._reference_start_s = 0.0
+        self._hold: Setpoint | None = None
+        self._spray_sent: bool | None = None
+        self._spray_sent_s = -math.inf
+        self._last_gcs_heartbeat_s = -math.inf
+        self._opened_s = math.nan
+        self._warned_unreachable = False
+        self._acks: dict[int, int] = {}
+        self.last_setpoint: Setpoint | None = None
+        self.on_setpoint: Callable[[Setpoint], None] | None = None
+
+    # ---- inputs -------------------------------------------------------------------------------
+    def on_command(self, cmd: ControlCommand) -> None:
+        """A controller command (the liveness signal, spray and, in attitude mode, the setpoint)."""
+        self.failsafe.on_command(cmd, self.clock())
+
+    def on_reference(self, traj: Trajectory, start_s: float | None = None) -> None:
+        """The drone's reference trajectory; ``start_s`` is the monotonic time of t = 0 (now if None)."""
+        self._reference = traj
+        self._reference_start_s = self.clock() if start_s is None else start_s
+
+    # ---- outputs ------------------------------------------------------------------------------
+    def snapshot(self) -> VehicleSnapshot:
+        """Latest telemetry (ENU/FLU)."""
+        return self.telemetry.snapshot()
+
+    def state(self) -> DroneStateCore:
+        """Core state for the state topic (spray reported off whenever the link is down)."""
+        return self.snapshot().to_state(self.config.mass_kg, spraying=self.spraying,
+                                        holding=self.decision.state is LinkState.HOLD)
+
+    @property
+    def link_ok(self) -> bool:
+        """HEARTBEAT within the timeout."""
+        return self.failsafe.heartbeat_fresh(self.clock())
+
+    @property
+    def spraying(self) -> bool:
+        """Spray as far as we know: on only when commanded on and the link is up."""
+        return bool(self._spray_sent) and self.link_ok
+
+    # ---- the loop -----------------------------------------------------------------------------
+    def poll(self) -> int:
+        """Read every waiting message; returns how many telemetry messages were used."""
+        now = self.clock()
+        if not self.link.ensure_open(now):
+            return 0
+        if math.isnan(self._opened_s):
+            self._opened_s = now
+        used = 0
+        for msg in self.link.messages():
+            used += int(self._handle(msg, now))
+        return used
+
+    def _handle(self, msg: Any, now_s: float) -> bool:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and msg.type == MAV_TYPE_GCS:
+            return False
+        if msg.get_srcSystem() != self.config.target_system:
+            self.counters.wrong_system += 1
+            if self.counters.wrong_system == 1:
+                LOG.warning("ignoring MAVLink from system %d (expected %d)", msg.get_srcSystem(),
+                            self.config.target_system)
+            return False
+        if kind == "COMMAND_ACK":
+            self._acks[int(msg.command)] = int(msg.result)
+            return False
+        if kind == "HEARTBEAT":
+            first = self.telemetry.snapshot().heartbeat_count == 0 or not self.failsafe.heartbeat_fresh(now_s)
+            self.failsafe.on_heartbeat(now_s)
+            self.telemetry.update(msg, now_s)
+            if first:
+                self._request_streams()
+            return True
+        if kind == "STATUSTEXT":
+            LOG.info("vehicle: %s", msg.text)
+            return False
+        if self.telemetry.update(msg, now_s):
+            return True
+        self.counters.unexpected += 1
+        return False
+
+    def _request_streams(self) -> None:
+        for _name, msg_id, fraction in STREAMS_HZ:
+            self.link.request_interval(msg_id, fraction * self.config.telemetry_rate_hz)
+
+    def tick(self) -> FailsafeDecision:
+        """One setpoint period: failsafe, stream, spray, GCS heartbeat, reconnection."""
+        now = self.clock()
+        if not self.link.ensure_open(now):
+            return self.decision
+        if math.isnan(self._opened_s):
+            self._opened_s = now
+        if now - self._last_gcs_heartbeat_s >= 1.0:
+            self._last_gcs_heartbeat_s = now
+            self.link.send_heartbeat()
+        self.link.persist_signing(now)
+        have_ref = self._reference is not None or self.config.setpoint_mode is SetpointMode.ATTITUDE
+        d = self.failsafe.tick(now, have_reference=have_ref)
+        self.decision = d
+        if d.link_lost:
+            LOG.error("HEARTBEAT lost for %.1f s on %s: link down, spray taken as off",
+                      self.failsafe.link_down_for_s(now), self.config.connection_url)
+            self._spray_sent, self._hold = None, None
+            self.telemetry.forget_position()
+        if not d.link_ok:
+            self._check_unreachable(now)
+            return d
+        if d.link_restored:
+            snap = self.snapshot()
+            LOG.info("link up on %s: vehicle mode %s, %s", self.config.connection_url, snap.mode,
+                     "armed" if snap.armed else "disarmed")
+            self._warned_unreachable = False
+        if d.state is LinkState.HOLD:
+            if d.hold_entered or self._hold is None:
+                self._hold = None
+                LOG.warning("hold: %s", d.hold_reason.value)
+            sp = self._hold_setpoint()
+            if sp is not None:
+                self._send_setpoint(sp)
+                self.counters.holds_sent += 1
+        else:
+            self._hold = None
+            sp = self._active_setpoint(now)
+            if sp is not None:
+                self._send_setpoint(sp)
+        self._update_spray(d.spray_on, now)
+        return d
+
+    def _check_unreachable(self, now_s: float) -> None:
+        waited = now_s - self._opened_s
+        if waited > self.config.connect_timeout_s:
+            if not self._warned_unreachable:
+                LOG.error("no HEARTBEAT from system %d on %s for %.1f s: vehicle unreachable, retrying",
+                          self.config.target_system, self.config.connection_url, waited)
+                self._warned_unreachable = True
+            self.link.reopen(now_s)
+            self._opened_s = math.nan
+
+    def _hold_setpoint(self) -> Setpoint | None:
+        if self._hold is None:
+            snap = self.snapshot()
+            if not snap.have_position:
+                return None
+            self._hold = hold_target(snap.position_m, float(snap.attitude_rad[2]))
+        return self._hold
+
+    def _active_setpoint(self, now_s: float) -> Setpoint | None:
+        cmd = self.failsafe.command
+        if self.config.setpoint_mode is SetpointMode.ATTITUDE:
+            return attitude_target(cmd, self.config) if cmd is not None else None
+        if self._reference is None:
+            return None
+        return position_target(self._reference.sample(now_s - self._reference_start_s))
+
+    def _send_setpoint(self, sp: Setpoint) -> None:
+        self.link.send_setpoint(sp)
+        self.last_setpoint = sp
+        self.counters.setpoints_sent += 1
+        if self.on_setpoint is not None:
+            self.on_setpoint(sp)
+
+    def _update_spray(self, on: bool, now_s: float) -> None:
+        if self._spray_sent is not on or now_s - self._spray_sent_s >= SPRAY_REFRESH_S:
+            self.link.send_command(spray_command(self.config, on))
+            self._spray_sent, self._spray_sent_s = on, now_s
+
+    # ---- services -----------------------------------------------------------------------------
+    def command(self, cmd: CommandLong, what: str, timeout_s: float | None = None) -> CommandResult:
+        """Send a COMMAND_LONG and wait for its COMMAND_ACK (polling and ticking meanwhile)."""
+        timeout = self.config.ack_timeout_s if timeout_s is None else timeout_s
+        if not self.link_ok:
+            return CommandResult(False, f"{what}: no link to the vehicle ({self.config.connection_url})")
+        self._acks.pop(cmd.command, None)
+        self.link.send_command(cmd)
+        deadline = self.clock() + timeout
+        next_tick = self.clock() + self.config.setpoint_period_s
+        while self.clock() < deadline:
+            self.poll()
+            if cmd.command in self._acks:
+                result = self._acks.pop(cmd.command)
+                if result == MAV_RESULT_ACCEPTED:
+                    return CommandResult(True, f"{what}: accepted", result)
+                self.counters.nacks += 1
+                name = MAV_RESULT_NAMES.get(result, str(result))
+                LOG.warning("%s refused by the vehicle: %s", what, name)
+                return CommandResult(False, f"{what}: refused by the vehicle ({name})", result)
+            if self.clock() >= next_tick:
+                self.tick()
+                next_tick += self.config.setpoint_period_s
+            time.sleep(0.002)
+        self.counters.ack_timeouts += 1
+        LOG.warning("%s: no COMMAND_ACK within %.1f s", what, timeout)
+        return CommandResult(False, f"{what}: no COMMAND_ACK within {timeout:.1f} s")
+
+    def arm(self) -> CommandResult:
+        """MAV_CMD_COMPONENT_ARM_DISARM param1 = 1."""
+        return self.command(CommandLong(MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0, 0, 0, 0, 0, 0)), "arm")
+
+    def disarm(self) -> CommandResult:
+        """MAV_CMD_COMPONENT_ARM_DISARM param1 = 0."""
+        return self.command(CommandLong(MAV_CMD_COMPONENT_ARM_DISARM, (0.0, 0, 0, 0, 0, 0, 0)), "disarm")
+
+    def set_mode(self, name: str) -> CommandResult:
+        """MAV_CMD_DO_SET_MODE with the custom mode of ``name`` (ArduPilot or PX4 numbering)."""
+        try:
+            p1, p2, p3 = set_mode_params(self.config.autopilot, name)
+        except BridgeConfigError as exc:
+            return CommandResult(False, f"set_mode: {exc}")
+        return self.command(CommandLong(MAV_CMD_DO_SET_MODE, (p1, p2, p3, 0, 0, 0, 0)), f"set_mode {name}")
+
+    def takeoff(self, altitude_m: float) -> CommandResult:
+        """MAV_CMD_NAV_TAKEOFF to ``altitude_m`` above home (ArduPilot: param7 relative altitude)."""
+        if not (math.isfinite(altitude_m) and 0.5 <= altitude_m <= 120.0):
+            return CommandResult(False, f"takeoff: altitude {altitude_m} m outside 0.5..120 m")
+        # PX4 takes NaN for "current" yaw/lat/lon; ArduPilot ignores params 1-6.
+        unset = math.nan if self.config.autopilot is Autopilot.PX4 else 0.0
+        params = (0.0, 0.0, 0.0, unset, unset, unset, float(altitude_m))
+        return self.command(CommandLong(MAV_CMD_NAV_TAKEOFF, params), f"takeoff to {altitude_m:.1f} m")
+
+    def land(self) -> CommandResult:
+        """MAV_CMD_NAV_LAND at the current position."""
+        return self.command(CommandLong(MAV_CMD_NAV_LAND, (0.0, 0, 0, 0, 0, 0, 0)), "land")
+
+    def return_to_launch(self) -> CommandResult:
+        """MAV_CMD_NAV_RETURN_TO_LAUNCH."""
+        return self.command(CommandLong(MAV_CMD_NAV_RETURN_TO_LAUNCH, (0.0, 0, 0, 0, 0, 0, 0)), "return")
+
+    def close(self) -> None:
+        """Spray off (best effort) and close the link."""
+        if self.link.is_open and self.link_ok:
+            self.link.send_command(spray_command(self.config, False))
+        self.link.close()

@@ -1,0 +1,123 @@
+"""Validated configuration of one bridge (the node builds it from its ROS parameters).
+
+Defaults: MAVLink ids as a ground station (255/190, as the reference tlog), the
+vehicle 1/1; 20 Hz setpoints (ArduPilot and PX4 both want >= 2 Hz, PX4 offboard
+drops out below 2 Hz, we require >= 10 Hz); failsafe times from the issue
+(command 0.5 s, HEARTBEAT 1.5 s); hover thrust 0.5 (normalised collective thrust at
+hover: ArduPilot MOT_THST_HOVER-like); spray on servo 9 with 1900/1100 us PWM
+(a typical pump/valve ESC channel on an agricultural frame).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+from agri_common.vehicle import VehicleParams
+from agri_mavlink_bridge.errors import BridgeConfigError
+
+
+class Autopilot(Enum):
+    """Which MAVLink autopilot is on the other side."""
+
+    ARDUPILOT = "ardupilot"
+    PX4 = "px4"
+
+
+class SetpointMode(Enum):
+    """What the bridge streams: SET_ATTITUDE_TARGET or SET_POSITION_TARGET_LOCAL_NED."""
+
+    ATTITUDE = "attitude"
+    POSITION = "position"
+
+
+class SprayActuator(Enum):
+    """How the spray valve is worked: MAV_CMD_DO_SET_SERVO or MAV_CMD_DO_SET_RELAY."""
+
+    SERVO = "servo"
+    RELAY = "relay"
+
+
+def _enum(cls: type[Enum], value: object, name: str) -> Enum:
+    if isinstance(value, cls):
+        return value
+    try:
+        return cls(str(value).lower())
+    except ValueError:
+        allowed = ", ".join(str(m.value) for m in cls)
+        raise BridgeConfigError(f"{name}={value!r} is not one of: {allowed}") from None
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """Everything one bridge needs (times in s, rates in Hz)."""
+
+    connection_url: str = "udpout:127.0.0.1:14550"
+    target_system: int = 1
+    target_component: int = 1
+    source_system: int = 255
+    source_component: int = 190
+    autopilot: Autopilot = Autopilot.ARDUPILOT
+    setpoint_mode: SetpointMode = SetpointMode.POSITION
+    setpoint_rate_hz: float = 20.0
+    hover_thrust: float = 0.5
+    mass_kg: float = VehicleParams().full_mass_kg
+    spray_actuator: SprayActuator = SprayActuator.SERVO
+    spray_channel: int = 9
+    spray_pwm_on_us: int = 1900
+    spray_pwm_off_us: int = 1100
+    key_file: str = ""
+    link_id: int = 0
+    command_timeout_s: float = 0.5
+    heartbeat_timeout_s: float = 1.5
+    ack_timeout_s: float = 1.5
+    connect_timeout_s: float = 5.0
+    retry_min_s: float = 0.5
+    retry_max_s: float = 8.0
+    telemetry_rate_hz: float = 50.0
+    guided_mode: str = "GUIDED"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "autopilot", _enum(Autopilot, self.autopilot, "autopilot"))
+        object.__setattr__(self, "setpoint_mode", _enum(SetpointMode, self.setpoint_mode, "setpoint_mode"))
+        object.__setattr__(self, "spray_actuator", _enum(SprayActuator, self.spray_actuator, "spray_actuator"))
+        if not self.connection_url.strip():
+            raise BridgeConfigError("connection_url is empty")
+        for name in ("target_system", "source_system"):
+            if not 1 <= int(getattr(self, name)) <= 255:
+                raise BridgeConfigError(f"{name}={getattr(self, name)} must be in 1..255")
+        for name in ("target_component", "source_component", "link_id"):
+            if not 0 <= int(getattr(self, name)) <= 255:
+                raise BridgeConfigError(f"{name}={getattr(self, name)} must be in 0..255")
+        if not (math.isfinite(self.setpoint_rate_hz) and self.setpoint_rate_hz >= 10.0):
+            raise BridgeConfigError(f"setpoint_rate_hz={self.setpoint_rate_hz} must be >= 10 Hz")
+        if not 0.05 <= self.hover_thrust <= 0.95:
+            raise BridgeConfigError(f"hover_thrust={self.hover_thrust} must be in [0.05, 0.95]")
+        if not (math.isfinite(self.mass_kg) and self.mass_kg > 0.0):
+            raise BridgeConfigError(f"mass_kg={self.mass_kg} must be > 0")
+        lowest = 1 if self.spray_actuator is SprayActuator.SERVO else 0
+        if not lowest <= self.spray_channel <= 32:
+            raise BridgeConfigError(
+                f"spray_channel={self.spray_channel} must be in {lowest}..32 for a {self.spray_actuator.value}"
+            )
+        for name in ("spray_pwm_on_us", "spray_pwm_off_us"):
+            if not 800 <= int(getattr(self, name)) <= 2200:
+                raise BridgeConfigError(f"{name}={getattr(self, name)} must be a PWM width in 800..2200 us")
+        positive = ("command_timeout_s", "heartbeat_timeout_s", "ack_timeout_s", "connect_timeout_s",
+                    "retry_min_s", "retry_max_s", "telemetry_rate_hz")
+        for name in positive:
+            value = float(getattr(self, name))
+            if not (math.isfinite(value) and value > 0.0):
+                raise BridgeConfigError(f"{name}={value} must be > 0")
+        if self.retry_max_s < self.retry_min_s:
+            raise BridgeConfigError(f"retry_max_s={self.retry_max_s} < retry_min_s={self.retry_min_s}")
+        if self.heartbeat_timeout_s <= 1.0:
+            raise BridgeConfigError(
+                f"heartbeat_timeout_s={self.heartbeat_timeout_s} must exceed the 1 s HEARTBEAT period"
+            )
+
+    @property
+    def setpoint_period_s(self) -> float:
+        """Period of the setpoint stream (s)."""
+        return 1.0 / self.setpoint_rate_hz
