@@ -56,7 +56,7 @@ class VehicleParams:
     min_thrust_n: float = 0.0
     max_moment_nm: tuple[float, float, float] = (120.0, 120.0, 30.0)
     drag_coeff_n_per_mps2: tuple[float, float, float] = (0.5, 0.5, 0.8)
-    spray_flow_l_per_min: float = 2.6
+    spray_flow_l_per_min: float = 3.4
     motor_time_constant_s: float = 0.0
     max_tilt_rad: float = math.radians(35.0)
     spray_radius_m: float = 3.0

@@ -170,6 +170,7 @@ class FleetSim:
         self._holding = np.zeros(n_drones, dtype=np.bool_)
         self._hold_ref = np.zeros((n_drones, 7))
         self._hold_cmd = np.zeros((n_drones, NC))
+        self._hold_att = np.zeros((n_drones, 3))
         self._contact = np.zeros(n_drones)
         self._k = 0
         self._warm_up()
@@ -179,7 +180,7 @@ class FleetSim:
         x, landed, contact = self._x.copy(), self._landed.copy(), self._contact.copy()
         kernels.advance(x, landed, self._cmd, self._dist.gust, self._dist.steady, np.zeros((self._n, 6)),
                         0.0, self.config.integration_dt_s, 0, self._P, contact)
-        kernels.hover_track(x, landed, self._hold_ref, self._gains, self._P, self._hold_cmd.copy())
+        kernels.hover_track(x, landed, self._hold_ref, self._gains, self._P, self._hold_cmd.copy(), self._hold_att)
 
     # ----------------------------------------------------------------- stepping
     @property
@@ -221,32 +222,40 @@ class FleetSim:
         """
         if cmd.shape != (self._n, NC) or hold.shape != (self._n,):
             raise SimCommandError(f"step_array wants ({self._n}, {NC}) commands and ({self._n},) hold")
-        applied = self._applied
         if hold.any():
             started = hold & ~self._holding
             if started.any():
                 self._hold_ref[started, 0:3] = self._x[started, 0:3]
                 self._hold_ref[started, 3:6] = 0.0
                 self._hold_ref[started, 6] = self._x[started, 8]
-            kernels.hover_track(self._x, self._landed, self._hold_ref, self._gains, self._P, self._hold_cmd)
-            applied[:] = np.where(hold[:, None], self._hold_cmd, cmd)
+            kernels.hover_track(self._x, self._landed, self._hold_ref, self._gains, self._P, self._hold_cmd,
+                                self._hold_att)
+            applied = self._applied
+            np.copyto(applied, cmd)
+            applied[hold] = self._hold_cmd[hold]
         else:
-            applied[:] = cmd
-        if not np.isfinite(applied).all():
-            bad = np.flatnonzero(~np.isfinite(applied).all(axis=1)).tolist()
-            raise SimCommandError(f"non-finite command for drone(s) {bad}")
-        self._holding[:] = hold
+            applied = np.ascontiguousarray(cmd, dtype=np.float64)
         t0 = self.t_s
         dist = self._dist
         dist.advance_to(t0)
-        kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.noise(self._k), t0,
-                        self.config.integration_dt_s, self.config.substeps, self._P, self._contact)
+        status = kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.noise(self._k), t0,
+                                 self.config.integration_dt_s, self.config.substeps, self._P, self._contact)
+        if status != 0:
+            bad = np.flatnonzero(~np.isfinite(applied).all(axis=1)).tolist()
+            raise SimCommandError(f"non-finite command for drone(s) {bad}; the step was not taken")
+        if applied is not self._applied:
+            np.copyto(self._applied, applied)
+        self._holding[:] = hold
         self._k += 1
 
     # ------------------------------------------------------------------ queries
-    def state_array(self) -> FloatArray:
-        """Copy of the (n, 17) state (layout in :mod:`agri_sim.dynamics`)."""
-        return self._x.copy()
+    def state_array(self, copy: bool = True) -> FloatArray:
+        """The (n, 17) state (layout in :mod:`agri_sim.dynamics`).
+
+        ``copy=False`` returns the live array (fast path): read it, never write
+        it, and do not keep it across a step.
+        """
+        return self._x.copy() if copy else self._x
 
     @property
     def landed(self) -> BoolArray:

@@ -30,12 +30,14 @@ from agri_common.types import FloatArray
 
 TWO_PI = 2.0 * math.pi
 
-_F = TypeVar("_F", bound=Callable[..., None])
+_F = TypeVar("_F", bound=Callable[..., object])
+_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+"""LLVM fast-math flags without 'nnan'/'ninf': inf gust starts and NaN checks stay exact."""
 
 
 def njit(fn: _F) -> _F:
-    """``numba.njit(cache=True)`` with the signature kept for mypy."""
-    return cast(_F, _numba_njit(cache=True)(fn))
+    """``numba.njit(cache=True)`` (fast-math without nnan/ninf, numpy error model), typed for mypy."""
+    return cast(_F, _numba_njit(cache=True, fastmath=_FASTMATH, error_model="numpy")(fn))
 
 
 @njit
@@ -96,8 +98,10 @@ def _deriv(x: FloatArray, u: FloatArray, P: FloatArray, xd: FloatArray) -> None:
 def advance(  # noqa: PLR0917 - numba kernels take positional arrays
     x: FloatArray, landed: np.ndarray, cmd: FloatArray, gust: FloatArray, steady: FloatArray,
     noise: FloatArray, t0_s: float, dt_s: float, n_sub: int, P: FloatArray, contact_mps: FloatArray,
-) -> None:  # pragma: no cover - numba
+) -> int:  # pragma: no cover - numba
     """Advance ``x`` (n, 17) in place by ``n_sub`` RK4 substeps of ``dt_s`` from ``t0_s``.
+
+    Returns -1 (and changes nothing) when a command row holds NaN or inf, else 0.
 
     ``cmd`` (n, 5) is held (saturated here), ``gust`` (n, 5) the current gusts,
     ``steady`` (3,) the steady wind, ``noise`` (n, 6) [d_v, d_omega] of this period,
@@ -106,6 +110,10 @@ def advance(  # noqa: PLR0917 - numba kernels take positional arrays
     """
     n = x.shape[0]
     nx = x.shape[1]
+    for i in range(n):
+        for a in range(cmd.shape[1]):
+            if not math.isfinite(cmd[i, a]):
+                return -1
     u = np.empty(14)
     k1 = np.empty(nx)
     k2 = np.empty(nx)
@@ -173,13 +181,16 @@ def advance(  # noqa: PLR0917 - numba kernels take positional arrays
         xi[8] = (xi[8] + math.pi) % TWO_PI - math.pi
         for a in range(nx):
             x[i, a] = xi[a]
+    return 0
 
 
 @njit
 def hover_track(  # noqa: PLR0917 - numba kernels take positional arrays
     x: FloatArray, landed: np.ndarray, ref: FloatArray, gains: FloatArray, P: FloatArray, out: FloatArray,
+    att_sp: FloatArray,
 ) -> None:  # pragma: no cover - numba
-    """Simple cascaded PD hover-and-track law for every drone, into ``out`` (n, 5).
+    """Simple cascaded PD hover-and-track law for every drone, into ``out`` (n, 5)
+    (thrust, moments, valve) and ``att_sp`` (n, 3) (roll, pitch, yaw set-points).
 
     ``ref`` (n, 7): position (m), velocity feed-forward (m/s), yaw (rad), ENU.
     ``gains`` (10,): kp_xy, kd_xy, kp_z, kd_z, kp_att, kd_att, kp_yaw, kd_yaw,
@@ -191,6 +202,9 @@ def hover_track(  # noqa: PLR0917 - numba kernels take positional arrays
     for i in range(n):
         ex, ey, ez = ref[i, 0] - x[i, 0], ref[i, 1] - x[i, 1], ref[i, 2] - x[i, 2]
         out[i, 4] = 0.0
+        att_sp[i, 0] = 0.0
+        att_sp[i, 1] = 0.0
+        att_sp[i, 2] = ref[i, 6]
         if landed[i] and ez <= 0.05:
             for a in range(4):
                 out[i, a] = 0.0
@@ -212,6 +226,8 @@ def hover_track(  # noqa: PLR0917 - numba kernels take positional arrays
         fwd = ax * math.cos(psi) + ay * math.sin(psi)
         theta_d = math.atan2(fwd, azt)
         phi_d = math.atan2(ax * math.sin(psi) - ay * math.cos(psi), math.sqrt(fwd * fwd + azt * azt))
+        att_sp[i, 0] = phi_d
+        att_sp[i, 1] = theta_d
         eyaw = (ref[i, 6] - psi + math.pi) % TWO_PI - math.pi
         out[i, 1] = (P[2] + liquid * P[5]) * (gains[4] * (phi_d - x[i, 6]) - gains[5] * x[i, 9])
         out[i, 2] = (P[3] + liquid * P[6]) * (gains[4] * (theta_d - x[i, 7]) - gains[5] * x[i, 10])

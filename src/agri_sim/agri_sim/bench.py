@@ -1,0 +1,144 @@
+"""``./agri bench sim --json OUT``: speed of the simulator core alone (no ROS).
+
+Writes a JSON object with:
+- ``steps_per_s``: control steps (each ``substeps`` RK4 substeps at 1 kHz) per
+  wall second for 5 drones, command held (the kernel alone);
+- ``rtf_1``, ``rtf_5``, ``rtf_20``: real-time factors (sim time / wall time) of
+  1, 5 and 20 drones flying the stand-in of the paper's mission
+  (:mod:`agri_sim.mission`) under the sim's hover-and-track law, with the
+  default disturbances (3 m/s wind, gusts to 5 m/s, drag, random d_v, d_omega);
+- ``mission_s``, ``sprayed_fraction_5`` (liquid used / tank),
+  ``max_track_error_m_5`` (horizontal, passes only, sampled at 10 Hz; the PD
+  law, not the SMC),
+  ``cold_start_s`` (a fresh process: import + first FleetSim, kernels loaded
+  from numba's on-disk cache; the very first run after a change compiles),
+  the targets and whether they are met.
+Targets (issue #5): rtf_5 >= 200, rtf_20 >= 100.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agri_common.types import Phase
+from agri_common.vehicle import VehicleParams
+from agri_sim import kernels
+from agri_sim.disturbance import DisturbanceConfig
+from agri_sim.dynamics import NC
+from agri_sim.fleet import FleetSim
+from agri_sim.mission import default_homes_m, mission_trajectories, sample_references
+
+TARGET_RTF_5 = 200.0
+TARGET_RTF_20 = 100.0
+ERROR_EVERY = 10
+
+
+def fly_mission(n: int, seed: int = 1) -> dict[str, float]:
+    """Fly the stand-in mission with ``n`` drones; wall time of the stepping loop only."""
+    vehicle = VehicleParams()
+    trajs = mission_trajectories(n)
+    t0 = time.perf_counter()
+    sim = FleetSim(vehicle, DisturbanceConfig(seed=seed), n, default_homes_m(n))
+    construct_s = time.perf_counter() - t0
+    dt = sim.config.control_dt_s
+    mission_s = max(tr.duration_s for tr in trajs) + 5.0
+    k_total = round(mission_s / dt)
+    t_grid = np.arange(k_total) * dt
+    ref, spray = sample_references(trajs, t_grid)
+    gains = sim.config.hold_gains.vector()
+    P = np.ascontiguousarray(sim.params.vector)
+    cmd = np.zeros((n, NC))
+    att = np.zeros((n, 3))
+    no_hold = np.zeros(n, dtype=np.bool_)
+    err = np.zeros(n)
+    phases = np.stack([tr.phase[np.clip(np.searchsorted(tr.t_s, t_grid, side="right") - 1, 0, tr.n - 1)]
+                       for tr in trajs], axis=1)
+    passes = phases == int(Phase.SPRAY)
+    start = time.perf_counter()
+    for k in range(k_total):
+        x = sim.state_array(copy=False)
+        kernels.hover_track(x, sim.landed, ref[k], gains, P, cmd, att)
+        cmd[:, 4] = spray[k]
+        if k % ERROR_EVERY == 0:  # the metric, sampled at 10 Hz to keep it out of the timing
+            e = np.hypot(x[:, 0] - ref[k, :, 0], x[:, 1] - ref[k, :, 1])
+            np.maximum(err, np.where(passes[k], e, 0.0), out=err)
+        sim.step_array(cmd, no_hold)
+    wall = time.perf_counter() - start
+    used = float(np.mean(vehicle.initial_tank_l - sim.tank_l()))
+    return {
+        "rtf": k_total * dt / wall, "wall_s": wall, "mission_s": k_total * dt, "construct_s": construct_s,
+        "sprayed_fraction": used / vehicle.tank_volume_l, "max_track_error_m": float(err.max()),
+        "all_landed": float(np.all(sim.landed)),
+    }
+
+
+def kernel_steps_per_s(n: int, steps: int = 2000) -> float:
+    """Control steps per second with a held hover command (kernel + stepper only)."""
+    vehicle = VehicleParams()
+    homes = default_homes_m(n)
+    homes[:, 2] = 5.0
+    sim = FleetSim(vehicle, DisturbanceConfig(seed=2), n, homes)
+    cmd = np.zeros((n, NC))
+    cmd[:, 0] = vehicle.hover_thrust_n(vehicle.initial_tank_l)
+    no_hold = np.zeros(n, dtype=np.bool_)
+    start = time.perf_counter()
+    for _ in range(steps):
+        sim.step_array(cmd, no_hold)
+    return steps / (time.perf_counter() - start)
+
+
+def cold_start_s() -> float:
+    """Wall time of import + first FleetSim construction in a fresh interpreter."""
+    code = ("import time; t = time.perf_counter(); from agri_sim.fleet import FleetSim; "
+            "from agri_sim.disturbance import DisturbanceConfig; from agri_common.vehicle import VehicleParams; "
+            "FleetSim(VehicleParams(), DisturbanceConfig(), 5, [[0, 0, 0]] * 5); print(time.perf_counter() - t)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def run() -> dict[str, Any]:
+    """All measurements as one JSON-ready dict."""
+    fly_mission(1)  # warm caches and the allocator
+    r1, r5, r20 = fly_mission(1), fly_mission(5), fly_mission(20)
+    result: dict[str, Any] = {
+        "steps_per_s": kernel_steps_per_s(5),
+        "steps_per_s_20": kernel_steps_per_s(20),
+        "rtf_1": r1["rtf"], "rtf_5": r5["rtf"], "rtf_20": r20["rtf"],
+        "mission_s": r5["mission_s"], "sprayed_fraction_5": r5["sprayed_fraction"],
+        "max_track_error_m_5": r5["max_track_error_m"], "all_landed_5": bool(r5["all_landed"]),
+        "cold_start_s": cold_start_s(), "control_rate_hz": 100.0, "integration_rate_hz": 1000.0,
+        "target_rtf_5": TARGET_RTF_5, "target_rtf_20": TARGET_RTF_20,
+        "python": platform.python_version(), "machine": platform.machine(),
+    }
+    result["meets_targets"] = bool(result["rtf_5"] >= TARGET_RTF_5 and result["rtf_20"] >= TARGET_RTF_20)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    """CLI entry: ``python -m agri_sim.bench --json OUT``."""
+    parser = argparse.ArgumentParser(prog="agri bench sim", description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, required=True, help="where to write the results")
+    args = parser.parse_args(argv)
+    result = run()
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    print(
+        f"sim bench: {result['steps_per_s']:.0f} steps/s (5 drones), rtf_1 {result['rtf_1']:.0f}, "
+        f"rtf_5 {result['rtf_5']:.0f} (target {TARGET_RTF_5:.0f}), rtf_20 {result['rtf_20']:.0f} "
+        f"(target {TARGET_RTF_20:.0f}); sprayed {100 * result['sprayed_fraction_5']:.0f} % of the tank; "
+        f"-> {args.json}"
+    )
+    return 0 if result["meets_targets"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
