@@ -1,0 +1,83 @@
+"""The guarantees, checked on sampled positions: keep-out clearance, separation, field.
+
+Every function takes positions (n, M, 3) or (n, M, 2) of n drones at M equal times.
+A tolerance of 1 um absorbs floating-point rounding of positions computed exactly
+on a constraint (a detour touching the keep-out surface, two drones exactly at the
+minimum separation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from agri_common.field import Field
+from agri_common.types import FloatArray
+
+TOLERANCE_M = 1e-6
+
+
+def field_region(field: Field, margin_m: float | None) -> Polygon:
+    """The field plus margin: the boundary grown by the margin with mitred corners."""
+    m = field.keepout_margin_m if margin_m is None else margin_m
+    if m <= 0.0:
+        return field.boundary
+    region = field.boundary.buffer(m, join_style="mitre")
+    return region if isinstance(region, Polygon) else field.boundary
+
+
+def min_clearance_m(field: Field, positions_m: FloatArray) -> float:
+    """Smallest distance of any sample to any keep-out surface (R0 + margin) (m); inf without obstacles."""
+    if not field.obstacles or positions_m.size == 0:
+        return float("inf")
+    return float(np.min(field.clearance_m(positions_m[..., :2])))
+
+
+def pairwise_min_distance_m(positions_m: FloatArray) -> FloatArray:
+    """(M,) smallest distance between any two drones at each sample (m); inf for one drone."""
+    n, m = positions_m.shape[0], positions_m.shape[1]
+    best = np.full(m, np.inf)
+    for i in range(n):
+        for j in range(i + 1, n):
+            best = np.minimum(best, np.linalg.norm(positions_m[i] - positions_m[j], axis=-1))
+    return best
+
+
+def min_separation_m(positions_m: FloatArray) -> float:
+    """Smallest distance between any two drones at equal time (m)."""
+    d = pairwise_min_distance_m(positions_m)
+    return float(np.min(d)) if d.size else float("inf")
+
+
+def max_field_excess_m(region: Polygon, positions_m: FloatArray) -> float:
+    """Largest distance by which a sample lies outside ``region`` (m); 0 when all are inside."""
+    xy = positions_m[..., :2].reshape(-1, 2)
+    inside = shapely.contains_xy(region, xy[:, 0], xy[:, 1])
+    if np.all(inside):
+        return 0.0
+    out = xy[~inside]
+    return float(np.max(shapely.distance(region, shapely.points(out))))
+
+
+def violation(
+    field: Field, positions_m: FloatArray, min_separation: float, region: Polygon | None = None
+) -> str | None:
+    """None when the samples meet the guarantees, else the first reason they do not."""
+    n = positions_m.shape[0]
+    if field.obstacles:
+        clr = field.clearance_m(positions_m[..., :2])
+        if np.min(clr) < -TOLERANCE_M:
+            i, k = np.unravel_index(int(np.argmin(clr)), clr.shape)
+            return (f"drone {i} comes {-float(clr[i, k]):.3f} m inside a keep-out at "
+                    f"({positions_m[i, k, 0]:.2f}, {positions_m[i, k, 1]:.2f})")
+    if n > 1:
+        d = pairwise_min_distance_m(positions_m)
+        if np.min(d) < min_separation - TOLERANCE_M:
+            k = int(np.argmin(d))
+            return f"two drones come {float(d[k]):.3f} m apart (< {min_separation} m) at sample {k}"
+    if region is not None:
+        excess = max_field_excess_m(region, positions_m)
+        if excess > TOLERANCE_M:
+            return f"a drone leaves the field plus margin by {excess:.3f} m"
+    return None

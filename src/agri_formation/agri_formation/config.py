@@ -1,0 +1,151 @@
+"""Formation and mission parameters (SI units, ENU world frame).
+
+Defaults: the paper's scenario (5 drones, 3 m spray radius so 6 m lane spacing,
+5 m altitude) and the project's (4 m minimum separation, 2 m/s^2 acceleration
+limit). The speed limit of 5 m/s gives a detouring drone 25 % headroom over the
+4 m/s cruise of the passes; a 20-40 kg spraying multirotor flies 7-10 m/s, so
+it is conservative.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from agri_formation.errors import FormationConfigError
+
+
+class OffsetFrame(Enum):
+    """How follower offsets are held.
+
+    WORLD: fixed in the world (the paper's rigid form ``x_f = x_l - 2 x_c``): the
+    lateral axis is the leader's left normal at the first spray sample and does not
+    turn. PATH: the lateral axis is the leader's current left normal (turns with it).
+    """
+
+    WORLD = "world"
+    PATH = "path"
+
+
+def lateral_offsets_m(n_drones: int, spacing_m: float) -> tuple[float, ...]:
+    """Lateral offsets centred on the leader: multiples of ``spacing_m`` (m).
+
+    5 drones at 6 m give (-12, -6, 0, 6, 12). For an even count the leader
+    trajectory is the formation centre line and no drone flies it.
+    """
+    if n_drones < 1:
+        raise FormationConfigError(f"n_drones must be >= 1, got {n_drones}")
+    if not (math.isfinite(spacing_m) and spacing_m > 0.0):
+        raise FormationConfigError(f"spacing_m must be > 0, got {spacing_m}")
+    return tuple(float((i - (n_drones - 1) / 2.0) * spacing_m) for i in range(n_drones))
+
+
+def _positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise FormationConfigError(f"{name} must be a finite number > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class FormationConfig:
+    """Parameters of the fan-out.
+
+    Attributes:
+        n_drones: number of drones (drone 0 has the most negative offset).
+        spacing_m: lateral spacing, the spray diameter so swaths abut (m).
+        frame: offset frame (:class:`OffsetFrame`).
+        min_separation_m: minimum distance between any two drones at equal time (m).
+        max_speed_mps: speed limit of every drone along its path (m/s).
+        max_accel_mps2: acceleration budget of a detour (lateral deformation) (m/s^2).
+        detour_slope: largest lateral deviation per metre of leader path (dimensionless;
+            1.0 is 45 degrees).
+        detour_min_width_m: smallest half-width of a detour's blend along the path (m).
+        warp_width_s: smallest half-width of the blend of the formation's slow-down (s).
+        warp_rate_per_s: largest rate of change of the slow-down factor (1/s).
+        clearance_buffer_m: extra distance beyond R0 + margin a detour keeps (m).
+        field_margin_m: how far outside the boundary a drone may fly (m); None takes
+            the field's keep-out margin.
+        dt_s: sample period of the references (s).
+        spray_radius_m: radius of a drone's spray disc (m).
+        section_min_new_fraction: section control of detouring drones: a sample sprays
+            when at least this share of its disc's sprayable cells is not yet covered.
+    """
+
+    n_drones: int = 5
+    spacing_m: float = 6.0
+    frame: OffsetFrame = OffsetFrame.WORLD
+    min_separation_m: float = 4.0
+    max_speed_mps: float = 5.0
+    max_accel_mps2: float = 2.0
+    detour_slope: float = 1.0
+    detour_min_width_m: float = 2.0
+    warp_width_s: float = 4.0
+    warp_rate_per_s: float = 0.15
+    clearance_buffer_m: float = 0.0
+    field_margin_m: float | None = None
+    dt_s: float = 0.01
+    spray_radius_m: float = 3.0
+    section_min_new_fraction: float = 0.3
+
+    def __post_init__(self) -> None:
+        lateral_offsets_m(self.n_drones, self.spacing_m)
+        if not isinstance(self.frame, OffsetFrame):
+            raise FormationConfigError(f"frame must be 'world' or 'path', got {self.frame!r}")
+        for name in ("min_separation_m", "max_speed_mps", "max_accel_mps2", "detour_slope",
+                     "detour_min_width_m", "warp_width_s", "warp_rate_per_s", "dt_s", "spray_radius_m"):
+            _positive(name, float(getattr(self, name)))
+        if self.spacing_m < self.min_separation_m and self.n_drones > 1:
+            raise FormationConfigError(
+                f"spacing_m {self.spacing_m} is below min_separation_m {self.min_separation_m}"
+            )
+        if not (math.isfinite(self.clearance_buffer_m) and self.clearance_buffer_m >= 0.0):
+            raise FormationConfigError(f"clearance_buffer_m must be >= 0, got {self.clearance_buffer_m}")
+        if self.field_margin_m is not None and not (
+            math.isfinite(self.field_margin_m) and self.field_margin_m >= 0.0
+        ):
+            raise FormationConfigError(f"field_margin_m must be >= 0, got {self.field_margin_m}")
+        if not 0.0 <= self.section_min_new_fraction <= 1.0:
+            raise FormationConfigError(
+                f"section_min_new_fraction must be in [0, 1], got {self.section_min_new_fraction}"
+            )
+
+    @property
+    def offsets_m(self) -> tuple[float, ...]:
+        """Lateral offsets of the drones (m)."""
+        return lateral_offsets_m(self.n_drones, self.spacing_m)
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """Mission wrap parameters: homes, altitude and the transit legs.
+
+    Attributes:
+        homes_xy_m: (n, 2) home positions on the ground (ENU, m); empty means the
+            default line: ``home_y_m``, spaced ``home_spacing_m`` along x, centred on
+            the leader's first position.
+        home_y_m: y of the default home line, south of the field (m).
+        home_spacing_m: spacing of the default homes (m); >= the minimum separation.
+        altitude_m: spray and transit altitude above ground (m).
+        climb_speed_mps: vertical speed of take-off and landing (m/s).
+        transit_speed_mps: cruise speed of the transit and return legs (m/s).
+        accel_mps2: acceleration of take-off, landing, transit and return (m/s^2).
+    """
+
+    homes_xy_m: tuple[tuple[float, float], ...] = field(default=())
+    home_y_m: float = -10.0
+    home_spacing_m: float = 8.0
+    altitude_m: float = 5.0
+    climb_speed_mps: float = 1.5
+    transit_speed_mps: float = 4.0
+    accel_mps2: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("home_spacing_m", "altitude_m", "climb_speed_mps", "transit_speed_mps", "accel_mps2"):
+            _positive(name, float(getattr(self, name)))
+        if not math.isfinite(self.home_y_m):
+            raise FormationConfigError(f"home_y_m must be finite, got {self.home_y_m}")
+        homes = np.asarray(self.homes_xy_m, dtype=np.float64)
+        if homes.size and (homes.ndim != 2 or homes.shape[1] != 2 or not np.all(np.isfinite(homes))):
+            raise FormationConfigError(f"homes_xy_m must be finite (x, y) pairs, got {self.homes_xy_m!r}")

@@ -1,0 +1,147 @@
+"""Per-drone deformation on the cross line: detour only the drones whose lane meets a keep-out.
+
+For every keep-out and every run of samples in which it cuts some drone's lane, a
+side is chosen per blocked drone (at the run's widest chord, over the monotone
+splits "lower ones pass below, upper ones above", minimising the lateral moves with
+a large weight on moving a drone whose lane is clear, and rejecting splits that
+leave the field or touch another keep-out). Each blocked drone then needs
+``s_i >= c + h`` (above) or ``s_i <= c - h`` (below) while the chord cuts its lane.
+
+The requirements are met by smooth envelopes (:func:`agri_formation.lateral.envelope`)
+in the leader's arc length, so a detour's shape does not depend on the time law.
+Spacing is enforced by two sweeps: upwards (a drone pushed up pushes the next one
+to ``s_i + d``) and downwards. Drones whose lanes are clear keep ``s_i = o_i``
+exactly unless a neighbour's detour would come within the minimum separation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from agri_common.field import Field
+from agri_common.types import FloatArray
+from agri_formation.config import FormationConfig
+from agri_formation.lateral import envelope, field_limits, keepout_chords
+from shapely.geometry import Polygon
+
+_CLEAR_LANE_WEIGHT = 1000.0
+_INSIDE_TOL_M = 1e-9
+
+
+def keepout_discs(field: Field, buffer_m: float) -> tuple[FloatArray, FloatArray]:
+    """(K, 2) centres and (K,) keep-out radii R0 + margin + buffer (m)."""
+    if not field.obstacles:
+        return np.zeros((0, 2)), np.zeros(0)
+    centers = np.array([ob.center_m for ob in field.obstacles], dtype=np.float64)
+    radii = np.array([field.keepout_radius_m(ob) + buffer_m for ob in field.obstacles])
+    return centers, radii
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
+
+
+def solve_line(offsets: FloatArray, lower: FloatArray, upper: FloatArray, spacing_min_m: float) -> FloatArray:
+    """Positions on one cross line: each >= lower, <= upper, neighbours >= spacing apart.
+
+    Upward and downward sweeps from the nominal offsets (sorted ascending).
+    """
+    n = offsets.shape[0]
+    up = offsets.copy()
+    down = offsets.copy()
+    for i in range(n):
+        up[i] = max(offsets[i], lower[i], up[i - 1] + spacing_min_m if i else -np.inf)
+    for i in range(n - 1, -1, -1):
+        down[i] = min(offsets[i], upper[i], down[i + 1] - spacing_min_m if i < n - 1 else np.inf)
+    return up + down - offsets
+
+
+def _split_cost(
+    s: FloatArray, offsets: FloatArray, blocked: FloatArray, lo_f: float, hi_f: float,
+    chords: Sequence[tuple[float, float]], spacing_min_m: float,
+) -> float:
+    if np.any(s < lo_f - 1e-9) or np.any(s > hi_f + 1e-9):
+        return np.inf
+    if s.shape[0] > 1 and np.any(np.diff(s) < spacing_min_m - 1e-9):
+        return np.inf
+    for a, b in chords:
+        if np.any((s > a + 1e-9) & (s < b - 1e-9)):
+            return np.inf
+    moved = np.abs(s - offsets)
+    return float(np.sum(np.where(blocked, moved, _CLEAR_LANE_WEIGHT * moved)))
+
+
+def lateral_bounds(
+    origin_m: FloatArray, axis: FloatArray, offsets: FloatArray, field: Field,
+    region: Polygon, cfg: FormationConfig,
+) -> tuple[FloatArray, FloatArray]:
+    """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N)."""
+    n, N = offsets.shape[0], origin_m.shape[0]
+    lower = np.full((n, N), -np.inf)
+    upper = np.full((n, N), np.inf)
+    centers, radii = keepout_discs(field, cfg.clearance_buffer_m)
+    if radii.size == 0:
+        return lower, upper
+    c, h, w = keepout_chords(origin_m, axis, centers, radii)
+    a, b = c - h, c + h
+    with np.errstate(invalid="ignore"):
+        inside = (offsets[:, None, None] > a[None] + _INSIDE_TOL_M) & (offsets[:, None, None] < b[None] - _INSIDE_TOL_M)
+    for k in range(radii.size):
+        for r0, r1 in _runs(np.any(inside[:, :, k], axis=0)):
+            ks = r0 + int(np.argmin(np.abs(w[r0:r1, k])))
+            blocked = np.any(inside[:, r0:r1, k], axis=1)
+            idx = np.flatnonzero(blocked)
+            lo_f, hi_f = field_limits(origin_m[ks:ks + 1], axis[ks:ks + 1], region)
+            chords = [(float(a[ks, j]), float(b[ks, j])) for j in range(radii.size) if np.isfinite(h[ks, j])]
+            best_cost, best_split = np.inf, 0
+            fallback_cost, fallback_split = np.inf, 0
+            for m in range(idx.size + 1):
+                lo_b = np.full(n, -np.inf)
+                up_b = np.full(n, np.inf)
+                up_b[idx[:m]] = a[ks, k]
+                lo_b[idx[m:]] = b[ks, k]
+                s = solve_line(offsets, lo_b, up_b, cfg.min_separation_m)
+                cost = _split_cost(s, offsets, blocked, float(lo_f[0]), float(hi_f[0]), chords,
+                                   cfg.min_separation_m)
+                moved = float(np.sum(np.abs(s - offsets)))
+                if cost < best_cost:
+                    best_cost, best_split = cost, m
+                if moved < fallback_cost:
+                    fallback_cost, fallback_split = moved, m
+            split = best_split if np.isfinite(best_cost) else fallback_split
+            for rank, i in enumerate(idx):
+                sel = inside[i, r0:r1, k]
+                if rank < split:
+                    upper[i, r0:r1] = np.where(sel, np.minimum(upper[i, r0:r1], a[r0:r1, k]), upper[i, r0:r1])
+                else:
+                    lower[i, r0:r1] = np.where(sel, np.maximum(lower[i, r0:r1], b[r0:r1, k]), lower[i, r0:r1])
+    return lower, upper
+
+
+def deform_lateral(
+    origin_m: FloatArray, axis: FloatArray, arclength_m: FloatArray, offsets: FloatArray,
+    field: Field, region: Polygon, cfg: FormationConfig,
+) -> FloatArray:
+    """(n, N) lateral coordinates of every drone on every cross line (m)."""
+    lower, upper = lateral_bounds(origin_m, axis, offsets, field, region, cfg)
+    n = offsets.shape[0]
+    d = cfg.min_separation_m
+    up = np.zeros_like(lower)
+    down = np.zeros_like(lower)
+    prev: FloatArray | None = None
+    for i in range(n):
+        req = lower[i] if prev is None else np.maximum(lower[i], prev + d)
+        r = np.where(np.isfinite(req), np.maximum(req - offsets[i], 0.0), 0.0)
+        up[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m)
+        prev = offsets[i] + up[i]
+    prev = None
+    for i in range(n - 1, -1, -1):
+        req = upper[i] if prev is None else np.minimum(upper[i], prev - d)
+        r = np.where(np.isfinite(req), np.maximum(offsets[i] - req, 0.0), 0.0)
+        down[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m)
+        prev = offsets[i] - down[i]
+    result: FloatArray = offsets[:, None] + up - down
+    return result

@@ -1,0 +1,189 @@
+"""Fan the leader trajectory out into every drone's whole-mission reference.
+
+Pipeline (all ROS-free):
+
+1. validate the inputs (finite, increasing time, non-empty, the formation fits the field);
+2. lanes ``leader + o_i u`` and detours on the cross line (:mod:`agri_formation.deform`);
+3. the formation's time law: stretch the clock where a detour needs it, resample at
+   ``dt_s`` (:mod:`agri_formation.timelaw`) and recompute the detours on the new samples,
+   so the guarantees hold exactly at the published samples;
+4. the mission wrap (:mod:`agri_formation.mission`);
+5. spray flags and section control (:mod:`agri_formation.section`);
+6. the guarantees checked on every sample (:mod:`agri_formation.checks`); a plan that
+   fails one raises :class:`FormationError` and nothing is produced.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import Polygon
+
+from agri_common.coverage import make_grid
+from agri_common.field import Field
+from agri_common.trajectory import Trajectory
+from agri_common.types import BoolArray, FloatArray, Phase
+from agri_formation.checks import field_region, min_clearance_m, min_separation_m, violation
+from agri_formation.config import FormationConfig, MissionConfig
+from agri_formation.deform import deform_lateral
+from agri_formation.errors import FormationConfigError, FormationError
+from agri_formation.lateral import arclength_m, lateral_axes
+from agri_formation.mission import Segment, wrap_mission
+from agri_formation.section import base_spray, section_control
+from agri_formation.timelaw import LeaderSamples, derivatives, retime, warp_factor
+
+DETOUR_TOLERANCE_M = 1e-3
+"""A sample whose lateral coordinate differs from its lane by more than this is a detour (m)."""
+
+
+@dataclass(frozen=True)
+class FormationPart:
+    """The formation part of the mission (n drones, N equal-time samples)."""
+
+    leader: LeaderSamples
+    axis: FloatArray  # (N, 2) lateral axis
+    lateral_m: FloatArray  # (n, N) lateral coordinate s_i
+    positions_m: FloatArray  # (n, N, 3)
+
+    def detour(self, offsets_m: FloatArray) -> BoolArray:
+        """(n, N) samples off the lane."""
+        return np.asarray(np.abs(self.lateral_m - offsets_m[:, None]) > DETOUR_TOLERANCE_M)
+
+
+@dataclass(frozen=True)
+class FormationPlan:
+    """The fan-out of one leader plan."""
+
+    trajectories: tuple[Trajectory, ...]
+    deformed: tuple[bool, ...]
+    formation_slice: slice
+    min_clearance_m: float
+    min_separation_m: float
+    detour_samples: BoolArray  # (n, N_total)
+
+    @property
+    def path_length_m(self) -> tuple[float, ...]:
+        """Whole-mission path length per drone (m)."""
+        return tuple(t.path_length_m() for t in self.trajectories)
+
+
+def formation_width_m(field: Field, axis_xy: FloatArray) -> float:
+    """Extent of the field along the lateral axis (m)."""
+    ring = np.asarray(field.boundary.exterior.coords)
+    proj = ring @ axis_xy
+    return float(proj.max() - proj.min())
+
+
+def _validate(leader: Trajectory, field: Field, cfg: FormationConfig) -> None:
+    if leader.n < 2:
+        raise FormationError(f"leader trajectory has {leader.n} sample(s); it needs at least 2")
+    axis0 = lateral_axes(leader.yaw_rad, leader.spray, cfg.frame)[0]
+    width = formation_width_m(field, axis0)
+    need = cfg.n_drones * cfg.spacing_m
+    if need > width + 1e-9:
+        raise FormationConfigError(
+            f"{cfg.n_drones} drones at {cfg.spacing_m} m spacing need {need:.1f} m; "
+            f"field {field.name!r} is {width:.1f} m wide across the passes"
+        )
+
+
+def formation_part(leader: Trajectory, field: Field, cfg: FormationConfig, region: Polygon) -> FormationPart:
+    """Detoured, retimed formation part (steps 2 and 3)."""
+    offsets = np.asarray(cfg.offsets_m)
+
+    def geometry(ls: LeaderSamples) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
+        s = deform_lateral(ls.xy_m, axis, arclength_m(ls.xy_m), offsets, field, region, cfg)
+        pos = ls.xy_m[None] + s[:, :, None] * axis[None]
+        lanes = ls.xy_m[None] + offsets[:, None, None] * axis[None]
+        return axis, s, pos, lanes
+
+    ls0 = LeaderSamples.from_trajectory(leader)
+    _, _, pos0, lanes0 = geometry(ls0)
+    sigma = warp_factor(ls0.t_s, pos0, lanes0, cfg)
+    ls1, _ = retime(ls0, sigma, cfg.dt_s)
+    axis, s, pos, _ = geometry(ls1)
+    z = np.broadcast_to(ls1.z_m[None, :, None], (cfg.n_drones, ls1.n, 1))
+    return FormationPart(ls1, axis, s, np.concatenate([pos, z], axis=2))
+
+
+def _concat(segments: list[Segment], n: int) -> tuple[FloatArray, FloatArray]:
+    if not segments:
+        return np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
+    pos = np.concatenate([s.positions_m for s in segments], axis=1)
+    phase = np.concatenate([np.full(s.positions_m.shape[1], int(s.phase), dtype=np.uint8) for s in segments])
+    return pos, phase
+
+
+def fan_out(
+    leader: Trajectory, field: Field, cfg: FormationConfig | None = None,
+    mission: MissionConfig | None = None, wrap: bool = True,
+) -> FormationPlan:
+    """Every drone's reference for the leader plan (whole mission when ``wrap``).
+
+    Raises:
+        FormationConfigError: the formation does not fit the field.
+        FormationError: a guarantee cannot be met (the reason names drone and place).
+    """
+    cfg = cfg or FormationConfig()
+    mission = mission or MissionConfig()
+    _validate(leader, field, cfg)
+    n, dt = cfg.n_drones, cfg.dt_s
+    region = field_region(field, cfg.field_margin_m)
+    part = formation_part(leader, field, cfg, region)
+    why = violation(field, part.positions_m, cfg.min_separation_m, region)
+    if why is not None:
+        raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
+
+    def ok(p: FloatArray) -> str | None:
+        return violation(field, p, cfg.min_separation_m)
+
+    if wrap:
+        before, after = wrap_mission(part.positions_m, part.axis[0], part.axis[-1], mission, dt, ok)
+        home0 = before[0].positions_m[:, :1, :].copy()
+        home0[..., 2] = 0.0
+        pre_pos, pre_phase = _concat(before, n)
+        pre_pos = np.concatenate([home0, pre_pos[:, :-1]], axis=1)
+        pre_phase = np.concatenate([[int(Phase.TAKEOFF)], pre_phase[:-1]]).astype(np.uint8)
+        post_pos, post_phase = _concat(after, n)
+    else:
+        pre_pos, pre_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
+        post_pos, post_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
+    n_pre, n_mid, n_post = pre_pos.shape[1], part.leader.n, post_pos.shape[1]
+    t = np.concatenate([
+        np.arange(n_pre) * dt, n_pre * dt + part.leader.t_s,
+        n_pre * dt + part.leader.t_s[-1] + np.arange(1, n_post + 1) * dt,
+    ])
+    positions = np.concatenate([pre_pos, part.positions_m, post_pos], axis=1)
+    phase = np.concatenate([pre_phase, part.leader.phase, post_phase]).astype(np.uint8)
+    mid = slice(n_pre, n_pre + n_mid)
+    vel, acc = derivatives(t, positions)
+    yaw_mid = part.leader.yaw_rad
+    yaw_u = np.concatenate([np.full(n_pre, yaw_mid[0]), yaw_mid, np.full(n_post, yaw_mid[-1])])
+    yaw_rate = np.gradient(yaw_u, t) if t.size > 2 else np.zeros_like(t)
+    yaw = np.angle(np.exp(1j * yaw_u))
+
+    offsets = np.asarray(cfg.offsets_m)
+    detour = np.zeros((n, t.size), dtype=np.bool_)
+    detour[:, mid] = part.detour(offsets)
+    spray = np.zeros((n, t.size), dtype=np.bool_)
+    xy_mid = part.positions_m[..., :2]
+    spray_mid = base_spray(field, xy_mid, part.leader.phase[None, :] == int(Phase.SPRAY))
+    if np.any(detour[:, mid] & spray_mid):
+        grid = make_grid(field, pad_m=cfg.spray_radius_m + 1.0)
+        spray_mid = section_control(grid, xy_mid, spray_mid, detour[:, mid], cfg.spray_radius_m,
+                                    cfg.section_min_new_fraction)
+    spray[:, mid] = spray_mid
+    trajs = tuple(
+        Trajectory(
+            t_s=t, position_m=positions[i], velocity_mps=vel[i], acceleration_mps2=acc[i], yaw_rad=yaw,
+            yaw_rate_radps=yaw_rate, spray=spray[i], phase=phase, drone_id=i, plan_id=leader.plan_id,
+        )
+        for i in range(n)
+    )
+    return FormationPlan(
+        trajectories=trajs, deformed=tuple(bool(np.any(detour[i])) for i in range(n)), formation_slice=mid,
+        min_clearance_m=min_clearance_m(field, positions), min_separation_m=min_separation_m(positions),
+        detour_samples=detour,
+    )

@@ -1,0 +1,157 @@
+"""Mission wrap: take-off, transit, (formation part), return, landing, for every drone.
+
+All drones fly every leg on one shared progress profile ``lambda(t)`` (a trapezoid
+of the longest drone's leg at the transit speed and acceleration), so each drone's
+position is ``(1 - lambda) a_i + lambda b_i`` at the same time samples. The distance
+between drones i and j is then ``|(1 - lambda) (a_i - a_j) + lambda (b_i - b_j)|``,
+checked exactly at every sample, like the obstacle clearance. A route is a list of
+waypoint sets; the transit and the return try the direct route first and, when it
+fails a check, a route that first slides the formation along its lateral axis to the
+home line (outside the field) and then to the homes.
+
+Phases: TAKEOFF (vertical climb at home), TRANSIT (to the first formation sample),
+the formation part (phases from the leader), RETURN (to above home), LANDING.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from agri_common.types import FloatArray, Phase
+from agri_formation.config import MissionConfig
+from agri_formation.errors import FormationConfigError, FormationError
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Positions (n, M, 3) of every drone over M samples and the samples' phase."""
+
+    positions_m: FloatArray
+    phase: Phase
+
+
+def progress_profile(distance_m: float, speed_mps: float, accel_mps2: float, dt_s: float) -> FloatArray:
+    """Trapezoidal progress lambda in (0, 1] at t = dt, 2 dt, ..., T (T a multiple of dt).
+
+    The profile is that of ``distance_m`` at ``speed_mps`` and ``accel_mps2`` with T
+    rounded up to a whole number of samples (so the limits still hold).
+    """
+    if distance_m <= 0.0:
+        return np.ones(1)
+    if distance_m <= speed_mps**2 / accel_mps2:
+        t_acc = float(np.sqrt(distance_m / accel_mps2))
+        v_top = accel_mps2 * t_acc
+        t_total = 2.0 * t_acc
+    else:
+        t_acc = speed_mps / accel_mps2
+        v_top = speed_mps
+        t_total = 2.0 * t_acc + (distance_m - v_top * t_acc) / v_top
+    m = max(int(np.ceil(t_total / dt_s - 1e-9)), 1)
+    scale = t_total / (m * dt_s)  # <= 1: the profile is slowed to end on a sample
+    t = np.arange(1, m + 1) * dt_s * scale
+    d_acc = 0.5 * accel_mps2 * t_acc**2
+    s = np.where(
+        t < t_acc, 0.5 * accel_mps2 * t**2,
+        np.where(t <= t_total - t_acc, d_acc + v_top * (t - t_acc),
+                 distance_m - 0.5 * accel_mps2 * np.maximum(t_total - t, 0.0) ** 2),
+    )
+    out: FloatArray = np.clip(s / distance_m, 0.0, 1.0)
+    out[-1] = 1.0
+    return out
+
+
+def leg(start_m: FloatArray, end_m: FloatArray, speed_mps: float, accel_mps2: float, dt_s: float,
+        phase: Phase) -> Segment:
+    """Straight synchronised leg of every drone from ``start_m`` to ``end_m`` ((n, 3) each)."""
+    dist = float(np.max(np.linalg.norm(end_m - start_m, axis=1)))
+    lam = progress_profile(dist, speed_mps, accel_mps2, dt_s)
+    pos = start_m[:, None, :] + lam[None, :, None] * (end_m - start_m)[:, None, :]
+    return Segment(pos, phase)
+
+
+def default_homes(n: int, first_xy_m: FloatArray, cfg: MissionConfig) -> FloatArray:
+    """(n, 2) homes: the configured ones, or a line at ``home_y_m`` centred on x of the start."""
+    if cfg.homes_xy_m:
+        homes = np.asarray(cfg.homes_xy_m, dtype=np.float64)
+        if homes.shape != (n, 2):
+            raise FormationConfigError(f"homes_xy_m has {homes.shape[0]} homes for {n} drones")
+        return homes
+    cx = float(np.mean(first_xy_m[:, 0]))
+    xs = cx + (np.arange(n) - (n - 1) / 2.0) * cfg.home_spacing_m
+    return np.stack([xs, np.full(n, cfg.home_y_m)], axis=1)
+
+
+def _route_segments(points: Sequence[FloatArray], cfg: MissionConfig, dt_s: float, phase: Phase) -> list[Segment]:
+    return [
+        leg(a, b, cfg.transit_speed_mps, cfg.accel_mps2, dt_s, phase)
+        for a, b in zip(points[:-1], points[1:], strict=True)
+        if float(np.max(np.linalg.norm(b - a, axis=1))) > 0.0
+    ]
+
+
+def _slide_waypoint(at_m: FloatArray, axis_xy: FloatArray, home_y_m: float) -> FloatArray | None:
+    """The formation slid rigidly along its lateral axis until its nearest drone reaches home y."""
+    if abs(axis_xy[1]) < 1e-6:
+        return None
+    shifts = (home_y_m - at_m[:, 1]) / axis_xy[1]
+    shift = float(shifts[np.argmin(np.abs(shifts))])
+    out = at_m.copy()
+    out[:, :2] += shift * axis_xy[None, :]
+    return out
+
+
+def choose_route(
+    a_m: FloatArray, b_m: FloatArray, axis_a: FloatArray, axis_b: FloatArray, cfg: MissionConfig,
+    dt_s: float, phase: Phase, ok: Callable[[FloatArray], str | None], outbound: bool,
+) -> list[Segment]:
+    """The first route from ``a_m`` to ``b_m`` ((n, 3)) whose samples pass ``ok``.
+
+    ``ok(positions (n, M, 3))`` returns None or the reason a route fails.
+    """
+    candidates: list[list[FloatArray]] = [[a_m, b_m]]
+    if outbound:
+        w = _slide_waypoint(b_m, axis_b, cfg.home_y_m)
+        if w is not None:
+            candidates.append([a_m, w, b_m])
+    else:
+        w = _slide_waypoint(a_m, axis_a, cfg.home_y_m)
+        if w is not None:
+            candidates.append([a_m, w, b_m])
+    reasons = []
+    for pts in candidates:
+        segs = _route_segments(pts, cfg, dt_s, phase)
+        why = None
+        for s in segs:
+            why = ok(s.positions_m)
+            if why is not None:
+                break
+        if why is None:
+            return segs
+        reasons.append(why)
+    raise FormationError(f"no safe {phase.name.lower()} route: " + "; ".join(reasons))
+
+
+def wrap_mission(
+    formation_m: FloatArray, axis_first: FloatArray, axis_last: FloatArray, cfg: MissionConfig,
+    dt_s: float, ok: Callable[[FloatArray], str | None],
+) -> tuple[list[Segment], list[Segment]]:
+    """Segments before (take-off, transit) and after (return, landing) the formation part.
+
+    ``formation_m`` is (n, N, 3): every drone's formation part.
+    """
+    n = formation_m.shape[0]
+    first, last = formation_m[:, 0, :], formation_m[:, -1, :]
+    homes = default_homes(n, first[:, :2], cfg)
+    ground = np.column_stack([homes, np.zeros(n)])
+    up = np.column_stack([homes, np.full(n, cfg.altitude_m)])
+    why = ok(np.stack([ground, up], axis=1))
+    if why is not None:
+        raise FormationError(f"homes are not safe: {why}")
+    climb = leg(ground, up, cfg.climb_speed_mps, cfg.accel_mps2, dt_s, Phase.TAKEOFF)
+    before = [climb, *choose_route(up, first, axis_first, axis_first, cfg, dt_s, Phase.TRANSIT, ok, True)]
+    after = [*choose_route(last, up, axis_last, axis_last, cfg, dt_s, Phase.RETURN, ok, False),
+             leg(up, ground, cfg.climb_speed_mps, cfg.accel_mps2, dt_s, Phase.LANDING)]
+    return before, after

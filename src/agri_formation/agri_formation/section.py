@@ -1,0 +1,68 @@
+"""Spray flags per drone, with section control of the detouring drones.
+
+Base flag: the leader's phase is SPRAY and the drone's centre is over the field
+(inside the boundary, outside no-spray zones). Section control, as a boom
+sprayer's automatic section control: the swaths of all samples flown on a drone's
+own lane are committed first; then, drone by drone, a detouring sample sprays only
+when at least ``min_new_fraction`` of its disc's sprayable cells are not yet covered,
+and what it sprays is committed before the next drone. So a detour around a water
+tower that crosses three lanes does not spray again what a neighbour covers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from agri_common.coverage import CoverageGrid, SprayTrack, coverage_counts
+from agri_common.field import Field
+from agri_common.types import BoolArray, FloatArray
+
+_DISC_STRIDE = 2  # sample every 2nd raster cell of the disc (0.2 m at a 0.1 m raster)
+
+
+def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolArray:
+    """(n, N) valve on: spray phase and centre over the field outside no-spray zones."""
+    x, y = xy_m[..., 0], xy_m[..., 1]
+    on = spray_phase & shapely.contains_xy(field.boundary.buffer(1e-6), x, y)
+    for zone in field.no_spray_zones:
+        on &= ~shapely.contains_xy(zone, x, y)
+    return np.asarray(on, dtype=np.bool_)
+
+
+def _disc_offsets(radius_m: float, res_m: float) -> tuple[FloatArray, FloatArray]:
+    k = int(np.ceil(radius_m / res_m))
+    di, dj = np.mgrid[-k:k + 1:_DISC_STRIDE, -k:k + 1:_DISC_STRIDE]
+    keep = (di * res_m) ** 2 + (dj * res_m) ** 2 <= radius_m**2
+    return di[keep].astype(np.int64), dj[keep].astype(np.int64)
+
+
+def section_control(
+    grid: CoverageGrid, xy_m: FloatArray, spray: BoolArray, detour: BoolArray, radius_m: float,
+    min_new_fraction: float,
+) -> BoolArray:
+    """(n, N) valve flags after section control of the ``detour`` samples."""
+    n = xy_m.shape[0]
+    out = spray.copy()
+    lane = spray & ~detour
+    covered = coverage_counts(grid, [SprayTrack(i, xy_m[i], lane[i], radius_m) for i in range(n)]) > 0
+    sprayable = grid.in_field & ~grid.excluded
+    di, dj = _disc_offsets(radius_m, grid.resolution_m)
+    ny, nx = grid.shape
+    for i in range(n):
+        cand = np.flatnonzero(spray[i] & detour[i])
+        if cand.size == 0:
+            continue
+        ci = np.floor((xy_m[i, cand, 1] - grid.y0_m) / grid.resolution_m).astype(np.int64)
+        cj = np.floor((xy_m[i, cand, 0] - grid.x0_m) / grid.resolution_m).astype(np.int64)
+        ii = np.clip(ci[:, None] + di[None, :], 0, ny - 1)
+        jj = np.clip(cj[:, None] + dj[None, :], 0, nx - 1)
+        sp = sprayable[ii, jj]
+        new = sp & ~covered[ii, jj]
+        n_sp = sp.sum(axis=1)
+        frac = np.where(n_sp > 0, new.sum(axis=1) / np.maximum(n_sp, 1), 0.0)
+        out[i, cand] = frac >= min_new_fraction
+        mine = np.zeros_like(out[i])
+        mine[cand] = out[i, cand]
+        covered |= coverage_counts(grid, [SprayTrack(i, xy_m[i], mine, radius_m)]) > 0
+    return out
