@@ -49,7 +49,7 @@ from enum import Enum
 
 import numpy as np
 
-from agri_common.types import FloatArray
+from agri_common.types import BoolArray, FloatArray
 from agri_planner.errors import ApfConfigError, PlannerError
 
 
@@ -331,6 +331,60 @@ def plan_apf(
                 f"(centre ({obs[k, 0]:.2f}, {obs[k, 1]:.2f}), radius {obs[k, 2]:.2f} m)"
             )
     return _step_loop(start, goal, obs, cfg, method is ApfMethod.IMPROVED)
+
+
+def segments_clear_of_bands(
+    starts_xy_m: FloatArray, ends_xy_m: FloatArray, obs: FloatArray, rho0_m: float
+) -> BoolArray:
+    """(L,) True where segment start -> end stays outside every barrier band (vectorised)."""
+    a = np.asarray(starts_xy_m, dtype=np.float64)
+    b = np.asarray(ends_xy_m, dtype=np.float64)
+    if obs.shape[0] == 0:
+        return np.ones(len(a), dtype=bool)
+    ab = b - a
+    len2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
+    ac = obs[None, :, :2] - a[:, None, :]
+    t = np.clip(np.einsum("lkj,lj->lk", ac, ab) / len2[:, None], 0.0, 1.0)
+    closest = a[:, None, :] + t[..., None] * ab[:, None, :]
+    d = np.hypot(closest[..., 0] - obs[None, :, 0], closest[..., 1] - obs[None, :, 1]) - obs[None, :, 2]
+    return np.asarray(np.all(d >= rho0_m, axis=1), dtype=bool)
+
+
+def _straight(start: FloatArray, goal: FloatArray, cfg: ApfConfig) -> ApfResult:
+    """The fixed-step path of a leg that meets no band: the pure attraction, exactly."""
+    dist = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    if dist <= cfg.goal_tolerance_m:
+        n = 0
+    else:
+        n = min(math.ceil((dist - cfg.goal_tolerance_m) / cfg.delta_m), math.floor(dist / cfg.delta_m))
+    steps = start + np.arange(0, n + 1)[:, None] * (cfg.delta_m / max(dist, 1e-300) * (goal - start))
+    if dist - n * cfg.delta_m > 0:
+        steps = np.vstack([steps, goal])
+    return ApfResult(steps, True, n, ExitReason.REACHED)
+
+
+def plan_apf_through(
+    targets_xy_m: object,
+    obstacles_xy_r: object,
+    config: ApfConfig | None = None,
+    method: ApfMethod = ApfMethod.IMPROVED,
+) -> list[ApfResult]:
+    """:func:`plan_apf` for each leg of a target sequence (M, 2) -> M - 1 results.
+
+    Legs that stay outside every barrier band are generated directly (one vectorised
+    test over legs and obstacles); the others are stepped. Each leg starts at its own
+    target, whatever the previous leg reached.
+    """
+    cfg = config or ApfConfig()
+    tg = np.asarray(targets_xy_m, dtype=np.float64)
+    if tg.ndim != 2 or tg.shape[1] != 2 or len(tg) < 2 or not np.all(np.isfinite(tg)):
+        raise PlannerError(f"targets must be a finite (M >= 2, 2) array, got shape {tg.shape}")
+    obs = as_obstacle_array(obstacles_xy_r)
+    clear = segments_clear_of_bands(tg[:-1], tg[1:], obs, cfg.rho0_m)
+    return [
+        _straight(tg[k], tg[k + 1], cfg) if clear[k] else plan_apf(tg[k], tg[k + 1], obs, cfg, method)
+        for k in range(len(tg) - 1)
+    ]
 
 
 _CANDIDATE_REFRESH = 16
