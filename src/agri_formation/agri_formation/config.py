@@ -62,6 +62,8 @@ class FormationConfig:
         detour_slope: largest lateral deviation per metre of leader path (dimensionless;
             1.0 is 45 degrees).
         detour_min_width_m: smallest half-width of a detour's blend along the path (m).
+        detour_max_curvature_per_m: largest curvature of a detour's blend (1/m); the
+            default 0.125 is the 2 m/s^2 budget at the 4 m/s cruise (a / v^2).
         warp_width_s: smallest half-width of the blend of the formation's slow-down (s).
         warp_rate_per_s: largest rate of change of the slow-down factor (1/s).
         clearance_buffer_m: extra distance beyond R0 + margin a detour keeps (m).
@@ -81,6 +83,7 @@ class FormationConfig:
     max_accel_mps2: float = 2.0
     detour_slope: float = 1.0
     detour_min_width_m: float = 2.0
+    detour_max_curvature_per_m: float = 0.125
     warp_width_s: float = 4.0
     warp_rate_per_s: float = 0.15
     clearance_buffer_m: float = 0.0
@@ -94,7 +97,7 @@ class FormationConfig:
         if not isinstance(self.frame, OffsetFrame):
             raise FormationConfigError(f"frame must be 'world' or 'path', got {self.frame!r}")
         for name in ("min_separation_m", "max_speed_mps", "max_accel_mps2", "detour_slope",
-                     "detour_min_width_m", "warp_width_s", "warp_rate_per_s", "dt_s", "spray_radius_m"):
+                     "detour_min_width_m", "detour_max_curvature_per_m", "warp_width_s", "warp_rate_per_s", "dt_s", "spray_radius_m"):
             _positive(name, float(getattr(self, name)))
         if self.spacing_m < self.min_separation_m and self.n_drones > 1:
             raise FormationConfigError(

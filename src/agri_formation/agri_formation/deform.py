@@ -135,13 +135,13 @@ def deform_lateral(
     for i in range(n):
         req = lower[i] if prev is None else np.maximum(lower[i], prev + d)
         r = np.where(np.isfinite(req), np.maximum(req - offsets[i], 0.0), 0.0)
-        up[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m)
+        up[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m, cfg.detour_max_curvature_per_m)
         prev = offsets[i] + up[i]
     prev = None
     for i in range(n - 1, -1, -1):
         req = upper[i] if prev is None else np.minimum(upper[i], prev - d)
         r = np.where(np.isfinite(req), np.maximum(offsets[i] - req, 0.0), 0.0)
-        down[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m)
+        down[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m, cfg.detour_max_curvature_per_m)
         prev = offsets[i] - down[i]
     result: FloatArray = offsets[:, None] + up - down
     return result

@@ -90,13 +90,16 @@ def _raised_cosine(u: FloatArray) -> FloatArray:
     return np.where(np.abs(u) < 1.0, 0.5 * (1.0 + np.cos(np.pi * np.clip(u, -1.0, 1.0))), 0.0)
 
 
-def envelope(required: FloatArray, coord: FloatArray, slope: float, min_width: float) -> FloatArray:
+def envelope(
+    required: FloatArray, coord: FloatArray, slope: float, min_width: float, max_curvature: float = np.inf
+) -> FloatArray:
     """Smallest-peak smooth upper envelope of a non-negative requirement.
 
     ``E(k) = max_j r_j K((coord_k - coord_j) / W_j)`` with the raised-cosine kernel
-    ``K`` and half-width ``W_j = max(min_width, r_j pi / (2 slope))``, so that
-    ``E >= r`` at every sample, ``E <= max r`` (no overshoot at the peak, where a
-    detour meets the next constraint), ``|dE/dcoord| <= slope`` and E is C1.
+    ``K`` and half-width ``W_j = max(min_width, r_j pi / (2 slope), pi sqrt(r_j / (2 kappa)))``,
+    so that ``E >= r`` at every sample, ``E <= max r`` (no overshoot at the peak, where
+    a detour meets the next constraint), each kernel's slope is <= ``slope`` and its
+    curvature <= ``kappa = max_curvature``, and E is C1 where one kernel dominates.
     ``coord`` is non-decreasing (arc length or time).
     """
     r = np.asarray(required, dtype=np.float64)
@@ -104,7 +107,10 @@ def envelope(required: FloatArray, coord: FloatArray, slope: float, min_width: f
     support = np.flatnonzero(r > 0.0)
     if support.size == 0:
         return out
-    widths = np.maximum(min_width, r[support] * np.pi / (2.0 * slope))
+    rs = r[support]
+    widths = np.maximum.reduce([
+        np.full(rs.shape, min_width), rs * np.pi / (2.0 * slope), np.pi * np.sqrt(rs / (2.0 * max_curvature))
+    ])
     wmax = float(widths.max())
     # Split the support into groups whose windows do not interact.
     gaps = np.flatnonzero(np.diff(coord[support]) > 2.0 * wmax)

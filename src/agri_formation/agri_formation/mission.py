@@ -93,11 +93,11 @@ def _route_segments(points: Sequence[FloatArray], cfg: MissionConfig, dt_s: floa
 
 
 def _slide_waypoint(at_m: FloatArray, axis_xy: FloatArray, home_y_m: float) -> FloatArray | None:
-    """The formation slid rigidly along its lateral axis until its nearest drone reaches home y."""
+    """The formation slid rigidly along its lateral axis until every drone is at or beyond home y."""
     if abs(axis_xy[1]) < 1e-6:
         return None
     shifts = (home_y_m - at_m[:, 1]) / axis_xy[1]
-    shift = float(shifts[np.argmin(np.abs(shifts))])
+    shift = float(shifts[np.argmax(np.abs(shifts))])
     out = at_m.copy()
     out[:, :2] += shift * axis_xy[None, :]
     return out

@@ -74,7 +74,7 @@ def warp_factor(
 
 
 def retime(leader: LeaderSamples, sigma: FloatArray, dt_s: float) -> tuple[LeaderSamples, FloatArray]:
-    """Resample the leader at uniform ``dt_s`` of the stretched clock.
+    """Resample the leader at uniform ``dt_s`` of the stretched clock (ending on a sample).
 
     Returns the resampled leader (its ``t_s`` the new times from 0) and, per new
     sample, the leader time ``tau`` it came from.
@@ -82,13 +82,10 @@ def retime(leader: LeaderSamples, sigma: FloatArray, dt_s: float) -> tuple[Leade
     tau = leader.t_s
     t_new = np.concatenate(([0.0], np.cumsum(0.5 * (sigma[1:] + sigma[:-1]) * np.diff(tau))))
     total = float(t_new[-1])
-    m = max(round(total / dt_s), 1)
+    # A whole number of samples: the stretched clock is slowed by < dt / total to end on one.
+    m = max(int(np.ceil(total / dt_s - 1e-9)), 1)
     grid = np.arange(m + 1) * dt_s
-    grid[-1] = total if abs(total - grid[-1]) < 0.5 * dt_s else grid[-1]
-    grid = grid[grid <= total + 1e-12]
-    if grid[-1] < total - 1e-9:
-        grid = np.append(grid, total)
-    tau_j = np.interp(grid, t_new, tau)
+    tau_j = np.interp(grid * (total / (m * dt_s)), t_new, tau)
     idx = np.clip(np.searchsorted(tau, tau_j, side="right") - 1, 0, leader.n - 1)
     out = LeaderSamples(
         t_s=grid,

@@ -1,0 +1,110 @@
+"""The fan-out on the paper's simulation field (150 x 90 m, tree, water tower, pylon)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agri_common.field import Field, field_from_dict
+from agri_common.types import Phase
+from agri_formation.checks import TOLERANCE_M, field_region, max_field_excess_m, min_separation_m
+from agri_formation.config import FormationConfig
+from agri_formation.demo_leader import boustrophedon_leader
+from agri_formation.fanout import FormationPlan, fan_out
+
+PAPER_FIELD = {
+    "name": "paper-simulation",
+    "keepout_margin_m": 1.0,
+    "boundary": [[0, 0], [150, 0], [150, 90], [0, 90]],
+    "obstacles": [
+        {"name": "tree", "center": [20, 3], "radius_m": 3.0},
+        {"name": "water_tower", "center": [60, 57], "radius_m": 7.5},
+        {"name": "pylon", "center": [120, 85], "radius_m": 5.0},
+    ],
+}
+PASSES_Y = (15.0, 45.0, 75.0)
+OFFSETS = np.array([-12.0, -6.0, 0.0, 6.0, 12.0])
+
+
+@pytest.fixture(scope="module")
+def field() -> Field:
+    return field_from_dict(PAPER_FIELD)
+
+
+@pytest.fixture(scope="module")
+def plan(field: Field) -> FormationPlan:
+    return fan_out(boustrophedon_leader((0.0, 150.0), PASSES_Y), field)
+
+
+def _positions(plan: FormationPlan) -> np.ndarray:
+    return np.stack([t.position_m for t in plan.trajectories])
+
+
+def _lane_blocked(field: Field, lane_y: float) -> bool:
+    return any(abs(lane_y - ob.center_m[1]) < field.keepout_radius_m(ob) for ob in field.obstacles)
+
+
+def test_guarantees_hold_at_every_sample(field: Field, plan: FormationPlan) -> None:
+    pos = _positions(plan)
+    assert np.min(field.clearance_m(pos[..., :2])) >= -TOLERANCE_M
+    assert min_separation_m(pos) >= 4.0 - TOLERANCE_M
+    mid = plan.formation_slice
+    assert max_field_excess_m(field_region(field, None), pos[:, mid]) <= TOLERANCE_M
+
+
+def test_blocked_lanes_deform_and_clear_lanes_stay_within_1_mm(field: Field, plan: FormationPlan) -> None:
+    mid = plan.formation_slice
+    phase = plan.trajectories[0].phase[mid]
+    pos = _positions(plan)[:, mid]
+    checked_blocked = 0
+    for lane_index, y_leader in enumerate(PASSES_Y):
+        # Samples of this pass: spraying with the leader on this lane.
+        on_pass = (phase == Phase.SPRAY) & (np.abs(pos[2, :, 1] - y_leader) < 1e-6)
+        assert np.any(on_pass), f"pass {lane_index} not found"
+        for i, off in enumerate(OFFSETS):
+            lane_y = y_leader + off
+            dev = np.abs(pos[i, on_pass, 1] - lane_y)
+            if _lane_blocked(field, lane_y):
+                assert dev.max() > 1.0, f"drone {i} on lane y={lane_y} should detour"
+                checked_blocked += 1
+            else:
+                assert dev.max() <= 1e-3, f"drone {i} on clear lane y={lane_y} left it by {dev.max():.4f} m"
+    assert checked_blocked == 6  # tree: 1 lane, water tower: 3 lanes, pylon: 2 lanes
+    assert plan.deformed == (True, False, False, True, True)
+
+
+def test_swaths_abut_on_straight_passes(plan: FormationPlan) -> None:
+    mid = plan.formation_slice
+    pos = _positions(plan)[:, mid]
+    straight = (plan.trajectories[0].phase[mid] == Phase.SPRAY) & ~np.any(plan.detour_samples[:, mid], axis=0)
+    assert straight.sum() > 1000
+    gaps = np.diff(pos[:, straight, 1], axis=0)
+    np.testing.assert_allclose(gaps, 6.0, atol=1e-3)  # 2 x spray radius: the swaths abut
+
+
+def test_section_control_switches_detours_off(plan: FormationPlan) -> None:
+    mid = plan.formation_slice
+    for i, tr in enumerate(plan.trajectories):
+        det = plan.detour_samples[i, mid] & (tr.phase[mid] == Phase.SPRAY)
+        if det.any():
+            assert not np.all(tr.spray[mid][det]), f"drone {i} sprays all of its detour"
+    tower_detours = [i for i in (3, 4) if np.any(plan.detour_samples[i])]
+    assert tower_detours == [3, 4]
+
+
+def test_mission_wrap_phases_and_time(plan: FormationPlan) -> None:
+    cfg = FormationConfig()
+    t0 = plan.trajectories[0].t_s
+    assert np.allclose(np.diff(t0)[:-1], cfg.dt_s)
+    for tr in plan.trajectories:
+        np.testing.assert_array_equal(tr.t_s, t0)
+        assert tr.phase[0] == Phase.TAKEOFF and tr.position_m[0, 2] == 0.0
+        assert tr.phase[-1] == Phase.LANDING and tr.position_m[-1, 2] == pytest.approx(0.0)
+        np.testing.assert_allclose(tr.position_m[0, :2], tr.position_m[-1, :2], atol=1e-9)
+        assert tr.position_m[0, 1] == pytest.approx(-10.0)
+        order = [Phase.TAKEOFF, Phase.TRANSIT, Phase.SPRAY, Phase.TURN, Phase.RETURN, Phase.LANDING]
+        seen = [Phase(p) for p in tr.phase[np.flatnonzero(np.diff(tr.phase.astype(int)) != 0) + 1]]
+        assert [p for p in order if p in seen or p == Phase.TAKEOFF] == order
+        assert not np.any(tr.spray[tr.phase != Phase.SPRAY])
+        speed = np.linalg.norm(tr.velocity_mps, axis=1)
+        assert speed.max() <= cfg.max_speed_mps * 1.01
