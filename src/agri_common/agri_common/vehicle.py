@@ -21,17 +21,31 @@ take-off weight of about 40 kg):
   torque is a small fraction of thrust torque);
 - quadratic drag 0.5 N/(m/s)^2 horizontally (rho/2 * Cd * A with A about 0.8 m^2),
   0.8 vertically (the tank and booms present more area from above);
-- spray flow 2.6 L/min, which with the default mission empties about 40 % of the
-  tank (the default scenario of the simulator issue);
-- maximum tilt 35 deg.
+- spray flow 3.4 L/min: the default mission sprays 3 passes x 150 m at 4 m/s,
+  112.5 s with the valve open, which uses 6.4 L = 40 % of the tank (the default
+  scenario of the simulator issue). Over a 6 m swath at 4 m/s that is 24 L/ha,
+  inside the 10-30 L/ha usual for drone spraying;
+- maximum tilt 35 deg;
+- motor lag off by default (``motor_time_constant_s = 0``); 0.03-0.05 s is
+  typical of 30-inch propellers with FOC ESCs when the option is wanted.
+
+A vehicle YAML file (:func:`load_vehicle`) is a mapping of these field names,
+optionally under a top-level ``vehicle:`` key; unknown keys are refused::
+
+    vehicle:
+      dry_mass_kg: 24.0
+      inertia_dry_kgm2: [2.0, 2.0, 3.5]
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
 from agri_common.errors import VehicleParamsError
 from agri_common.types import GRAVITY_MPS2, FloatArray
@@ -119,3 +133,51 @@ class VehicleParams:
     def hover_thrust_n(self, tank_l: float) -> float:
         """Thrust that balances gravity with ``tank_l`` litres aboard (N)."""
         return self.mass_kg(tank_l) * GRAVITY_MPS2
+
+
+def vehicle_from_dict(data: Any, source: str = "<memory>") -> VehicleParams:
+    """VehicleParams from a mapping of field names (``vehicle:`` wrapper allowed).
+
+    Raises VehicleParamsError naming ``source`` and the problem (unknown key,
+    wrong type, non-physical value).
+    """
+    if isinstance(data, dict) and set(data) == {"vehicle"}:
+        data = data["vehicle"]
+    if not isinstance(data, dict):
+        raise VehicleParamsError(f"{source}: a vehicle description must be a mapping, got {type(data).__name__}")
+    known = {f.name: f for f in fields(VehicleParams)}
+    unknown = sorted(set(map(str, data)) - set(known))
+    if unknown:
+        raise VehicleParamsError(f"{source}: unknown vehicle parameter(s) {unknown}; known: {sorted(known)}")
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        is_vec = str(known[key].type).startswith("tuple")
+        try:
+            if is_vec:
+                if not isinstance(value, list | tuple) or len(value) != 3:
+                    raise TypeError("needs 3 numbers")
+                kwargs[key] = tuple(float(v) for v in value)
+            else:
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise TypeError("needs a number")
+                kwargs[key] = float(value)
+        except (TypeError, ValueError) as exc:
+            raise VehicleParamsError(f"{source}: vehicle parameter {key}={value!r}: {exc}") from exc
+    try:
+        return VehicleParams(**kwargs)
+    except VehicleParamsError as exc:
+        raise VehicleParamsError(f"{source}: {exc}") from exc
+
+
+def load_vehicle(path: str | Path) -> VehicleParams:
+    """Load a vehicle YAML file (see the module doc)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise VehicleParamsError(f"{p}: cannot read vehicle file: {exc.strerror}") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise VehicleParamsError(f"{p}: not valid YAML: {exc}") from exc
+    return vehicle_from_dict(data, str(p))

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from agri_common.types import Phase
+from agri_common.types import FloatArray, Phase
 from agri_common.vehicle import VehicleParams
 from agri_sim import kernels
 from agri_sim.disturbance import DisturbanceConfig
@@ -52,7 +52,7 @@ def fly_mission(n: int, seed: int = 1) -> dict[str, float]:
     dt = sim.config.control_dt_s
     mission_s = max(tr.duration_s for tr in trajs) + 5.0
     k_total = round(mission_s / dt)
-    t_grid = np.arange(k_total) * dt
+    t_grid: FloatArray = np.arange(k_total, dtype=np.float64) * dt
     ref, spray = sample_references(trajs, t_grid)
     gains = sim.config.hold_gains.vector()
     P = np.ascontiguousarray(sim.params.vector)

@@ -47,7 +47,8 @@ class MissionSpec:
 
 def lane_offsets_m(n: int, spacing_m: float) -> FloatArray:
     """(n,) lateral offsets centred on zero: -12, -6, 0, 6, 12 for 5 drones at 6 m."""
-    return spacing_m * (np.arange(n) - (n - 1) / 2.0)
+    out: FloatArray = spacing_m * (np.arange(n, dtype=np.float64) - (n - 1) / 2.0)
+    return out
 
 
 def default_homes_m(n: int, spec: MissionSpec | None = None) -> FloatArray:

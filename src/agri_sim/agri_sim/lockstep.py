@@ -1,0 +1,166 @@
+"""Command bookkeeping of ``sim_node``, without ROS: the lockstep gate and the
+real-time watchdog. Times are wall-clock seconds given by the caller.
+
+Lockstep (ARCHITECTURE "Lockstep protocol"): :class:`LockstepGate` collects the
+step-``k`` command of every drone; the sim advances when each drone has one or
+is *lost*. A drone is declared lost when (a) ``drone_timeout_s`` > 0, (b) it has
+answered at least once before, (c) at least one other drone has already
+answered step ``k``, and (d) ``drone_timeout_s`` of wall time has passed since
+state ``k`` was first published. (b) and (c) keep the sim waiting while the
+whole fleet waits for its plan at step 0, or when every controller is silent.
+A lost drone holds (hover in place, spray off). It *rejoins* as soon as a
+command for the current step arrives from it; that command is used.
+
+Real-time: :class:`RealtimeWatchdog` holds a drone whose latest command is older
+than ``command_timeout_s`` (or which never sent one), and reports each start and
+end of a hold once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from agri_common.types import BoolArray, FloatArray
+from agri_sim.dynamics import NC
+from agri_sim.errors import SimConfigError
+
+
+class Offer(Enum):
+    """What became of an offered command."""
+
+    ACCEPTED = "accepted"
+    REJOINED = "rejoined"
+    DUPLICATE = "duplicate"
+    STALE = "stale"
+    FUTURE = "future"
+    UNKNOWN_DRONE = "unknown_drone"
+    NON_FINITE = "non_finite"
+
+
+@dataclass
+class CommandRow:
+    """One command as the plant takes it (SI, body FLU)."""
+
+    collective_thrust_n: float
+    moment_x_nm: float
+    moment_y_nm: float
+    moment_z_nm: float
+    spray: bool
+    hold: bool
+
+    def finite(self) -> bool:
+        """All numbers finite."""
+        return all(math.isfinite(v) for v in (self.collective_thrust_n, self.moment_x_nm, self.moment_y_nm,
+                                              self.moment_z_nm))
+
+
+class LockstepGate:
+    """Collects step-k commands of n drones (see module doc)."""
+
+    def __init__(self, n_drones: int, drone_timeout_s: float) -> None:
+        if not (math.isfinite(drone_timeout_s) and drone_timeout_s >= 0.0):
+            raise SimConfigError(f"lockstep_drone_timeout_s={drone_timeout_s!r} must be >= 0 (0 disables)")
+        self.n = n_drones
+        self.drone_timeout_s = drone_timeout_s
+        self.cmd: FloatArray = np.zeros((n_drones, NC))
+        self.hold_req: BoolArray = np.zeros(n_drones, dtype=np.bool_)
+        self.have: BoolArray = np.zeros(n_drones, dtype=np.bool_)
+        self.lost: BoolArray = np.zeros(n_drones, dtype=np.bool_)
+        self.seen: BoolArray = np.zeros(n_drones, dtype=np.bool_)
+        self.step = 0
+        self._step_start_s = 0.0
+        self._count = 0
+
+    def begin(self, step: int, now_s: float) -> None:
+        """State ``step`` has just been published for the first time."""
+        self.step = step
+        self._step_start_s = now_s
+        self.have[:] = False
+        self.hold_req[:] = False
+        self._count = 0
+
+    def offer(self, drone_id: int, step: int, row: CommandRow) -> Offer:
+        """Offer a command; only a finite command of a known drone for the current step is kept."""
+        if not 0 <= drone_id < self.n:
+            return Offer.UNKNOWN_DRONE
+        if not row.finite():
+            return Offer.NON_FINITE
+        if step < self.step:
+            return Offer.STALE
+        if step > self.step:
+            return Offer.FUTURE
+        if self.have[drone_id]:
+            return Offer.DUPLICATE
+        c = self.cmd[drone_id]
+        c[0], c[1], c[2], c[3] = row.collective_thrust_n, row.moment_x_nm, row.moment_y_nm, row.moment_z_nm
+        c[4] = 1.0 if row.spray else 0.0
+        self.hold_req[drone_id] = row.hold
+        self.have[drone_id] = True
+        self.seen[drone_id] = True
+        self._count += 1
+        if self.lost[drone_id]:
+            self.lost[drone_id] = False
+            return Offer.REJOINED
+        return Offer.ACCEPTED
+
+    def check_lost(self, now_s: float) -> list[int]:
+        """Declare lost the drones that qualify now; returns the newly lost ids."""
+        if self.drone_timeout_s <= 0.0 or self._count == 0 or now_s - self._step_start_s < self.drone_timeout_s:
+            return []
+        newly = self.seen & ~self.have & ~self.lost
+        ids = np.flatnonzero(newly).tolist()
+        self.lost[newly] = True
+        return [int(i) for i in ids]
+
+    def ready(self) -> bool:
+        """Every drone has its step-k command or is lost."""
+        return self._count + int(np.count_nonzero(self.lost & ~self.have)) >= self.n
+
+    def hold_mask(self) -> BoolArray:
+        """(n,) drones to hold this step: hold requested or lost without a command."""
+        mask: BoolArray = self.hold_req | (self.lost & ~self.have)
+        return mask
+
+
+class RealtimeWatchdog:
+    """Latest command of each drone and the command timeout (see module doc)."""
+
+    def __init__(self, n_drones: int, command_timeout_s: float, start_s: float) -> None:
+        if not (math.isfinite(command_timeout_s) and command_timeout_s > 0.0):
+            raise SimConfigError(f"command_timeout_s={command_timeout_s!r} must be > 0")
+        self.n = n_drones
+        self.timeout_s = command_timeout_s
+        self.cmd: FloatArray = np.zeros((n_drones, NC))
+        self.hold_req: BoolArray = np.zeros(n_drones, dtype=np.bool_)
+        self.last_s: FloatArray = np.full(n_drones, start_s)
+        self.timed_out: BoolArray = np.zeros(n_drones, dtype=np.bool_)
+
+    def offer(self, drone_id: int, row: CommandRow, now_s: float) -> Offer:
+        """Keep the latest finite command of a known drone."""
+        if not 0 <= drone_id < self.n:
+            return Offer.UNKNOWN_DRONE
+        if not row.finite():
+            return Offer.NON_FINITE
+        c = self.cmd[drone_id]
+        c[0], c[1], c[2], c[3] = row.collective_thrust_n, row.moment_x_nm, row.moment_y_nm, row.moment_z_nm
+        c[4] = 1.0 if row.spray else 0.0
+        self.hold_req[drone_id] = row.hold
+        self.last_s[drone_id] = now_s
+        return Offer.ACCEPTED
+
+    def update(self, now_s: float) -> tuple[list[int], list[int]]:
+        """Refresh the timeouts; returns (ids that started holding, ids that resumed)."""
+        expired = (now_s - self.last_s) > self.timeout_s
+        started = np.flatnonzero(expired & ~self.timed_out).tolist()
+        resumed = np.flatnonzero(~expired & self.timed_out).tolist()
+        self.timed_out[:] = expired
+        return [int(i) for i in started], [int(i) for i in resumed]
+
+    def hold_mask(self) -> BoolArray:
+        """(n,) drones to hold this step."""
+        mask: BoolArray = self.hold_req | self.timed_out
+        return mask

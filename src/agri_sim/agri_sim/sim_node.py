@@ -1,0 +1,254 @@
+"""sim_node: one node flying n simulated drones (the FleetSim core) on ROS 2.
+
+Topics (ARCHITECTURE.md): subscribes ``/drone_<i>/command`` (agri_msgs/DroneCommand)
+and ``/fleet/command`` (agri_msgs/FleetCommand); publishes ``/drone_<i>/state``
+and/or ``/fleet/state`` (``state_transport``) and ``/clock``. Parameters: see
+:mod:`agri_sim.node_config`; they are read at start-up and refused on set.
+
+Lockstep (default): state k is published (stamp k / control_rate_hz) and
+republished every ``resend_period_s`` while waiting; the sim steps when every
+drone's step-k command has arrived or the drone is lost (``lockstep_drone_timeout_s``,
+see :mod:`agri_sim.lockstep`). Real-time: steps on the wall clock with the latest
+commands; a drone silent for ``command_timeout_s`` holds. A hold is logged once
+and reported in the state (``holding``, mode "HOLD"). Commands with NaN/inf or an
+unknown drone id are refused, counted and logged (throttled). The node's own
+timers run on the steady wall clock.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from agri_common.errors import AgriError
+from agri_common.msg_convert import NS_PER_S
+from agri_common.vehicle import VehicleParams, load_vehicle
+from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
+from agri_sim.errors import SimCommandError, SimConfigError
+from agri_sim.fleet import FleetSim
+from agri_sim.lockstep import CommandRow, LockstepGate, Offer, RealtimeWatchdog
+from agri_sim.node_config import BASE_SPECS, StateTransport, build_config, parameter_specs
+
+STATE_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.VOLATILE,
+                       history=QoSHistoryPolicy.KEEP_LAST, depth=10)
+CLOCK_QOS = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT, durability=QoSDurabilityPolicy.VOLATILE,
+                       history=QoSHistoryPolicy.KEEP_LAST, depth=10)
+CHECK_PERIOD_S = 0.02
+LOG_THROTTLE_S = 5.0
+
+
+def _row(m: Any) -> CommandRow:
+    mb = m.moment_body
+    return CommandRow(m.collective_thrust, mb.x, mb.y, mb.z, m.spray, m.hold)
+
+
+class SimNode(Node):
+    """The simulator node (see module doc). Raises SimConfigError on bad parameters."""
+
+    def __init__(self) -> None:
+        super().__init__("sim")
+        specs = {s.name: s for s in BASE_SPECS}
+        vehicle_file = self._declare(specs["vehicle_file"].name, "", specs["vehicle_file"].description)
+        n = self._declare("n_drones", specs["n_drones"].default, specs["n_drones"].description)
+        try:
+            base = load_vehicle(vehicle_file) if vehicle_file else VehicleParams()
+        except AgriError as exc:
+            raise SimConfigError(str(exc)) from exc
+        values: dict[str, Any] = {"vehicle_file": vehicle_file, "n_drones": n}
+        for spec in parameter_specs(base, n if isinstance(n, int) else 1):
+            if spec.name not in values:
+                values[spec.name] = self._declare(spec.name, spec.default, spec.description)
+        cfg = build_config(values)
+        self.cfg = cfg
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.sim = FleetSim(cfg.vehicle, cfg.disturbance, cfg.n_drones, cfg.initial_positions_m,
+                            config=cfg.sim, initial_yaw_rad=cfg.initial_yaw_rad)
+        self.n = cfg.n_drones
+        self.refused_non_finite = 0
+        self.refused_unknown = 0
+        self._pub_drone = cfg.state_transport in (StateTransport.DRONE, StateTransport.BOTH)
+        self._pub_fleet = cfg.state_transport in (StateTransport.FLEET, StateTransport.BOTH)
+        self._state_pubs = [self.create_publisher(DroneState, f"/drone_{i}/state", STATE_QOS)
+                            for i in range(self.n)] if self._pub_drone else []
+        self._fleet_pub = self.create_publisher(FleetState, "/fleet/state", STATE_QOS) if self._pub_fleet else None
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        for i in range(self.n):
+            self.create_subscription(DroneCommand, f"/drone_{i}/command", self._on_drone_command, STATE_QOS)
+        self.create_subscription(FleetCommand, "/fleet/command", self._on_fleet_command, STATE_QOS)
+        self._msgs = [DroneState() for _ in range(self.n)]
+        for i, m in enumerate(self._msgs):
+            m.header.frame_id = "map"
+            m.drone_id = i
+            m.armed = True
+            m.link_ok = True
+            m.healthy = True
+        self._fleet_msg = FleetState()
+        self._fleet_msg.header.frame_id = "map"
+        self._fleet_msg.drones = self._msgs
+        self._clock_msg = ClockMsg()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        now = time.monotonic()
+        self.gate = LockstepGate(self.n, cfg.lockstep_drone_timeout_s)
+        self.watchdog = RealtimeWatchdog(self.n, cfg.command_timeout_s, now)
+        self._last_publish_s = now
+        self._publish_state()
+        if cfg.lockstep:
+            self.gate.begin(0, now)
+            self.create_timer(min(CHECK_PERIOD_S, cfg.resend_period_s), self._on_check, clock=steady)
+        else:
+            self.create_timer(cfg.sim.control_dt_s, self._on_realtime_tick, clock=steady)
+        self.get_logger().info(
+            f"sim: {self.n} drones, {'lockstep' if cfg.lockstep else 'real-time'}, control "
+            f"{cfg.sim.control_rate_hz:g} Hz, RK4 {cfg.sim.integration_rate_hz:g} Hz, state on "
+            f"{cfg.state_transport.value}, seed {cfg.disturbance.seed}"
+        )
+
+    # ------------------------------------------------------------- parameters
+    def _declare(self, name: str, default: Any, description: str) -> Any:
+        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
+
+    def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
+        names = ", ".join(p.name for p in params)
+        return SetParametersResult(successful=False,
+                                   reason=f"sim_node reads its parameters at start-up only ({names}); restart it")
+
+    # --------------------------------------------------------------- commands
+    def _offer(self, m: Any, now_s: float) -> None:
+        row = _row(m)
+        if self.cfg.lockstep:
+            result = self.gate.offer(int(m.drone_id), int(m.step), row)
+        else:
+            result = self.watchdog.offer(int(m.drone_id), row, now_s)
+        if result is Offer.NON_FINITE:
+            self.refused_non_finite += 1
+            self.get_logger().warning(
+                f"refused a command with NaN/inf for drone {m.drone_id} ({self.refused_non_finite} so far)",
+                throttle_duration_sec=LOG_THROTTLE_S)
+        elif result is Offer.UNKNOWN_DRONE:
+            self.refused_unknown += 1
+            self.get_logger().warning(
+                f"refused a command for unknown drone id {m.drone_id} (fleet of {self.n}; "
+                f"{self.refused_unknown} so far)", throttle_duration_sec=LOG_THROTTLE_S)
+        elif result is Offer.REJOINED:
+            self.get_logger().info(f"drone {m.drone_id}: commands are back at step {self.gate.step}, it rejoins")
+
+    def _on_drone_command(self, msg: DroneCommand) -> None:
+        now = time.monotonic()
+        self._offer(msg, now)
+        if self.cfg.lockstep:
+            self._maybe_step(now)
+
+    def _on_fleet_command(self, msg: FleetCommand) -> None:
+        now = time.monotonic()
+        for c in msg.commands:
+            self._offer(c, now)
+        if self.cfg.lockstep:
+            self._maybe_step(now)
+
+    # --------------------------------------------------------------- stepping
+    def _maybe_step(self, now_s: float) -> None:
+        if not self.gate.ready():
+            return
+        self._step(self.gate.cmd, self.gate.hold_mask())
+        self.gate.begin(self.sim.step_index, now_s)
+
+    def _step(self, cmd: Any, hold: Any) -> None:
+        try:
+            self.sim.step_array(cmd, hold)
+        except SimCommandError as exc:  # cannot happen: the gate and the watchdog filter non-finite rows
+            self.get_logger().error(f"step refused: {exc}")
+            return
+        self._publish_state()
+
+    def _on_check(self) -> None:
+        now = time.monotonic()
+        for i in self.gate.check_lost(now):
+            self.get_logger().warning(
+                f"drone {i}: no command for step {self.gate.step} within "
+                f"{self.cfg.lockstep_drone_timeout_s:g} s: lost, it holds (hover in place, spray off)")
+        if self.gate.ready():
+            self._maybe_step(now)
+        elif now - self._last_publish_s >= self.cfg.resend_period_s:
+            self._publish_state()
+
+    def _on_realtime_tick(self) -> None:
+        started, resumed = self.watchdog.update(time.monotonic())
+        for i in started:
+            self.get_logger().warning(
+                f"drone {i}: no command for {self.cfg.command_timeout_s:g} s: it holds (hover in place, spray off)")
+        for i in resumed:
+            self.get_logger().info(f"drone {i}: commands are back, hold ends")
+        self._step(self.watchdog.cmd, self.watchdog.hold_mask())
+
+    # ------------------------------------------------------------- publishing
+    def _publish_state(self) -> None:
+        sim = self.sim
+        k = sim.step_index
+        ns = round(k * NS_PER_S / self.cfg.sim.control_rate_hz)
+        stamp = Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+        rows = sim.state_array(copy=False).tolist()
+        mass = sim.mass_kg().tolist()
+        spraying = sim.spraying().tolist()
+        landed = sim.landed.tolist()
+        holding = sim.holding.tolist()
+        for i, m in enumerate(self._msgs):
+            r = rows[i]
+            m.header.stamp = stamp
+            m.step = k
+            p, v, a, w = m.position, m.velocity, m.attitude, m.angular_velocity
+            p.x, p.y, p.z = r[0], r[1], r[2]
+            v.x, v.y, v.z = r[3], r[4], r[5]
+            a.x, a.y, a.z = r[6], r[7], r[8]
+            w.x, w.y, w.z = r[9], r[10], r[11]
+            m.mass_kg = mass[i]
+            m.tank_l = r[12]
+            m.spraying = spraying[i]
+            m.landed = landed[i]
+            m.holding = holding[i]
+            m.mode = "HOLD" if holding[i] else ("LANDED" if landed[i] else "SIM")
+        if self._pub_drone:
+            for pub, m in zip(self._state_pubs, self._msgs, strict=True):
+                pub.publish(m)
+        if self._fleet_pub is not None:
+            self._fleet_msg.header.stamp = stamp
+            self._fleet_msg.step = k
+            self._fleet_pub.publish(self._fleet_msg)
+        self._clock_msg.clock = stamp
+        self._clock_pub.publish(self._clock_msg)
+        self._last_publish_s = time.monotonic()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run agri_sim sim_node``; exits 2 on bad parameters."""
+    rclpy.init(args=args)
+    node: SimNode | None = None
+    code = 0
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (AgriError, ParameterException) as exc:
+        rclpy.logging.get_logger("sim").error(f"sim_node does not start: {exc}")
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
