@@ -196,21 +196,29 @@ class Bridge:
             LOG.info("link up on %s: vehicle mode %s, %s", self.config.connection_url, snap.mode,
                      "armed" if snap.armed else "disarmed")
             self._warned_unreachable = False
+        streaming = self._vehicle_accepts_setpoints()
         if d.state is LinkState.HOLD:
-            if d.hold_entered or self._hold is None:
+            if d.hold_entered:
                 self._hold = None
-                LOG.warning("hold: %s", d.hold_reason.value)
-            sp = self._hold_setpoint()
-            if sp is not None:
+                if d.hold_reason is not HoldReason.NO_COMMAND_YET:
+                    LOG.warning("hold: %s", d.hold_reason.value)
+            sp = self._hold_setpoint() if d.hold_reason is not HoldReason.NO_COMMAND_YET else None
+            if sp is not None and streaming:
                 self._send_setpoint(sp)
                 self.counters.holds_sent += 1
         else:
             self._hold = None
             sp = self._active_setpoint(now)
-            if sp is not None:
+            if sp is not None and streaming:
                 self._send_setpoint(sp)
         self._update_spray(d.spray_on, now)
         return d
+
+    def _vehicle_accepts_setpoints(self) -> bool:
+        """ArduPilot takes targets only in GUIDED / GUIDED_NOGPS; PX4 needs the stream before OFFBOARD."""
+        if self.config.autopilot is Autopilot.PX4:
+            return True
+        return self.snapshot().mode in ("GUIDED", "GUIDED_NOGPS")
 
     def _check_unreachable(self, now_s: float) -> None:
         waited = now_s - self._opened_s

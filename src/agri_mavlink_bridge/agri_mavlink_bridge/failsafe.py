@@ -6,9 +6,12 @@ States, checked in this order on every setpoint tick:
    (1.5 s). Nothing is streamed, the spray is reported off, and every command
    held so far is dropped: it will be stale when the link returns.
 2. ``HOLD``: link up but no command for more than ``command_timeout_s``
-   (0.5 s), a command asked for a hold, no command since the link came back, or
-   (position mode) no reference. Stream a zero-velocity position target at the
-   position where the hold began, spray off.
+   (0.5 s) (a link loss drops the command, so this holds after every
+   reconnection until a fresh command arrives), a command asked for a hold, or
+   (position mode) no reference: stream a zero-velocity position target at the
+   position where the hold began, spray off. Before the very first command
+   (``NO_COMMAND_YET``) the spray is off but nothing is streamed: there is no
+   flight of ours to hold, and the vehicle's own take-off must not be overridden.
 3. ``ACTIVE``: stream the setpoint derived from the latest command/reference.
 
 The machine also reports edges (link lost, link restored, hold entered) so the
@@ -69,6 +72,7 @@ class Failsafe:
         self._last_command_s = -math.inf
         self._command: ControlCommand | None = None
         self._state = LinkState.NO_LINK
+        self._ever_commanded = False
         self.link_losses = 0
         self.holds = 0
 
@@ -92,6 +96,7 @@ class Failsafe:
             return
         self._command = cmd
         self._last_command_s = now_s
+        self._ever_commanded = True
 
     def heartbeat_fresh(self, now_s: float) -> bool:
         """HEARTBEAT seen within the timeout."""
@@ -114,7 +119,7 @@ class Failsafe:
         restored = previous is LinkState.NO_LINK
         reason = HoldReason.NONE
         if self._command is None:
-            reason = HoldReason.NO_COMMAND_YET
+            reason = HoldReason.COMMAND_TIMEOUT if self._ever_commanded else HoldReason.NO_COMMAND_YET
         elif now_s - self._last_command_s > self.command_timeout_s:
             reason = HoldReason.COMMAND_TIMEOUT
             self._command = None

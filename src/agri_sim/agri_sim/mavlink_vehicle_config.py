@@ -1,0 +1,103 @@
+"""Configuration of the MAVLink vehicle endpoint (an ArduCopter look-alike over the sim core).
+
+Defaults follow ArduCopter 4.6 (the reference SITL session of
+``shared/reference/arducopter-guided.md``) where it shows them:
+
+- boot timeline (s after the endpoint starts): first HEARTBEAT 0.86, "ArduPilot
+  Ready" 2.30, EKF origin (home) 19.87, EKF using GPS 41.27; arming is refused
+  with the STATUSTEXT lines of the recording until the EKF has a position;
+- GUID_TIMEOUT 3 s; GUID_OPTIONS 0 (SET_ATTITUDE_TARGET thrust is a climb rate);
+- takeoff at 1 m/s after a 1 s spool-up, land at LAND_SPEED 0.5 m/s, horizontal
+  speed 5 m/s (WPNAV_SPEED 500) and acceleration 2.5 m/s^2 (WPNAV_ACCEL 250),
+  ANGLE_MAX 30 deg, RTL_ALT 15 m, auto-disarm 2 s after touchdown (LAND) and
+  DISARM_DELAY 10 s idle on the ground.
+
+``speedup`` runs vehicle time faster than the wall clock, as SITL's --speedup.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from agri_sim.errors import SimConfigError
+
+COPTER_PARAM_COUNT = 1354
+"""PARAM_VALUE param_count the reference ArduCopter reports (we hold only a few)."""
+
+
+@dataclass(frozen=True)
+class BootTimeline:
+    """When the simulated autopilot reaches each boot stage (vehicle s since start)."""
+
+    first_heartbeat_s: float = 0.86
+    ready_s: float = 2.30
+    attitude_s: float = 5.0
+    home_s: float = 19.87
+    position_s: float = 41.27
+    accels_consistent_s: float = 13.0
+    gyros_consistent_s: float = 23.0
+
+    def __post_init__(self) -> None:
+        order = (self.first_heartbeat_s, self.ready_s, self.home_s, self.position_s)
+        if not all(math.isfinite(t) and t >= 0.0 for t in order) or list(order) != sorted(order):
+            raise SimConfigError(f"boot timeline must be finite and increasing, got {order}")
+
+    @classmethod
+    def quick(cls) -> BootTimeline:
+        """A compressed boot for fleets and tests: ready at 0.5 s, position at 2 s."""
+        return cls(first_heartbeat_s=0.1, ready_s=0.5, attitude_s=0.5, home_s=1.0, position_s=2.0, accels_consistent_s=0.0,
+                   gyros_consistent_s=0.0)
+
+
+@dataclass(frozen=True)
+class CopterParams:
+    """The ArduCopter parameters the endpoint honours (ArduPilot units: cm, cm/s, s)."""
+
+    GUID_TIMEOUT: float = 3.0
+    GUID_OPTIONS: float = 0.0
+    MOT_THST_HOVER: float = 0.5
+    LAND_SPEED: float = 50.0
+    PILOT_SPEED_UP: float = 250.0
+    PILOT_SPEED_DN: float = 150.0
+    WPNAV_SPEED: float = 500.0
+    WPNAV_ACCEL: float = 250.0
+    WPNAV_SPEED_UP: float = 100.0
+    ANGLE_MAX: float = 3000.0
+    RTL_ALT: float = 1500.0
+    DISARM_DELAY: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not (math.isfinite(value) and value >= 0.0):
+                raise SimConfigError(f"copter parameter {name}={value!r} must be finite and >= 0")
+        if not 0.05 <= self.MOT_THST_HOVER <= 0.95:
+            raise SimConfigError(f"MOT_THST_HOVER={self.MOT_THST_HOVER} must be in [0.05, 0.95]")
+
+    def names(self) -> tuple[str, ...]:
+        """Parameter names in index order."""
+        return tuple(self.__dict__)
+
+    @property
+    def thrust_as_thrust(self) -> bool:
+        """GUID_OPTIONS bit 3: SET_ATTITUDE_TARGET thrust is thrust, not a climb rate."""
+        return bool(int(self.GUID_OPTIONS) & 8)
+
+
+@dataclass(frozen=True)
+class EndpointConfig:
+    """One simulated vehicle behind one MAVLink port."""
+
+    url: str = "udpin:127.0.0.1:14550"
+    system_id: int = 1
+    component_id: int = 1
+    spray_channel: int = 9
+    spray_pwm_threshold_us: int = 1500
+    params: CopterParams = field(default_factory=CopterParams)
+    boot: BootTimeline = field(default_factory=BootTimeline)
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.system_id <= 255 or not 0 <= self.component_id <= 255:
+            raise SimConfigError(f"MAVLink ids {self.system_id}/{self.component_id} out of range")
+        if not self.url.startswith(("udpin:", "udpout:", "tcpin:", "tcp:")):
+            raise SimConfigError(f"endpoint url {self.url!r} must be udpin:, udpout:, tcpin: or tcp:")
