@@ -15,9 +15,13 @@ Two file formats load into a :class:`Field`:
   ``"role": "boundary"``, Point features with ``"role": "obstacle"``,
   ``"radius_m"`` and ``"name"``, optional Polygon features with
   ``"role": "no_spray"``. It is converted to local ENU at a stated origin
-  (default: the boundary's first vertex); see :mod:`agri_common.geodesy`.
+  (default: the boundary's first vertex); see :mod:`agri_common.geojson`.
 
-Every problem raises :class:`FieldError` naming the file and the problem.
+Every problem raises :class:`FieldError` naming the file and the problem: a file that
+does not parse, an open (GeoJSON) or self-intersecting boundary or one with fewer than
+3 vertices, NaN or inf, a zero or negative radius, an obstacle wholly outside the
+field, overlapping keep-outs that close the field. YAML rings are implicitly closed
+(a repeated first vertex is accepted); GeoJSON rings must be closed, as RFC 7946 says.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from typing import Any
 import numpy as np
 import yaml
 from shapely.geometry import Point, Polygon
+from shapely.ops import unary_union
 from shapely.validation import explain_validity
 
 from agri_common.errors import FieldError
@@ -39,6 +44,9 @@ from agri_common.types import FloatArray
 
 DEFAULT_KEEPOUT_MARGIN_M = 1.0
 """Clearance every drone keeps beyond an obstacle's physical radius R0 (m)."""
+
+MIN_FIELD_PART_M2 = 1.0
+"""Parts of the field cut off by keep-outs smaller than this are ignored (m^2)."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +116,30 @@ class Field:
         for i, zone in enumerate(self.no_spray_zones):
             if not zone.is_valid or zone.area <= 0:
                 raise FieldError(f"{src}: no-spray zone {i} is not a simple polygon")
+        self._check_keepouts_leave_field_open()
+
+    def _check_keepouts_leave_field_open(self) -> None:
+        """Overlapping keep-outs must not cover the field or cut it into separate parts.
+
+        Keep-outs are grouped by overlap; a group of two or more whose union covers the
+        field, or splits it into parts of more than ``MIN_FIELD_PART_M2`` each, is an error
+        naming the obstacles. (A single disc that clips a corner is allowed.)
+        """
+        discs = self.keepout_polygons()
+        if not discs:
+            return
+        groups = unary_union(discs)
+        for group in getattr(groups, "geoms", [groups]):
+            members = [ob.name for ob, disc in zip(self.obstacles, discs, strict=True) if disc.intersects(group)]
+            free = self.boundary.difference(group)
+            parts = [g for g in getattr(free, "geoms", [free]) if g.area > MIN_FIELD_PART_M2]
+            if not parts:
+                raise FieldError(f"{self.source}: the keep-outs of {members} cover the whole field")
+            if len(members) >= 2 and len(parts) > 1:
+                raise FieldError(
+                    f"{self.source}: the keep-outs of {members} overlap and close the field into "
+                    f"{len(parts)} separate parts"
+                )
 
     @property
     def area_m2(self) -> float:
@@ -235,5 +267,8 @@ def load_field(path: str | Path, origin: GeoOrigin | None = None) -> Field:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise FieldError(f"{src}: not valid YAML ({exc})") from exc
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise FieldError(f"{src}: not valid YAML ({problem}{where})") from exc
     return field_from_dict(data, source=src)

@@ -17,10 +17,28 @@ import numpy as np
 from pyproj import Transformer
 
 from agri_common.errors import FieldError
-from agri_common.field import Field, GeoOrigin, Obstacle, _ring
+from agri_common.field import DEFAULT_KEEPOUT_MARGIN_M, Field, GeoOrigin, Obstacle, _ring
 from agri_common.types import FloatArray
 
 _TO_ECEF = Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
+
+
+def enu_to_lla(east_north_m: FloatArray, origin: GeoOrigin) -> FloatArray:
+    """(N, 2) local east/north (m, on the origin's height) to (N, 2) lon/lat (deg).
+
+    The inverse of :func:`lla_to_enu`, by Newton iteration on it (converges to well
+    under a millimetre in three steps over a field).
+    """
+    target = np.asarray(east_north_m, dtype=np.float64).reshape(-1, 2)
+    m_per_deg_lat = 111_320.0
+    m_per_deg_lon = m_per_deg_lat * math.cos(math.radians(origin.lat_deg))
+    lonlat = np.column_stack([
+        origin.lon_deg + target[:, 0] / m_per_deg_lon, origin.lat_deg + target[:, 1] / m_per_deg_lat
+    ])
+    for _ in range(4):
+        err = target - lla_to_enu(lonlat[:, 0], lonlat[:, 1], origin)
+        lonlat = lonlat + np.column_stack([err[:, 0] / m_per_deg_lon, err[:, 1] / m_per_deg_lat])
+    return lonlat
 
 
 def lla_to_enu(lon_deg: FloatArray, lat_deg: FloatArray, origin: GeoOrigin) -> FloatArray:
@@ -59,8 +77,12 @@ def field_from_geojson(data: Any, source: str = "<memory>", origin: GeoOrigin | 
         raise FieldError(f"{source}: FeatureCollection has no 'features' list")
     boundaries, obstacles_raw, zones_raw = [], [], []
     for i, feat in enumerate(features):
-        props = (feat or {}).get("properties") or {}
-        geom = (feat or {}).get("geometry") or {}
+        if not isinstance(feat, dict):
+            raise FieldError(f"{source}: feature {i} is not an object")
+        props = feat.get("properties") or {}
+        geom = feat.get("geometry") or {}
+        if not isinstance(props, dict) or not isinstance(geom, dict):
+            raise FieldError(f"{source}: feature {i} has malformed 'properties' or 'geometry'")
         role = props.get("role")
         gtype = geom.get("type")
         if role == "boundary" and gtype == "Polygon":
@@ -100,8 +122,15 @@ def field_from_geojson(data: Any, source: str = "<memory>", origin: GeoOrigin | 
         ll = _lonlat(z[0], f"no-spray zone {k}", source)
         enu = lla_to_enu(ll[:, 0], ll[:, 1], origin)
         zones.append(_ring([tuple(p) for p in enu.tolist()], f"no-spray zone {k}", source, require_closed=True))
-    margin = data.get("keepout_margin_m", (data.get("properties") or {}).get("keepout_margin_m", 1.0))
+    raw_props = data.get("properties")
+    top_props: dict[str, Any] = raw_props if isinstance(raw_props, dict) else {}
+    margin = data.get("keepout_margin_m", top_props.get("keepout_margin_m", DEFAULT_KEEPOUT_MARGIN_M))
+    try:
+        margin_m = float(margin)
+    except (TypeError, ValueError) as exc:
+        raise FieldError(f"{source}: keepout_margin_m is not a number") from exc
+    name = data.get("name", top_props.get("name", source))
     return Field(
         boundary=boundary, obstacles=tuple(obstacles), no_spray_zones=tuple(zones),
-        keepout_margin_m=float(margin), name=str(data.get("name", source)), origin=origin, source=source,
+        keepout_margin_m=margin_m, name=str(name), origin=origin, source=source,
     )
