@@ -65,6 +65,8 @@ def violation(
 ) -> str | None:
     """None when the samples meet the guarantees, else the first reason they do not."""
     n = positions_m.shape[0]
+    if positions_m.shape[1] == 0:
+        return None
     if field.obstacles:
         clr = field.clearance_m(positions_m[..., :2])
         if np.min(clr) < -TOLERANCE_M:

@@ -67,8 +67,10 @@ class FormationConfig:
         warp_width_s: smallest half-width of the blend of the formation's slow-down (s).
         warp_rate_per_s: largest rate of change of the slow-down factor (1/s).
         clearance_buffer_m: extra distance beyond R0 + margin a detour keeps (m).
-        field_margin_m: how far outside the boundary a drone may fly (m); None takes
-            the field's keep-out margin.
+        field_margin_m: how far outside the boundary a drone may fly while spraying (m);
+            None takes the field's keep-out margin.
+        turn_margin_m: how far outside the boundary a drone may fly in the other phases
+            of the leader plan (turns) (m); the planner's route turns up to 20 m out.
         dt_s: sample period of the references (s).
         spray_radius_m: radius of a drone's spray disc (m).
         section_min_new_fraction: section control of detouring drones: a sample sprays
@@ -88,6 +90,7 @@ class FormationConfig:
     warp_rate_per_s: float = 0.15
     clearance_buffer_m: float = 0.0
     field_margin_m: float | None = None
+    turn_margin_m: float = 20.0
     dt_s: float = 0.01
     spray_radius_m: float = 3.0
     section_min_new_fraction: float = 0.3
@@ -97,7 +100,7 @@ class FormationConfig:
         if not isinstance(self.frame, OffsetFrame):
             raise FormationConfigError(f"frame must be 'world' or 'path', got {self.frame!r}")
         for name in ("min_separation_m", "max_speed_mps", "max_accel_mps2", "detour_slope",
-                     "detour_min_width_m", "detour_max_curvature_per_m", "warp_width_s", "warp_rate_per_s", "dt_s", "spray_radius_m"):
+                     "detour_min_width_m", "detour_max_curvature_per_m", "turn_margin_m", "warp_width_s", "warp_rate_per_s", "dt_s", "spray_radius_m"):
             _positive(name, float(getattr(self, name)))
         if self.spacing_m < self.min_separation_m and self.n_drones > 1:
             raise FormationConfigError(

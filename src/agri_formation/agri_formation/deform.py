@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from agri_common.field import Field
-from agri_common.types import FloatArray
+from agri_common.types import BoolArray, FloatArray
 from agri_formation.config import FormationConfig
 from agri_formation.lateral import envelope, field_limits, keepout_chords
 from shapely.geometry import Polygon
@@ -76,9 +76,13 @@ def _split_cost(
 
 def lateral_bounds(
     origin_m: FloatArray, axis: FloatArray, offsets: FloatArray, field: Field,
-    region: Polygon, cfg: FormationConfig,
+    regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
 ) -> tuple[FloatArray, FloatArray]:
-    """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N)."""
+    """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N).
+
+    ``regions`` is (field plus margin while spraying, field plus turn margin); the
+    region of a sample follows ``spraying``.
+    """
     n, N = offsets.shape[0], origin_m.shape[0]
     lower = np.full((n, N), -np.inf)
     upper = np.full((n, N), np.inf)
@@ -94,6 +98,7 @@ def lateral_bounds(
             ks = r0 + int(np.argmin(np.abs(w[r0:r1, k])))
             blocked = np.any(inside[:, r0:r1, k], axis=1)
             idx = np.flatnonzero(blocked)
+            region = regions[0] if spraying[ks] else regions[1]
             lo_f, hi_f = field_limits(origin_m[ks:ks + 1], axis[ks:ks + 1], region)
             chords = [(float(a[ks, j]), float(b[ks, j])) for j in range(radii.size) if np.isfinite(h[ks, j])]
             best_cost, best_split = np.inf, 0
@@ -123,10 +128,10 @@ def lateral_bounds(
 
 def deform_lateral(
     origin_m: FloatArray, axis: FloatArray, arclength_m: FloatArray, offsets: FloatArray,
-    field: Field, region: Polygon, cfg: FormationConfig,
+    field: Field, regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
 ) -> FloatArray:
     """(n, N) lateral coordinates of every drone on every cross line (m)."""
-    lower, upper = lateral_bounds(origin_m, axis, offsets, field, region, cfg)
+    lower, upper = lateral_bounds(origin_m, axis, offsets, field, regions, spraying, cfg)
     n = offsets.shape[0]
     d = cfg.min_separation_m
     up = np.zeros_like(lower)

@@ -88,13 +88,16 @@ def _validate(leader: Trajectory, field: Field, cfg: FormationConfig) -> None:
         )
 
 
-def formation_part(leader: Trajectory, field: Field, cfg: FormationConfig, region: Polygon) -> FormationPart:
+def formation_part(
+    leader: Trajectory, field: Field, cfg: FormationConfig, regions: tuple[Polygon, Polygon]
+) -> FormationPart:
     """Detoured, retimed formation part (steps 2 and 3)."""
     offsets = np.asarray(cfg.offsets_m)
 
     def geometry(ls: LeaderSamples) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
-        s = deform_lateral(ls.xy_m, axis, arclength_m(ls.xy_m), offsets, field, region, cfg)
+        spraying = ls.phase == int(Phase.SPRAY)
+        s = deform_lateral(ls.xy_m, axis, arclength_m(ls.xy_m), offsets, field, regions, spraying, cfg)
         pos = ls.xy_m[None] + s[:, :, None] * axis[None]
         lanes = ls.xy_m[None] + offsets[:, None, None] * axis[None]
         return axis, s, pos, lanes
@@ -130,11 +133,14 @@ def fan_out(
     mission = mission or MissionConfig()
     _validate(leader, field, cfg)
     n, dt = cfg.n_drones, cfg.dt_s
-    region = field_region(field, cfg.field_margin_m)
-    part = formation_part(leader, field, cfg, region)
-    why = violation(field, part.positions_m, cfg.min_separation_m, region)
-    if why is not None:
-        raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
+    regions = (field_region(field, cfg.field_margin_m), field_region(field, cfg.turn_margin_m))
+    part = formation_part(leader, field, cfg, regions)
+    spraying = part.leader.phase == int(Phase.SPRAY)
+    why = violation(field, part.positions_m, cfg.min_separation_m)
+    for region, sel, what in ((regions[0], spraying, "spraying"), (regions[1], ~spraying, "turning")):
+        why = why or violation(field, part.positions_m[:, sel], cfg.min_separation_m, region)
+        if why is not None:
+            raise FormationError(f"formation part of plan {leader.plan_id} ({what}): {why}")
 
     def ok(p: FloatArray) -> str | None:
         return violation(field, p, cfg.min_separation_m)
