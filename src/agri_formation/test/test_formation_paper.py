@@ -49,7 +49,8 @@ def test_guarantees_hold_at_every_sample(field: Field, plan: FormationPlan) -> N
     assert np.min(field.clearance_m(pos[..., :2])) >= -TOLERANCE_M
     assert min_separation_m(pos) >= 4.0 - TOLERANCE_M
     mid = plan.formation_slice
-    assert max_field_excess_m(field_region(field, None), pos[:, mid]) <= TOLERANCE_M
+    spraying = plan.trajectories[0].phase[mid] == Phase.SPRAY
+    assert max_field_excess_m(field_region(field, None), pos[:, mid][:, spraying]) <= TOLERANCE_M
 
 
 def test_blocked_lanes_deform_and_clear_lanes_stay_within_1_mm(field: Field, plan: FormationPlan) -> None:

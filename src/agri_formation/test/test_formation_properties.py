@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from agri_common.field import Field, field_from_dict
+from agri_common.types import Phase
 from agri_formation.checks import TOLERANCE_M, field_region, max_field_excess_m, min_separation_m
 from agri_formation.config import FormationConfig, OffsetFrame
 from agri_formation.demo_leader import boustrophedon_leader
@@ -50,7 +51,10 @@ def test_every_sample_is_clear_separated_and_in_the_field(field: Field, frame: O
     if field.obstacles:
         assert np.min(field.clearance_m(pos[..., :2])) >= -TOLERANCE_M
     assert min_separation_m(pos) >= cfg.min_separation_m - TOLERANCE_M
-    assert max_field_excess_m(field_region(field, None), pos[:, plan.formation_slice]) <= TOLERANCE_M
+    mid = pos[:, plan.formation_slice]
+    spraying = plan.trajectories[0].phase[plan.formation_slice] == Phase.SPRAY
+    assert max_field_excess_m(field_region(field, None), mid[:, spraying]) <= TOLERANCE_M
+    assert max_field_excess_m(field_region(field, cfg.turn_margin_m), mid) <= TOLERANCE_M
     for tr in plan.trajectories:
         np.testing.assert_array_equal(tr.t_s, plan.trajectories[0].t_s)
         assert np.linalg.norm(tr.velocity_mps, axis=1).max() <= cfg.max_speed_mps * 1.01
