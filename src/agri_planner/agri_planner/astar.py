@@ -79,6 +79,8 @@ def build_grid(region: Polygon, obstacles_xy_r: FloatArray, cell_m: float = 0.5)
 def _free_cell_near(grid: Grid, xy: FloatArray, what: str) -> tuple[int, int]:
     ix, iy = grid.cell_of(xy)
     ny, nx = grid.shape
+    if grid.free[iy, ix]:
+        return ix, iy
     best: tuple[float, int, int] | None = None
     for dy in range(-2, 3):
         for dx in range(-2, 3):

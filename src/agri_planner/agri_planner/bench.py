@@ -1,0 +1,99 @@
+"""``./agri bench planner --json OUT``: leader planning time of each method.
+
+Plans the paper's simulation field ``--runs`` times (50) with each method (``apf``,
+``apf_classic``, ``astar``), the whole leader trajectory with its time law, and writes
+``{"methods": {NAME: {"median_ms", "max_ms", "path_length_m", "max_curvature_1pm",
+"keepout_entries", "reached"}}, "astar_over_apf": ..., ...}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from agri_common.errors import AgriError
+from agri_common.field import load_field
+from agri_planner.planner import Method, PlannerConfig, plan_leader
+
+DEFAULT_FIELD = Path(__file__).resolve().parents[1] / "config" / "paper_sim_field.yaml"
+
+
+def _share_field() -> Path:
+    """The installed copy of the simulation field when the source tree one is absent."""
+    if DEFAULT_FIELD.exists():
+        return DEFAULT_FIELD
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("agri_planner")) / "config" / "paper_sim_field.yaml"
+
+
+def bench_method(field_path: Path, method: Method, runs: int) -> dict[str, Any]:
+    """Plan ``runs`` times with ``method``; the figures of one benchmark entry."""
+    fld = load_field(field_path)
+    cfg = PlannerConfig(method=method)
+    times_ms: list[float] = []
+    try:
+        plan_leader(fld, cfg)  # warm-up: imports and caches, not counted
+        for _ in range(runs):
+            plan = plan_leader(fld, cfg)
+            times_ms.append(plan.planning_time_s * 1e3)
+    except AgriError as exc:
+        return {"reached": False, "error": str(exc), "median_ms": None, "max_ms": None}
+    return {
+        "median_ms": statistics.median(times_ms),
+        "max_ms": max(times_ms),
+        "min_ms": min(times_ms),
+        "runs": runs,
+        "path_length_m": plan.path_length_m,
+        "duration_s": plan.trajectory.duration_s,
+        "max_curvature_1pm": plan.max_curvature_1pm,
+        "keepout_entries": plan.keepout_entries,
+        "min_clearance_m": plan.min_clearance_m,
+        "reached": True,
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    p = argparse.ArgumentParser(prog="agri bench planner", description=__doc__.splitlines()[0])
+    p.add_argument("--json", type=Path, required=True, help="output JSON")
+    p.add_argument("--runs", type=int, default=50)
+    p.add_argument("--field", type=Path, default=None, help="field file (default: the paper's simulation field)")
+    args = p.parse_args(argv)
+    if args.runs < 1:
+        print("agri bench planner: --runs must be >= 1", file=sys.stderr)
+        return 2
+    field_path = args.field or _share_field()
+    methods = {m.value: bench_method(field_path, m, args.runs) for m in Method}
+    apf, astar = methods["apf"]["median_ms"], methods["astar"]["median_ms"]
+    out = {
+        "benchmark": "planner",
+        "field": str(field_path),
+        "runs": args.runs,
+        "machine": {"python": platform.python_version(), "processor": platform.machine()},
+        "methods": methods,
+        "astar_over_apf": (astar / apf) if apf and astar else None,
+        "targets": {"apf_median_ms_max": 20.0, "astar_over_apf_min": 10.0, "keepout_entries": 0},
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    for name, m in methods.items():
+        if m["reached"]:
+            print(f"{name:12s} median {m['median_ms']:7.2f} ms  max {m['max_ms']:7.2f} ms  "
+                  f"{m['path_length_m']:.1f} m  kappa_max {m['max_curvature_1pm']:.3f} 1/m  "
+                  f"keep-out entries {m['keepout_entries']}")
+        else:
+            print(f"{name:12s} failed: {m['error']}")
+    ratio = out["astar_over_apf"]
+    print(f"astar / apf = {ratio:.1f}" if ratio else "astar / apf: n/a", f"-> {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
