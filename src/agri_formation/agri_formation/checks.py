@@ -76,8 +76,8 @@ def violation(
     if n > 1:
         d = pairwise_min_distance_m(positions_m)
         if np.min(d) < min_separation - TOLERANCE_M:
-            k = int(np.argmin(d))
-            return f"two drones come {float(d[k]):.3f} m apart (< {min_separation} m) at sample {k}"
+            j = int(np.argmin(d))
+            return f"two drones come {float(d[j]):.3f} m apart (< {min_separation} m) at sample {j}"
     if region is not None:
         excess = max_field_excess_m(region, positions_m)
         if excess > TOLERANCE_M:

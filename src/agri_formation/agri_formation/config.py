@@ -100,7 +100,8 @@ class FormationConfig:
         if not isinstance(self.frame, OffsetFrame):
             raise FormationConfigError(f"frame must be 'world' or 'path', got {self.frame!r}")
         for name in ("min_separation_m", "max_speed_mps", "max_accel_mps2", "detour_slope",
-                     "detour_min_width_m", "detour_max_curvature_per_m", "turn_margin_m", "warp_width_s", "warp_rate_per_s", "dt_s", "spray_radius_m"):
+                     "detour_min_width_m", "detour_max_curvature_per_m", "turn_margin_m", "warp_width_s",
+                     "warp_rate_per_s", "dt_s", "spray_radius_m"):
             _positive(name, float(getattr(self, name)))
         if self.spacing_m < self.min_separation_m and self.n_drones > 1:
             raise FormationConfigError(

@@ -19,12 +19,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from shapely.geometry import Polygon
 
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray
 from agri_formation.config import FormationConfig
 from agri_formation.lateral import envelope, field_limits, keepout_chords
-from shapely.geometry import Polygon
 
 _CLEAR_LANE_WEIGHT = 1000.0
 _INSIDE_TOL_M = 1e-9
@@ -60,7 +60,7 @@ def solve_line(offsets: FloatArray, lower: FloatArray, upper: FloatArray, spacin
 
 
 def _split_cost(
-    s: FloatArray, offsets: FloatArray, blocked: FloatArray, lo_f: float, hi_f: float,
+    s: FloatArray, offsets: FloatArray, blocked: FloatArray, *, lo_f: float, hi_f: float,
     chords: Sequence[tuple[float, float]], spacing_min_m: float,
 ) -> float:
     if np.any(s < lo_f - 1e-9) or np.any(s > hi_f + 1e-9):
@@ -75,7 +75,7 @@ def _split_cost(
 
 
 def lateral_bounds(
-    origin_m: FloatArray, axis: FloatArray, offsets: FloatArray, field: Field,
+    origin_m: FloatArray, axis: FloatArray, offsets: FloatArray, field: Field, *,
     regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
 ) -> tuple[FloatArray, FloatArray]:
     """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N).
@@ -109,8 +109,8 @@ def lateral_bounds(
                 up_b[idx[:m]] = a[ks, k]
                 lo_b[idx[m:]] = b[ks, k]
                 s = solve_line(offsets, lo_b, up_b, cfg.min_separation_m)
-                cost = _split_cost(s, offsets, blocked, float(lo_f[0]), float(hi_f[0]), chords,
-                                   cfg.min_separation_m)
+                cost = _split_cost(s, offsets, blocked, lo_f=float(lo_f[0]), hi_f=float(hi_f[0]), chords=chords,
+                                   spacing_min_m=cfg.min_separation_m)
                 moved = float(np.sum(np.abs(s - offsets)))
                 if cost < best_cost:
                     best_cost, best_split = cost, m
@@ -127,11 +127,11 @@ def lateral_bounds(
 
 
 def deform_lateral(
-    origin_m: FloatArray, axis: FloatArray, arclength_m: FloatArray, offsets: FloatArray,
+    origin_m: FloatArray, axis: FloatArray, arclength_m: FloatArray, offsets: FloatArray, *,
     field: Field, regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
 ) -> FloatArray:
     """(n, N) lateral coordinates of every drone on every cross line (m)."""
-    lower, upper = lateral_bounds(origin_m, axis, offsets, field, regions, spraying, cfg)
+    lower, upper = lateral_bounds(origin_m, axis, offsets, field, regions=regions, spraying=spraying, cfg=cfg)
     n = offsets.shape[0]
     d = cfg.min_separation_m
     up = np.zeros_like(lower)

@@ -23,7 +23,7 @@ def _leg(a: FloatArray, b: FloatArray, speed: float, accel: float, dt: float) ->
 
 
 def boustrophedon_leader(
-    x_range_m: tuple[float, float], lanes_y_m: tuple[float, ...], altitude_m: float = 5.0,
+    x_range_m: tuple[float, float], lanes_y_m: tuple[float, ...], *, altitude_m: float = 5.0,
     speed_mps: float = 4.0, accel_mps2: float = 2.0, dt_s: float = 0.01, plan_id: int = 1,
 ) -> Trajectory:
     """Leader trajectory over passes at ``lanes_y_m`` between ``x_range_m`` (ENU, m)."""
@@ -46,7 +46,7 @@ def boustrophedon_leader(
         yaw.extend([heading] * len(seg))
     xy = np.array(pts)
     n = xy.shape[0]
-    t = np.arange(n) * dt_s
+    t = np.arange(n, dtype=np.float64) * dt_s
     pos = np.column_stack([xy, np.full(n, altitude_m)])
     vel = np.gradient(pos, t, axis=0)
     acc = np.gradient(vel, t, axis=0)

@@ -97,7 +97,8 @@ def formation_part(
     def geometry(ls: LeaderSamples) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
         spraying = ls.phase == int(Phase.SPRAY)
-        s = deform_lateral(ls.xy_m, axis, arclength_m(ls.xy_m), offsets, field, regions, spraying, cfg)
+        s = deform_lateral(ls.xy_m, axis, arclength_m(ls.xy_m), offsets, field=field, regions=regions,
+                           spraying=spraying, cfg=cfg)
         pos = ls.xy_m[None] + s[:, :, None] * axis[None]
         lanes = ls.xy_m[None] + offsets[:, None, None] * axis[None]
         return axis, s, pos, lanes
@@ -146,7 +147,8 @@ def fan_out(
         return violation(field, p, cfg.min_separation_m)
 
     if wrap:
-        before, after = wrap_mission(part.positions_m, part.axis[0], part.axis[-1], mission, dt, ok)
+        before, after = wrap_mission(part.positions_m, axis_first=part.axis[0], axis_last=part.axis[-1],
+                                     cfg=mission, dt_s=dt, ok=ok)
         home0 = before[0].positions_m[:, :1, :].copy()
         home0[..., 2] = 0.0
         pre_pos, pre_phase = _concat(before, n)
@@ -178,8 +180,8 @@ def fan_out(
     spray_mid = base_spray(field, xy_mid, part.leader.phase[None, :] == int(Phase.SPRAY))
     if np.any(detour[:, mid] & spray_mid):
         grid = make_grid(field, pad_m=cfg.spray_radius_m + 1.0)
-        spray_mid = section_control(grid, xy_mid, spray_mid, detour[:, mid], cfg.spray_radius_m,
-                                    cfg.section_min_new_fraction)
+        spray_mid = section_control(grid, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
+                                    min_new_fraction=cfg.section_min_new_fraction)
     spray[:, mid] = spray_mid
     trajs = tuple(
         Trajectory(

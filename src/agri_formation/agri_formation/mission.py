@@ -15,6 +15,7 @@ the formation part (phases from the leader), RETURN (to above home), LANDING.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -63,7 +64,7 @@ def progress_profile(distance_m: float, speed_mps: float, accel_mps2: float, dt_
     return out
 
 
-def leg(start_m: FloatArray, end_m: FloatArray, speed_mps: float, accel_mps2: float, dt_s: float,
+def leg(start_m: FloatArray, end_m: FloatArray, *, speed_mps: float, accel_mps2: float, dt_s: float,
         phase: Phase) -> Segment:
     """Straight synchronised leg of every drone from ``start_m`` to ``end_m`` ((n, 3) each)."""
     dist = float(np.max(np.linalg.norm(end_m - start_m, axis=1)))
@@ -86,8 +87,8 @@ def default_homes(n: int, first_xy_m: FloatArray, cfg: MissionConfig) -> FloatAr
 
 def _route_segments(points: Sequence[FloatArray], cfg: MissionConfig, dt_s: float, phase: Phase) -> list[Segment]:
     return [
-        leg(a, b, cfg.transit_speed_mps, cfg.accel_mps2, dt_s, phase)
-        for a, b in zip(points[:-1], points[1:], strict=True)
+        leg(a, b, speed_mps=cfg.transit_speed_mps, accel_mps2=cfg.accel_mps2, dt_s=dt_s, phase=phase)
+        for a, b in itertools.pairwise(points)
         if float(np.max(np.linalg.norm(b - a, axis=1))) > 0.0
     ]
 
@@ -104,7 +105,7 @@ def _slide_waypoint(at_m: FloatArray, axis_xy: FloatArray, home_y_m: float) -> F
 
 
 def choose_route(
-    a_m: FloatArray, b_m: FloatArray, axis_a: FloatArray, axis_b: FloatArray, cfg: MissionConfig,
+    a_m: FloatArray, b_m: FloatArray, *, axis_a: FloatArray, axis_b: FloatArray, cfg: MissionConfig,
     dt_s: float, phase: Phase, ok: Callable[[FloatArray], str | None], outbound: bool,
 ) -> list[Segment]:
     """The first route from ``a_m`` to ``b_m`` ((n, 3)) whose samples pass ``ok``.
@@ -135,7 +136,7 @@ def choose_route(
 
 
 def wrap_mission(
-    formation_m: FloatArray, axis_first: FloatArray, axis_last: FloatArray, cfg: MissionConfig,
+    formation_m: FloatArray, *, axis_first: FloatArray, axis_last: FloatArray, cfg: MissionConfig,
     dt_s: float, ok: Callable[[FloatArray], str | None],
 ) -> tuple[list[Segment], list[Segment]]:
     """Segments before (take-off, transit) and after (return, landing) the formation part.
@@ -150,8 +151,10 @@ def wrap_mission(
     why = ok(np.stack([ground, up], axis=1))
     if why is not None:
         raise FormationError(f"homes are not safe: {why}")
-    climb = leg(ground, up, cfg.climb_speed_mps, cfg.accel_mps2, dt_s, Phase.TAKEOFF)
-    before = [climb, *choose_route(up, first, axis_first, axis_first, cfg, dt_s, Phase.TRANSIT, ok, True)]
-    after = [*choose_route(last, up, axis_last, axis_last, cfg, dt_s, Phase.RETURN, ok, False),
-             leg(up, ground, cfg.climb_speed_mps, cfg.accel_mps2, dt_s, Phase.LANDING)]
+    climb = leg(ground, up, speed_mps=cfg.climb_speed_mps, accel_mps2=cfg.accel_mps2, dt_s=dt_s, phase=Phase.TAKEOFF)
+    land = leg(up, ground, speed_mps=cfg.climb_speed_mps, accel_mps2=cfg.accel_mps2, dt_s=dt_s, phase=Phase.LANDING)
+    before = [climb, *choose_route(up, first, axis_a=axis_first, axis_b=axis_first, cfg=cfg, dt_s=dt_s,
+                                   phase=Phase.TRANSIT, ok=ok, outbound=True)]
+    after = [*choose_route(last, up, axis_a=axis_last, axis_b=axis_last, cfg=cfg, dt_s=dt_s,
+                           phase=Phase.RETURN, ok=ok, outbound=False), land]
     return before, after

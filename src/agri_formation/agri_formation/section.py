@@ -38,7 +38,7 @@ def _disc_offsets(radius_m: float, res_m: float) -> tuple[FloatArray, FloatArray
 
 
 def section_control(
-    grid: CoverageGrid, xy_m: FloatArray, spray: BoolArray, detour: BoolArray, radius_m: float,
+    grid: CoverageGrid, xy_m: FloatArray, spray: BoolArray, detour: BoolArray, *, radius_m: float,
     min_new_fraction: float,
 ) -> BoolArray:
     """(n, N) valve flags after section control of the ``detour`` samples."""

@@ -84,7 +84,7 @@ def retime(leader: LeaderSamples, sigma: FloatArray, dt_s: float) -> tuple[Leade
     total = float(t_new[-1])
     # A whole number of samples: the stretched clock is slowed by < dt / total to end on one.
     m = max(int(np.ceil(total / dt_s - 1e-9)), 1)
-    grid = np.arange(m + 1) * dt_s
+    grid = np.arange(m + 1, dtype=np.float64) * dt_s
     tau_j = np.interp(grid * (total / (m * dt_s)), t_new, tau)
     idx = np.clip(np.searchsorted(tau, tau_j, side="right") - 1, 0, leader.n - 1)
     out = LeaderSamples(

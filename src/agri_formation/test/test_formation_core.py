@@ -113,7 +113,7 @@ def _open_field() -> object:
 
 def test_more_drones_than_the_field_holds() -> None:
     leader = boustrophedon_leader((0.0, 60.0), (15.0,))
-    with pytest.raises(FormationConfigError, match="30.0 m wide"):
+    with pytest.raises(FormationConfigError, match=r"30\.0 m wide"):
         fan_out(leader, _open_field(), FormationConfig(n_drones=6))
 
 

@@ -99,8 +99,10 @@ def test_mission_wrap_phases_and_time(plan: FormationPlan) -> None:
     assert np.allclose(np.diff(t0)[:-1], cfg.dt_s)
     for tr in plan.trajectories:
         np.testing.assert_array_equal(tr.t_s, t0)
-        assert tr.phase[0] == Phase.TAKEOFF and tr.position_m[0, 2] == 0.0
-        assert tr.phase[-1] == Phase.LANDING and tr.position_m[-1, 2] == pytest.approx(0.0)
+        assert tr.phase[0] == Phase.TAKEOFF
+        assert tr.position_m[0, 2] == 0.0
+        assert tr.phase[-1] == Phase.LANDING
+        assert tr.position_m[-1, 2] == pytest.approx(0.0)
         np.testing.assert_allclose(tr.position_m[0, :2], tr.position_m[-1, :2], atol=1e-9)
         assert tr.position_m[0, 1] == pytest.approx(-10.0)
         order = [Phase.TAKEOFF, Phase.TRANSIT, Phase.SPRAY, Phase.TURN, Phase.RETURN, Phase.LANDING]

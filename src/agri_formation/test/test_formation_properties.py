@@ -45,7 +45,10 @@ def test_every_sample_is_clear_separated_and_in_the_field(field: Field, frame: O
     try:
         plan = fan_out(leader, field, cfg)
     except FormationError as exc:
-        assert str(exc)  # a refusal names its reason
+        reason = str(exc)
+        plan = None
+    if plan is None:
+        assert "plan" in reason or "route" in reason or "homes" in reason  # a refusal names its reason
         return
     pos = np.stack([t.position_m for t in plan.trajectories])
     if field.obstacles:
