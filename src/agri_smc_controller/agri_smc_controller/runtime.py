@@ -94,6 +94,10 @@ class ControllerRuntime:
         self._tracked: ReferencePoint | None = None
         self.stale = False
 
+    def replace_controller(self, controller: Controller) -> None:
+        """Swap the controller (new gains or method); the reference and step bookkeeping stay."""
+        self.controller = controller
+
     # ------------------------------------------------------------- reference
     @property
     def has_reference(self) -> bool:

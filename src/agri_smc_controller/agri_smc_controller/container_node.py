@@ -1,0 +1,128 @@
+"""controller_container: N drones' controllers in one process, one executor.
+
+Parameters: ``drone_ids`` (list of 0-based indices) plus every controller parameter
+of controller_node (same :class:`ControllerParameters`, same
+:class:`ControllerRuntime` per drone). Subscribes ``/fleet/state`` once and each
+``/drone_<i>/reference``; answers each fleet state k with one ``/fleet/command``
+holding the step-k command of every drone that answers (a drone without a reference
+under ``require_reference`` does not), and publishes ``/drone_<i>/mission_status``
+at ``status_rate_hz``. This is the lockstep transport that reaches the real-time
+factor target (one message each way per step).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from agri_common.errors import AgriError
+from agri_common.msg_convert import command_to_msg, duration_to_seconds, state_from_msg, trajectory_from_msg
+from agri_msgs.msg import FleetCommand, FleetState, MissionStatus
+from agri_msgs.msg import Trajectory as TrajectoryMsg
+from agri_smc_controller.controller_node import LATCHED_1, RELIABLE_10, ControllerParameters, status_msg
+from agri_smc_controller.params import ControllerSettings
+from agri_smc_controller.runtime import ControllerRuntime
+
+
+class ControllerContainer(Node):
+    """Controllers of several drones behind /fleet/state and /fleet/command."""
+
+    def __init__(self) -> None:
+        super().__init__("controller_container")
+        self.declare_parameter("drone_ids", [0, 1, 2, 3, 4], ParameterDescriptor(
+            description="0-based indices of the drones this process controls", read_only=True))
+        ids = [int(i) for i in self.get_parameter("drone_ids").value]
+        if not ids or len(set(ids)) != len(ids) or min(ids) < 0:
+            raise ValueError(f"parameter drone_ids={ids} must be distinct indices >= 0")
+        self.params = ControllerParameters(self, self._settings_changed)
+        settings = self.params.settings
+        if not settings.runtime.lockstep:
+            raise ValueError("controller_container runs in lockstep only (lockstep:=true); use controller_node")
+        self.runtimes = {i: ControllerRuntime(i, settings.make_controller(), settings.runtime) for i in ids}
+        self._pending: Any = None
+        self._cmd_pub = self.create_publisher(FleetCommand, "/fleet/command", RELIABLE_10)
+        self._status_pubs = {
+            i: self.create_publisher(MissionStatus, f"/drone_{i}/mission_status", RELIABLE_10) for i in ids
+        }
+        for i in ids:
+            self.create_subscription(TrajectoryMsg, f"/drone_{i}/reference",
+                                     lambda msg, i=i: self._on_reference(i, msg), LATCHED_1)
+        self.create_subscription(FleetState, "/fleet/state", self._on_fleet_state, RELIABLE_10)
+        self.create_timer(1.0 / settings.status_rate_hz, self._publish_status)
+        self.get_logger().info(f"drones {ids}: method={settings.method.value}")
+
+    def _settings_changed(self, settings: ControllerSettings) -> None:
+        for rt in self.runtimes.values():
+            rt.replace_controller(settings.make_controller())
+        self.get_logger().info(f"controller parameters changed: method={settings.method.value}")
+
+    def _on_reference(self, drone_id: int, msg: TrajectoryMsg) -> None:
+        try:
+            traj = trajectory_from_msg(msg)
+        except (AgriError, ValueError) as exc:
+            self.get_logger().error(f"drone {drone_id}: reference rejected: {exc}")
+            return
+        self.runtimes[drone_id].set_reference(traj, duration_to_seconds(msg.header.stamp))
+        self.get_logger().info(f"drone {drone_id}: reference with {traj.n} points, {traj.duration_s:.1f} s")
+        if self._pending is not None:
+            self._on_fleet_state(self._pending)
+
+    def _on_fleet_state(self, msg: FleetState) -> None:
+        out = FleetCommand()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = "map"
+        out.step = msg.step
+        waiting = False
+        for st in msg.drones:
+            rt = self.runtimes.get(int(st.drone_id))
+            if rt is None:
+                continue
+            step = int(st.step)
+            try:
+                state = state_from_msg(st)
+            except (AgriError, ValueError) as exc:
+                self.get_logger().error(f"drone {rt.drone_id}: state rejected: {exc}", throttle_duration_sec=5.0)
+                continue
+            cmd = rt.on_state(step, duration_to_seconds(st.header.stamp), state)
+            if cmd is None:
+                waiting = True
+                continue
+            c = command_to_msg(cmd, rt.drone_id, step)
+            c.header = out.header
+            out.commands.append(c)
+        self._pending = msg if waiting else None
+        if out.commands:
+            self._cmd_pub.publish(out)
+
+    def _publish_status(self) -> None:
+        stamp = self.get_clock().now().to_msg()
+        for i, pub in self._status_pubs.items():
+            pub.publish(status_msg(self.runtimes[i], stamp))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run agri_smc_controller controller_container``."""
+    rclpy.init(args=args)
+    node: ControllerContainer | None = None
+    try:
+        node = ControllerContainer()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (AgriError, ValueError) as exc:
+        print(f"controller_container: {exc}", flush=True)
+        raise SystemExit(2) from exc
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
