@@ -93,6 +93,7 @@ class Bridge:
         self._acks: dict[int, int] = {}
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
+        self.on_telemetry: Callable[[str], None] | None = None
 
     # ---- inputs -------------------------------------------------------------------------------
     def on_command(self, cmd: ControlCommand) -> None:
@@ -161,6 +162,8 @@ class Bridge:
             LOG.info("vehicle: %s", msg.text)
             return False
         if self.telemetry.update(msg, now_s):
+            if self.on_telemetry is not None:
+                self.on_telemetry(kind)
             return True
         self.counters.unexpected += 1
         return False
@@ -186,12 +189,20 @@ class Bridge:
         if d.link_lost:
             LOG.error("HEARTBEAT lost for %.1f s on %s: link down, spray taken as off",
                       self.failsafe.link_down_for_s(now), self.config.connection_url)
-            self._spray_sent, self._hold = None, None
-            self.telemetry.forget_position()
+            self._spray_sent = None
+            self._hold = None
         if not d.link_ok:
             self._check_unreachable(now)
+            if self.failsafe.link_losses and self._vehicle_accepts_setpoints():
+                sp = self._hold_setpoint()  # best effort: the uplink may still work
+                if sp is not None:
+                    self._send_setpoint(sp)
+                    self.counters.holds_sent += 1
+            self._update_spray(False, now)
             return d
         if d.link_restored:
+            self._hold = None
+            self._spray_sent = None  # re-send the spray state at once
             snap = self.snapshot()
             LOG.info("link up on %s: vehicle mode %s, %s", self.config.connection_url, snap.mode,
                      "armed" if snap.armed else "disarmed")
@@ -221,10 +232,10 @@ class Bridge:
         return self.snapshot().mode in ("GUIDED", "GUIDED_NOGPS")
 
     def _check_unreachable(self, now_s: float) -> None:
-        waited = now_s - self._opened_s
+        waited = min(now_s - self._opened_s, self.failsafe.link_down_for_s(now_s))
         if waited > self.config.connect_timeout_s:
             if not self._warned_unreachable:
-                LOG.error("no HEARTBEAT from system %d on %s for %.1f s: vehicle unreachable, retrying",
+                LOG.error("no HEARTBEAT from system %d on %s for %.1f s: vehicle unreachable, reopening with backoff",
                           self.config.target_system, self.config.connection_url, waited)
                 self._warned_unreachable = True
             self.link.reopen(now_s)

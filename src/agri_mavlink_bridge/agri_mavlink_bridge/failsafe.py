@@ -3,8 +3,10 @@
 States, checked in this order on every setpoint tick:
 
 1. ``NO_LINK``: no HEARTBEAT yet, or none for more than ``heartbeat_timeout_s``
-   (1.5 s). Nothing is streamed, the spray is reported off, and every command
-   held so far is dropped: it will be stale when the link returns.
+   (1.5 s). The spray is reported off, every command held so far is dropped
+   (it will be stale when the link returns) and commands arriving meanwhile are
+   ignored. The bridge keeps sending, best effort, a hold at the last known
+   position and spray off: a link that is only down one way still gets them.
 2. ``HOLD``: link up but no command for more than ``command_timeout_s``
    (0.5 s) (a link loss drops the command, so this holds after every
    reconnection until a fresh command arrives), a command asked for a hold, or
@@ -12,6 +14,8 @@ States, checked in this order on every setpoint tick:
    position where the hold began, spray off. Before the very first command
    (``NO_COMMAND_YET``) the spray is off but nothing is streamed: there is no
    flight of ours to hold, and the vehicle's own take-off must not be overridden.
+   The tick on which the link comes back is always a hold (``LINK_RESTORED``)
+   once a command was ever received.
 3. ``ACTIVE``: stream the setpoint derived from the latest command/reference.
 
 The machine also reports edges (link lost, link restored, hold entered) so the
@@ -43,6 +47,7 @@ class HoldReason(Enum):
     COMMAND_TIMEOUT = "no command for more than the command timeout"
     COMMAND_HOLD = "the controller asked for a hold"
     NO_REFERENCE = "no reference trajectory"
+    LINK_RESTORED = "the link just came back"
 
 
 @dataclass(frozen=True)
@@ -118,7 +123,9 @@ class Failsafe:
             return FailsafeDecision(LinkState.NO_LINK, HoldReason.NONE, spray_on=False, link_lost=lost)
         restored = previous is LinkState.NO_LINK
         reason = HoldReason.NONE
-        if self._command is None:
+        if restored and self._ever_commanded:
+            reason = HoldReason.LINK_RESTORED
+        elif self._command is None:
             reason = HoldReason.COMMAND_TIMEOUT if self._ever_commanded else HoldReason.NO_COMMAND_YET
         elif now_s - self._last_command_s > self.command_timeout_s:
             reason = HoldReason.COMMAND_TIMEOUT

@@ -1,0 +1,241 @@
+"""bridge_node: one drone's MAVLink bridge under /drone_<i> (thin ROS wrapper of :class:`Bridge`).
+
+Publishes ``state`` (agri_msgs/DroneState, ENU/FLU) on every LOCAL_POSITION_NED
+(ATTITUDE before the EKF has a position) and at 2 Hz while the link is down;
+subscribes ``command`` and ``reference``; serves ``arm``, ``disarm``, ``land``,
+``return`` (agri_msgs/Trigger), ``set_mode`` (SetMode) and ``takeoff`` (Takeoff).
+The signing key is read from ``key_file``; only the path is a parameter.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from agri_common.errors import TrajectoryError
+from agri_common.msg_convert import command_from_msg, state_to_msg, time_to_ns, trajectory_from_msg
+from agri_mavlink_bridge.bridge import Bridge
+from agri_mavlink_bridge.config import BridgeConfig
+from agri_mavlink_bridge.errors import BridgeConfigError, SigningKeyError
+from agri_mavlink_bridge.signing import key_file_is_private, load_key
+from agri_msgs.msg import DroneCommand, DroneState
+from agri_msgs.msg import Trajectory as TrajectoryMsg
+from agri_msgs.srv import SetMode, Takeoff, Trigger
+
+POLL_PERIOD_S = 0.002
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LIVE = ("setpoint_rate_hz", "hover_thrust")
+"""Parameters that may change while running; the others are fixed at start (rejected on set)."""
+
+_DESCRIPTIONS: dict[str, str] = {
+    "drone_id": "0-based drone index written into DroneState.drone_id",
+    "connection_url": "pymavlink URL of the flight controller: udpin:/udpout:HOST:PORT, tcp:HOST:PORT, /dev/tty...",
+    "target_system": "MAVLink system id of the vehicle (1..255)",
+    "target_component": "MAVLink component id of the autopilot (1 = MAV_COMP_ID_AUTOPILOT1)",
+    "source_system": "our MAVLink system id (255: ground station)",
+    "source_component": "our MAVLink component id (190: MAV_COMP_ID_MISSIONPLANNER)",
+    "autopilot": "ardupilot (Copter GUIDED / GUIDED_NOGPS) or px4 (OFFBOARD)",
+    "setpoint_mode": "attitude (SET_ATTITUDE_TARGET from the SMC command) or position (SET_POSITION_TARGET_LOCAL_NED "
+                     "from the reference)",
+    "setpoint_rate_hz": "setpoint stream rate (Hz, >= 10)",
+    "hover_thrust": "normalised thrust [0, 1] at hover: thrust = hover_thrust * T / (m g)",
+    "mass_kg": "vehicle mass used to normalise the SMC collective thrust (kg)",
+    "spray_actuator": "servo (MAV_CMD_DO_SET_SERVO) or relay (MAV_CMD_DO_SET_RELAY)",
+    "spray_channel": "servo output channel (1..32) or relay instance (0..32) of the spray valve",
+    "spray_pwm_on_us": "servo PWM that opens the valve (us)",
+    "spray_pwm_off_us": "servo PWM that closes the valve (us)",
+    "key_file": "MAVLink 2 signing key file (32 raw bytes or 64 hex characters); empty: no signing",
+    "link_id": "MAVLink 2 signing link id (0..255)",
+    "command_timeout_s": "no command for longer: hold and spray off (s)",
+    "heartbeat_timeout_s": "no HEARTBEAT for longer: link lost (s)",
+    "ack_timeout_s": "how long a service waits for COMMAND_ACK (s)",
+    "connect_timeout_s": "no HEARTBEAT this long after opening: report the vehicle unreachable and reopen (s)",
+    "retry_min_s": "first reconnection backoff (s), doubling up to retry_max_s",
+    "retry_max_s": "longest reconnection backoff (s)",
+    "telemetry_rate_hz": "LOCAL_POSITION_NED / ATTITUDE rate requested by SET_MESSAGE_INTERVAL (Hz)",
+}
+
+
+class BridgeNode(Node):
+    """ROS side of one bridge (see the module doc)."""
+
+    def __init__(self) -> None:
+        super().__init__("bridge")
+        defaults = BridgeConfig()
+        values: dict[str, Any] = {"drone_id": 0}
+        for name in _DESCRIPTIONS:
+            if name == "drone_id":
+                continue
+            value = getattr(defaults, name)
+            values[name] = value.value if hasattr(value, "value") else value
+        for name, value in values.items():
+            self.declare_parameter(name, value, ParameterDescriptor(
+                description=_DESCRIPTIONS[name], type=_param_type(value), read_only=False))
+        self.drone_id = int(self.get_parameter("drone_id").value)
+        self.config = self._config_from({n: self.get_parameter(n).value for n in values})
+        key = load_key(self.config.key_file) if self.config.key_file else None
+        if key is not None and not key_file_is_private(key.path):
+            self.get_logger().warning(f"signing key file {key.path} is readable by group/others")
+        self.bridge = Bridge(self.config, key)
+        self.bridge.on_telemetry = self._on_telemetry
+        self.add_on_set_parameters_callback(self._on_set)
+        self.pub = self.create_publisher(DroneState, "state", STATE_QOS)
+        self.create_subscription(DroneCommand, "command", self._on_command, STATE_QOS)
+        self.create_subscription(TrajectoryMsg, "reference", self._on_reference, REFERENCE_QOS)
+        self.create_service(Trigger, "arm", lambda rq, rs: self._reply(rs, self.bridge.arm()))
+        self.create_service(Trigger, "disarm", lambda rq, rs: self._reply(rs, self.bridge.disarm()))
+        self.create_service(Trigger, "land", lambda rq, rs: self._reply(rs, self.bridge.land()))
+        self.create_service(Trigger, "return", lambda rq, rs: self._reply(rs, self.bridge.return_to_launch()))
+        self.create_service(SetMode, "set_mode", lambda rq, rs: self._reply(rs, self.bridge.set_mode(rq.mode)))
+        self.create_service(Takeoff, "takeoff", lambda rq, rs: self._reply(rs, self.bridge.takeoff(rq.altitude_m)))
+        self._last_pub_s = 0.0
+        self.create_timer(POLL_PERIOD_S, self._poll)
+        self._tick_timer = self.create_timer(self.config.setpoint_period_s, self._tick)
+        log = self.get_logger()
+        log.info(f"bridge for drone {self.drone_id}: {self.config.connection_url} -> system "
+                 f"{self.config.target_system}, {self.config.autopilot.value}, {self.config.setpoint_mode.value} "
+                 f"setpoints at {self.config.setpoint_rate_hz:g} Hz, signing {'on' if key else 'off'}")
+
+    @staticmethod
+    def _config_from(values: dict[str, Any]) -> BridgeConfig:
+        kwargs = {k: v for k, v in values.items() if k != "drone_id"}
+        return BridgeConfig(**kwargs)
+
+    def _on_set(self, params: list[Any]) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        fixed = sorted(set(changes) - set(LIVE))
+        if fixed:
+            return SetParametersResult(successful=False, reason=f"{', '.join(fixed)}: fixed at start, restart the node")
+        merged = {**{n: self.get_parameter(n).value for n in _DESCRIPTIONS}, **changes}
+        try:
+            config = self._config_from(merged)
+        except (BridgeConfigError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.config = config
+        self.bridge.config = config
+        self.bridge.link.config = config
+        self._tick_timer.cancel()
+        self._tick_timer = self.create_timer(config.setpoint_period_s, self._tick)
+        return SetParametersResult(successful=True)
+
+    def _on_command(self, msg: Any) -> None:
+        try:
+            self.bridge.on_command(command_from_msg(msg))
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring malformed command: {exc}")
+
+    def _on_reference(self, msg: Any) -> None:
+        try:
+            traj = trajectory_from_msg(msg)
+        except TrajectoryError as exc:
+            self.get_logger().error(f"ignoring reference: {exc}")
+            return
+        stamp_ns = time_to_ns(msg.header.stamp)
+        start = None
+        if stamp_ns:
+            age_s = (self.get_clock().now().nanoseconds - stamp_ns) * 1e-9
+            start = time.monotonic() - age_s
+        self.bridge.on_reference(traj, start)
+        self.get_logger().info(f"reference: {traj.n} samples, {traj.duration_s:.1f} s")
+
+    def _on_telemetry(self, kind: str) -> None:
+        have_pos = self.bridge.snapshot().have_position
+        if kind == "LOCAL_POSITION_NED" or (kind == "ATTITUDE" and not have_pos):
+            self._publish()
+
+    def _publish(self) -> None:
+        b = self.bridge
+        snap = b.snapshot()
+        msg = state_to_msg(b.state(), self.drone_id)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = "map"
+        msg.armed = snap.armed
+        msg.mode = snap.mode
+        msg.link_ok = b.link_ok
+        msg.healthy = snap.healthy and b.link_ok
+        self.pub.publish(msg)
+        self._last_pub_s = time.monotonic()
+
+    def _poll(self) -> None:
+        self.bridge.poll()
+
+    def _tick(self) -> None:
+        self.bridge.tick()
+        if time.monotonic() - self._last_pub_s > 0.5:
+            self._publish()
+
+    @staticmethod
+    def _reply(response: Any, result: Any) -> Any:
+        response.success = bool(result.success)
+        response.message = str(result.message)
+        return response
+
+    def destroy_node(self) -> None:
+        """Spray off and close the link before the node goes."""
+        self.bridge.close()
+        super().destroy_node()
+
+
+def _param_type(value: object) -> int:
+    if isinstance(value, bool):
+        return int(ParameterType.PARAMETER_BOOL)
+    if isinstance(value, int):
+        return int(ParameterType.PARAMETER_INTEGER)
+    if isinstance(value, float):
+        return int(ParameterType.PARAMETER_DOUBLE)
+    return int(ParameterType.PARAMETER_STRING)
+
+
+class _RosLogHandler(logging.Handler):
+    """Forwards the core's logging records to the node's rclpy logger."""
+
+    def __init__(self, node: Node) -> None:
+        super().__init__()
+        self.node = node
+
+    def emit(self, record: logging.LogRecord) -> None:
+        log = self.node.get_logger()
+        text = record.getMessage()
+        if record.levelno >= logging.ERROR:
+            log.error(text)
+        elif record.levelno >= logging.WARNING:
+            log.warning(text)
+        else:
+            log.info(text)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``bridge_node``."""
+    rclpy.init(args=args)
+    node: BridgeNode | None = None
+    try:
+        node = BridgeNode()
+        core_log = logging.getLogger("agri_mavlink_bridge")
+        core_log.addHandler(_RosLogHandler(node))
+        core_log.setLevel(logging.INFO)
+        core_log.propagate = False
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (BridgeConfigError, SigningKeyError) as exc:
+        print(f"bridge_node: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,109 @@
+"""mavlink_vehicle: the simulated fleet behind MAVLink 2 ports, behaving as ArduPilot Copter.
+
+Thin ROS wrapper of :class:`agri_sim.mavlink_vehicle_server.VehicleServer`: it
+declares the parameters, builds the server, and interleaves rclpy spinning with
+``server.service()``. Drone ``i`` listens on ``udpin:<bind_address>:<base_port +
+i * port_step>`` with MAVLink system id ``first_system_id + i``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from agri_mavlink_bridge.errors import SigningKeyError
+from agri_mavlink_bridge.signing import load_key
+from agri_sim.disturbance import DisturbanceConfig
+from agri_sim.errors import SimConfigError
+from agri_sim.mavlink_vehicle_config import BootTimeline, CopterParams, EndpointConfig
+from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
+
+PARAMS: dict[str, tuple[Any, str]] = {
+    "n_drones": (1, "number of simulated vehicles (one MAVLink port each)"),
+    "bind_address": ("127.0.0.1", "address the ports bind to (loopback by default)"),
+    "base_port": (14560, "UDP port of drone 0"),
+    "port_step": (10, "port increment per drone"),
+    "first_system_id": (1, "MAVLink system id of drone 0 (drone i: first_system_id + i)"),
+    "homes_m": ([0.0], "ENU home positions x0,y0,z0,x1,... (m); [0.0]: a line 6 m apart at y = -10 m"),
+    "speedup": (1.0, "vehicle time / wall time, as SITL --speedup"),
+    "boot": ("ardupilot", "boot timeline: 'ardupilot' (as the reference SITL: arming after ~41 s) or 'quick' (2 s)"),
+    "guid_options": (0, "ArduCopter GUID_OPTIONS: 8 makes SET_ATTITUDE_TARGET thrust a thrust, else a climb rate"),
+    "hover_thrust": (0.5, "MOT_THST_HOVER: normalised thrust at hover"),
+    "disturbance": ("default", "'default' (3 m/s wind, gusts, drag) or 'calm'"),
+    "seed": (0, "disturbance seed"),
+    "key_file": ("", "MAVLink 2 signing key file; when set, unsigned or badly signed packets are refused"),
+}
+
+
+class MavlinkVehicleNode(Node):
+    """Parameters -> VehicleServer (all fixed at start)."""
+
+    def __init__(self) -> None:
+        super().__init__("mavlink_vehicle")
+        for name, (default, text) in PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text))
+        self.add_on_set_parameters_callback(
+            lambda ps: SetParametersResult(successful=False, reason="mavlink_vehicle parameters are fixed at start"))
+        p = {name: self.get_parameter(name).value for name in PARAMS}
+        n = int(p["n_drones"])
+        if n < 1:
+            raise SimConfigError(f"n_drones={n} must be >= 1")
+        homes = [float(v) for v in p["homes_m"]]
+        if homes == [0.0]:
+            homes_t = tuple((6.0 * i - 3.0 * (n - 1), -10.0, 0.0) for i in range(n))
+        elif len(homes) == 3 * n:
+            homes_t = tuple((homes[3 * i], homes[3 * i + 1], homes[3 * i + 2]) for i in range(n))
+        else:
+            raise SimConfigError(f"homes_m has {len(homes)} values, expected 3 * n_drones = {3 * n}")
+        boot = {"ardupilot": BootTimeline(), "quick": BootTimeline.quick()}.get(str(p["boot"]))
+        if boot is None:
+            raise SimConfigError(f"boot={p['boot']!r} must be 'ardupilot' or 'quick'")
+        dist = {"default": DisturbanceConfig(), "calm": DisturbanceConfig.calm()}.get(str(p["disturbance"]))
+        if dist is None:
+            raise SimConfigError(f"disturbance={p['disturbance']!r} must be 'default' or 'calm'")
+        cp = CopterParams(GUID_OPTIONS=float(p["guid_options"]), MOT_THST_HOVER=float(p["hover_thrust"]))
+        endpoints = tuple(
+            EndpointConfig(url=f"udpin:{p['bind_address']}:{int(p['base_port']) + i * int(p['port_step'])}",
+                           system_id=int(p["first_system_id"]) + i, params=cp, boot=boot)
+            for i in range(n))
+        key = load_key(p["key_file"]) if p["key_file"] else None
+        self.server = VehicleServer(ServerConfig(endpoints=endpoints, homes_enu_m=homes_t,
+                                                 speedup=float(p["speedup"]), disturbance=dist,
+                                                 seed=int(p["seed"])), key)
+        self.server.start()
+        self.get_logger().info(
+            f"{n} simulated ArduCopter(s) on {', '.join(e.url for e in endpoints)}, speedup {p['speedup']}, "
+            f"boot {p['boot']}, signing {'on' if key else 'off'}")
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``mavlink_vehicle``."""
+    rclpy.init(args=args)
+    node: MavlinkVehicleNode | None = None
+    try:
+        node = MavlinkVehicleNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            wait_s = node.server.service(time.monotonic())
+            executor.spin_once(timeout_sec=min(wait_s, 0.002))
+    except (SimConfigError, SigningKeyError, OSError) as exc:
+        print(f"mavlink_vehicle: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.server.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
