@@ -1,0 +1,121 @@
+"""``./agri bench formation --json OUT``: fan-out time and plan quality on the paper's field.
+
+Plans the leader on the paper's simulation field with the planner's core
+(:func:`agri_planner.planner.plan_leader`, improved APF), fans it out ``--runs``
+times (after one warm-up) and writes::
+
+    {"fanout_median_ms", "fanout_max_ms", "runs", "n_samples", "duration_s",
+     "min_clearance_m", "min_separation_m", "path_length_m": [per drone],
+     "planned_over_spray_pct", "planned_under_spray_pct", "planned_over_spray_m2",
+     "planned_under_spray_m2", "outside_spray_m2", "coverage_ms", "deformed": [per drone],
+     "max_speed_mps": [per drone], "max_accel_mps2": [per drone], "targets": {...}}
+
+``fanout_*`` is the core fan-out (detours, time law, mission wrap, spray flags and
+section control, checks), not the message conversion. Coverage uses
+:mod:`agri_common.coverage` with the 0.1 m raster, the report's spray model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
+from agri_common.errors import AgriError
+from agri_common.field import load_field
+from agri_formation.config import FormationConfig
+from agri_formation.fanout import fan_out
+
+TARGETS = {"fanout_median_ms": 10.0, "planned_over_spray_pct": 0.05, "planned_under_spray_pct": 0.05,
+           "min_separation_m": 4.0}
+
+
+def _field_path() -> Path:
+    src = Path(__file__).resolve().parents[2] / "agri_planner" / "config" / "paper_sim_field.yaml"
+    if src.exists():
+        return src
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("agri_planner")) / "config" / "paper_sim_field.yaml"
+
+
+def run(runs: int, field_path: Path) -> dict[str, Any]:
+    """The benchmark figures (see the module docstring)."""
+    from agri_planner.planner import plan_leader
+
+    fld = load_field(field_path)
+    leader = plan_leader(fld).trajectory
+    cfg = FormationConfig()
+    plan = fan_out(leader, fld, cfg)  # warm-up
+    times_ms = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        plan = fan_out(leader, fld, cfg)
+        times_ms.append(1e3 * (time.perf_counter() - t0))
+    t0 = time.perf_counter()
+    grid = make_grid(fld)
+    counts = coverage_counts(grid, [SprayTrack(t.drone_id, t.position_m, t.spray, cfg.spray_radius_m)
+                                    for t in plan.trajectories])
+    stats = coverage_stats(grid, counts)
+    coverage_ms = 1e3 * (time.perf_counter() - t0)
+    return {
+        "field": str(field_path),
+        "fanout_median_ms": statistics.median(times_ms),
+        "fanout_max_ms": max(times_ms),
+        "runs": runs,
+        "leader_samples": leader.n,
+        "n_samples": plan.trajectories[0].n,
+        "duration_s": plan.trajectories[0].duration_s,
+        "min_clearance_m": plan.min_clearance_m,
+        "keepout_margin_m": fld.keepout_margin_m,
+        "min_separation_m": plan.min_separation_m,
+        "path_length_m": list(plan.path_length_m),
+        "planned_over_spray_pct": stats.over_spray_pct,
+        "planned_under_spray_pct": stats.under_spray_pct,
+        "planned_over_spray_m2": stats.over_spray_m2,
+        "planned_under_spray_m2": stats.under_spray_m2,
+        "outside_spray_m2": stats.outside_m2,
+        "coverage_ms": coverage_ms,
+        "deformed": list(plan.deformed),
+        "max_speed_mps": [float(np.linalg.norm(t.velocity_mps, axis=1).max()) for t in plan.trajectories],
+        "max_accel_mps2": [float(np.linalg.norm(t.acceleration_mps2, axis=1).max()) for t in plan.trajectories],
+        "targets": TARGETS,
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI entry (``python -m agri_formation.bench --json OUT``)."""
+    ap = argparse.ArgumentParser(prog="agri bench formation", description=__doc__.splitlines()[0])
+    ap.add_argument("--json", required=True, type=Path, help="output JSON file")
+    ap.add_argument("--runs", type=int, default=11, help="timed fan-outs (default 11)")
+    ap.add_argument("--field", type=Path, default=None, help="field file (default: the paper's simulation field)")
+    args = ap.parse_args(argv)
+    if args.runs < 1:
+        print("agri bench formation: --runs must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        result = run(args.runs, args.field or _field_path())
+    except AgriError as exc:
+        print(f"agri bench formation: {exc}", file=sys.stderr)
+        return 2
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    print(
+        f"formation: fan-out median {result['fanout_median_ms']:.1f} ms over {args.runs} runs; "
+        f"min clearance {result['min_clearance_m']:.3f} m, min separation {result['min_separation_m']:.3f} m; "
+        f"planned over-spray {result['planned_over_spray_pct']:.3f} %, under-spray "
+        f"{result['planned_under_spray_pct']:.3f} %; wrote {args.json}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
