@@ -162,12 +162,17 @@ class SmcConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     control_rate_hz: float = 100.0
     feedforward: FeedForward = FeedForward.MODEL
+    reference_filter_s: float = 0.05
+    """Time constant of the first-order filter on the reference acceleration feed-forward (0 = none).
+
+    Sampled references whose acceleration comes from finite differences carry
+    sample-to-sample noise that the jerk feed-forward would amplify."""
     setpoint_filter_s: float = 0.0
     """Time constant of the first-order filter on the differenced set-points (DIFFERENCE only; 0 = none)."""
 
     def __post_init__(self) -> None:
         _check_positive(self, ("control_rate_hz",), True, "smc")
-        _check_positive(self, ("setpoint_filter_s",), False, "smc")
+        _check_positive(self, ("setpoint_filter_s", "reference_filter_s"), False, "smc")
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,7 @@ def pack_smc_params(config: SmcConfig) -> FloatArray:
     prm[laws.P_DT] = 1.0 / config.control_rate_hz
     prm[laws.P_FILTER] = config.setpoint_filter_s
     prm[laws.P_VMAX] = config.gains.approach_speed_mps
+    prm[laws.P_REF_FILTER] = config.reference_filter_s
     prm[laws.P_MODEL_FF] = 1.0 if config.feedforward is FeedForward.MODEL else 0.0
     prm.setflags(write=False)
     return prm

@@ -52,15 +52,15 @@ P_C2, P_K3, P_K4, P_ETA2, P_DW = 5, 6, 7, 8, 9
 P_PHI1, P_PHI2, P_USE_SAT, P_EPS = 10, 11, 12, 13
 P_MAX_THRUST, P_MIN_THRUST, P_MAX_TILT, P_MIN_COS, P_MIN_AZ = 14, 15, 16, 17, 18
 P_MAX_MOMENT = 19  # 19, 20, 21
-P_DT, P_FILTER, P_VMAX, P_MODEL_FF = 22, 23, 24, 25
-N_PARAMS = 26
+P_DT, P_FILTER, P_VMAX, P_MODEL_FF, P_REF_FILTER = 22, 23, 24, 25, 26
+N_PARAMS = 27
 
 # Layout of the output vector of smc_update.
 O_THRUST, O_COLLECTIVE, O_ATT_SP, O_MOMENT, O_V1, O_V2 = 0, 3, 4, 7, 10, 11
 N_OUT = 12
 
 # Layout of the memory vector: [0:8] set-point differencing (kernels.differentiate_setpoint),
-# then the last two collective thrusts, the last reference acceleration, time, call count.
+# then the last two collective thrusts, the filtered reference acceleration, time, call count.
 M_THRUST, M_THRUST_PREV, M_ACC, M_T, M_COUNT = 8, 9, 10, 13, 14
 MEM_SIZE = 15
 
@@ -247,12 +247,25 @@ def smc_update(t_s: float, pos: FloatArray, vel: FloatArray, att: FloatArray, ra
     the set-point derivatives need between calls (layout M_*).
     """
     use_sat = prm[P_USE_SAT] > 0.5
+    first = mem[M_COUNT] < 0.5
+    dt = t_s - mem[M_T]
+    if first or not dt > 0.0:
+        dt = prm[P_DT]
+    # Reference acceleration feed-forward through a first-order filter (sampled
+    # references carry finite-difference noise); its difference is the jerk feed-forward.
+    acc_ref = np.empty(3)
+    jerk_ref = np.zeros(3)
+    alpha = dt / (prm[P_REF_FILTER] + dt)
+    for i in range(3):
+        acc_ref[i] = acc_d[i] if first else mem[M_ACC + i] + alpha * (acc_d[i] - mem[M_ACC + i])
+        if not first:
+            jerk_ref[i] = (acc_ref[i] - mem[M_ACC + i]) / dt
     e1 = pos - pos_d
     e1_dot = vel - vel_d
     a_d = np.empty(3)
     s1 = np.empty(3)
     sig_info = np.empty(5)
-    v1 = translational_law(e1, e1_dot, acc_d, prm[P_C1], prm[P_K1], prm[P_K2], prm[P_ETA1], prm[P_DV],
+    v1 = translational_law(e1, e1_dot, acc_ref, prm[P_C1], prm[P_K1], prm[P_K2], prm[P_ETA1], prm[P_DV],
                            prm[P_PHI1], use_sat, prm[P_EPS], prm[P_VMAX], a_d, s1, sig_info)
     sp = np.empty(7)
     thrust_and_attitude(a_d, yaw_d, mass_kg, prm[P_MAX_THRUST], prm[P_MIN_THRUST], prm[P_MAX_TILT],
@@ -260,22 +273,15 @@ def smc_update(t_s: float, pos: FloatArray, vel: FloatArray, att: FloatArray, ra
     att_d = sp[4:7]
     att_d_dot = np.empty(3)
     att_d_ddot = np.empty(3)
-    first = mem[M_COUNT] < 0.5
-    dt = t_s - mem[M_T]
-    if first or not dt > 0.0:
-        dt = prm[P_DT]
     if prm[P_MODEL_FF] > 0.5:
-        jerk_ref = np.zeros(3)
         thrust_rate = 0.0
         thrust_now = sp[3] if first else mem[M_THRUST]
-        if not first:
-            for i in range(3):
-                jerk_ref[i] = (acc_d[i] - mem[M_ACC + i]) / dt
-            thrust_rate = (mem[M_THRUST] - mem[M_THRUST_PREV]) / dt if mem[M_COUNT] > 1.5 else 0.0
+        if mem[M_COUNT] > 1.5:
+            thrust_rate = (mem[M_THRUST] - mem[M_THRUST_PREV]) / dt
         acc = np.empty(3)
         jerk = np.empty(3)
         model_accel_jerk(att, rate, thrust_now, thrust_rate, mass_kg, acc, jerk)
-        e1_ddot = acc - acc_d
+        e1_ddot = acc - acc_ref
         e1_dddot = jerk - jerk_ref
         model_setpoint_derivatives(a_d, yaw_d, yaw_rate_d, e1_dot, e1_ddot, e1_dddot, jerk_ref, prm[P_K2],
                                    prm[P_K1] + prm[P_C1], sig_info, mass_kg, prm, att_d_dot, att_d_ddot)
@@ -284,7 +290,7 @@ def smc_update(t_s: float, pos: FloatArray, vel: FloatArray, att: FloatArray, ra
     mem[M_THRUST_PREV] = mem[M_THRUST]
     mem[M_THRUST] = sp[3]
     for i in range(3):
-        mem[M_ACC + i] = acc_d[i]
+        mem[M_ACC + i] = acc_ref[i]
     mem[M_T] = t_s
     mem[M_COUNT] = min(mem[M_COUNT] + 1.0, 2.0)
     tau = np.empty(3)
