@@ -91,6 +91,7 @@ class Plan:
     Attributes:
         trajectory: the leader trajectory (drone_id LEADER_ID).
         route: the route whose targets it visits.
+        targets_xy_m: (T, 2) the route targets visited (those outside the keep-outs), in order (m).
         path_xy_m: (M, 2) geometric path before the time law (m).
         smooth: the smoothed path the time law parameterised.
         method: the method used.
@@ -102,6 +103,7 @@ class Plan:
 
     trajectory: Trajectory
     route: Route
+    targets_xy_m: FloatArray
     path_xy_m: FloatArray
     smooth: SmoothPath
     method: Method
@@ -207,4 +209,4 @@ def plan_leader(fld: Field, config: PlannerConfig | None = None, plan_id: int = 
     traj, smooth = time_law(path, phase, cfg.time_law, drone_id=LEADER_ID, plan_id=plan_id)
     planning_time_s = time.perf_counter() - t0
     entries, clearance = keepout_entries(fld, traj.position_m[:, :2])
-    return Plan(traj, route, path, smooth, cfg.method, planning_time_s, entries, clearance, skipped)
+    return Plan(traj, route, targets, path, smooth, cfg.method, planning_time_s, entries, clearance, skipped)

@@ -52,7 +52,8 @@ class RouteConfig:
         pass_angle_rad: pass direction (rad, ENU, from +x); ``None`` chooses the angle
             with the fewest passes (fewest turns) among the convex hull's edge directions.
         turn_margin_m: how far outside the field a turn may go (m).
-        runout_m: straight beyond the field edge before the turn's half circle (m).
+        runout_m: straight beyond the field edge before the turn's half circle (m); 3 m is
+            three smoothing deviations of the time law, so the pass is straight up to the edge.
         turn_step_rad: angular spacing of the turn targets on the half circle (rad).
     """
 
@@ -60,7 +61,7 @@ class RouteConfig:
     spray_radius_m: float = 3.0
     pass_angle_rad: float | None = None
     turn_margin_m: float = 20.0
-    runout_m: float = 1.0
+    runout_m: float = 3.0
     turn_step_rad: float = math.radians(5.0)
 
     def __post_init__(self) -> None:

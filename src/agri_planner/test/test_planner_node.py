@@ -38,9 +38,10 @@ class Probe:
 
     def subscribe(self, topic: str) -> list[Any]:
         """Subscribe with the latched QoS; messages collect in the returned list."""
-        from agri_msgs.msg import Field, PlanInfo, Trajectory
         from nav_msgs.msg import Path as PathMsg
         from visualization_msgs.msg import MarkerArray
+
+        from agri_msgs.msg import Field, PlanInfo, Trajectory
 
         types = {"/fleet/leader_trajectory": Trajectory, "/fleet/leader_path": PathMsg, "/fleet/field": Field,
                  "/fleet/field_markers": MarkerArray, "/fleet/plan_info": PlanInfo}
