@@ -60,10 +60,13 @@ class FormationConfig:
         max_speed_mps: speed limit of every drone along its path (m/s).
         max_accel_mps2: acceleration budget of a detour (lateral deformation) (m/s^2).
         detour_slope: largest lateral deviation per metre of leader path (dimensionless;
-            1.0 is 45 degrees).
+            1.0 is 45 degrees). Steep, tight detours leave smaller unsprayed wedges
+            beside an obstacle; the time law slows the formation for them.
         detour_min_width_m: smallest half-width of a detour's blend along the path (m).
-        detour_max_curvature_per_m: largest curvature of a detour's blend (1/m); the
-            default 0.125 is the 2 m/s^2 budget at the 4 m/s cruise (a / v^2).
+        detour_max_curvature_per_m: largest curvature of a detour's blend (1/m). 1.0
+            hugs a keep-out closely; with the 2 m/s^2 budget the formation slows to
+            about 1.4 m/s there (the benchmark's sweep: 0.125 left 188 m^2 unsprayed and
+            sprayed 520 m^2 twice on the paper's field, 1.0 45 and 60 m^2).
         warp_width_s: smallest half-width of the blend of the formation's slow-down (s).
         warp_rate_per_s: largest rate of change of the slow-down factor (1/s).
         clearance_buffer_m: extra distance beyond R0 + margin a detour keeps (m).
@@ -83,17 +86,17 @@ class FormationConfig:
     min_separation_m: float = 4.0
     max_speed_mps: float = 5.0
     max_accel_mps2: float = 2.0
-    detour_slope: float = 1.0
-    detour_min_width_m: float = 2.0
-    detour_max_curvature_per_m: float = 0.125
-    warp_width_s: float = 4.0
-    warp_rate_per_s: float = 0.15
+    detour_slope: float = 2.5
+    detour_min_width_m: float = 1.0
+    detour_max_curvature_per_m: float = 1.0
+    warp_width_s: float = 2.0
+    warp_rate_per_s: float = 0.4
     clearance_buffer_m: float = 0.0
     field_margin_m: float | None = None
     turn_margin_m: float = 20.0
     dt_s: float = 0.01
     spray_radius_m: float = 3.0
-    section_min_new_fraction: float = 0.3
+    section_min_new_fraction: float = 0.8
 
     def __post_init__(self) -> None:
         lateral_offsets_m(self.n_drones, self.spacing_m)

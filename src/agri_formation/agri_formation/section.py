@@ -37,15 +37,47 @@ def _disc_offsets(radius_m: float, res_m: float) -> tuple[FloatArray, FloatArray
     return di[keep].astype(np.int64), dj[keep].astype(np.int64)
 
 
+def _runs_shorter_than(mask: BoolArray, arclength_m: FloatArray, length_m: float) -> BoolArray:
+    """Samples of the True runs of ``mask`` whose path length is below ``length_m``."""
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    out = np.zeros_like(mask)
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        if arclength_m[b - 1] - arclength_m[a] < length_m:
+            out[a:b] = True
+    return out
+
+
+def clean_switching(on: BoolArray, candidates: BoolArray, arclength_m: FloatArray, min_run_m: float) -> BoolArray:
+    """Valve flags without switching flicker: among ``candidates``, off-gaps and on-runs
+    shorter than ``min_run_m`` of path are filled and dropped (in that order)."""
+    out = on.copy()
+    gaps = _runs_shorter_than(candidates & ~out, arclength_m, min_run_m)
+    out |= gaps & candidates
+    short = _runs_shorter_than(out & candidates, arclength_m, min_run_m)
+    # Only drop runs that lie wholly inside the candidates (a run joined to a lane run stays).
+    edges = np.diff(np.concatenate(([0], out.astype(np.int8), [0])))
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        if np.all(short[a:b]) and np.all(candidates[a:b]):
+            out[a:b] = False
+    return out
+
+
 def section_control(
     grid: CoverageGrid, xy_m: FloatArray, spray: BoolArray, detour: BoolArray, *, radius_m: float,
-    min_new_fraction: float,
+    min_new_fraction: float, min_run_m: float = 1.0,
 ) -> BoolArray:
-    """(n, N) valve flags after section control of the ``detour`` samples."""
+    """(n, N) valve flags after section control of the ``detour`` samples.
+
+    A detouring drone's disc is compared with what the *other* drones cover on their
+    lanes and with the detours already decided (its own lane runs are one pass with
+    the detour, so overlapping them is not spraying twice). Switching is cleaned of
+    runs and gaps shorter than ``min_run_m``.
+    """
     n = xy_m.shape[0]
     out = spray.copy()
     lane = spray & ~detour
-    covered = coverage_counts(grid, [SprayTrack(i, xy_m[i], lane[i], radius_m) for i in range(n)]) > 0
+    lane_cov = [coverage_counts(grid, [SprayTrack(i, xy_m[i], lane[i], radius_m)]) > 0 for i in range(n)]
+    committed = np.zeros(grid.shape, dtype=np.bool_)
     sprayable = grid.in_field & ~grid.excluded
     di, dj = _disc_offsets(radius_m, grid.resolution_m)
     ny, nx = grid.shape
@@ -53,6 +85,10 @@ def section_control(
         cand = np.flatnonzero(spray[i] & detour[i])
         if cand.size == 0:
             continue
+        covered = committed.copy()
+        for j in range(n):
+            if j != i:
+                covered |= lane_cov[j]
         ci = np.floor((xy_m[i, cand, 1] - grid.y0_m) / grid.resolution_m).astype(np.int64)
         cj = np.floor((xy_m[i, cand, 0] - grid.x0_m) / grid.resolution_m).astype(np.int64)
         ii = np.clip(ci[:, None] + di[None, :], 0, ny - 1)
@@ -62,7 +98,8 @@ def section_control(
         n_sp = sp.sum(axis=1)
         frac = np.where(n_sp > 0, new.sum(axis=1) / np.maximum(n_sp, 1), 0.0)
         out[i, cand] = frac >= min_new_fraction
-        mine = np.zeros_like(out[i])
-        mine[cand] = out[i, cand]
-        covered |= coverage_counts(grid, [SprayTrack(i, xy_m[i], mine, radius_m)]) > 0
+        ell = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(xy_m[i], axis=0), axis=1))))
+        out[i] = clean_switching(out[i], spray[i] & detour[i], ell, min_run_m) & spray[i]
+        mine = out[i] & detour[i]
+        committed |= coverage_counts(grid, [SprayTrack(i, xy_m[i], mine, radius_m)]) > 0
     return out
