@@ -63,7 +63,8 @@ class RecorderNode(Node):
         dbl, st, i64 = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_INTEGER
         self.declare_parameter("bag_path", "", _desc("bag directory to create; '' = bags/agri_<UTC time>", st))
         self.declare_parameter(
-            "flush_period_s", DEFAULT_FLUSH_PERIOD_S, _desc("max wall time data waits before reaching the file (s)", dbl)
+            "flush_period_s", DEFAULT_FLUSH_PERIOD_S,
+            _desc("max wall time data waits before reaching the file (s)", dbl),
         )
         self.declare_parameter("chunk_size_kib", 256, _desc("MCAP chunk size limit (KiB)", i64))
         self.declare_parameter("discovery_period_s", 0.5, _desc("graph discovery period, wall (s)", dbl))

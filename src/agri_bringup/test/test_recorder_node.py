@@ -8,13 +8,9 @@ by a SIGKILL is measured in message stamps (not with a timed assert).
 
 from __future__ import annotations
 
-import os
-import signal
 import sys
 import time
 from pathlib import Path
-
-import pytest
 
 HERE = Path(__file__).resolve()
 RATE_HZ = 100.0
@@ -27,11 +23,11 @@ def _publisher_main(late_after_s: float) -> None:
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
+    from shapely.geometry import box
 
     from agri_common.field import Field, Obstacle
     from agri_common.msg_convert import field_to_msg, seconds_to_time
     from agri_msgs.msg import DroneState
-    from shapely.geometry import box
 
     rclpy.init()
     node = rclpy.create_node("test_publisher")

@@ -1,0 +1,210 @@
+"""Extract a mission from a bag: the field, each drone's state series, its
+references with their start times, and the planner's runs.
+
+Conventions (ARCHITECTURE.md):
+
+- States come from ``/drone_<i>/state`` and/or ``/fleet/state``; a state resent in
+  lockstep (same drone, step and stamp) counts once. State time is
+  ``header.stamp`` (sim time under ``/clock``).
+- A reference ``/drone_<i>/reference`` with a non-zero ``header.stamp`` starts at
+  that time. With a zero stamp it starts at the time of the first state the
+  controller answered with it: the state whose step is that of the drone's first
+  command (``/drone_<i>/command`` or inside ``/fleet/command``) logged at or after
+  the reference; without recorded commands, the first state logged at or after it.
+  A later reference replaces the earlier one from its start time on.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from agri_analysis.bag_io import NS_PER_S, BagReader
+from agri_analysis.errors import BagError, MissingTopicError
+from agri_common.field import Field
+from agri_common.msg_convert import field_from_msg, time_to_ns, trajectory_from_msg
+from agri_common.trajectory import Trajectory
+from agri_common.types import BoolArray, FloatArray, IntArray
+
+FIELD_TOPIC = "/fleet/field"
+PLAN_INFO_TOPIC = "/fleet/plan_info"
+FLEET_STATE_TOPIC = "/fleet/state"
+FLEET_COMMAND_TOPIC = "/fleet/command"
+_DRONE_TOPIC = re.compile(r"^/drone_(\d+)/(state|reference|command)$")
+PROGRESS_MIN_MESSAGES = 20_000
+"""Bags with at least this many relevant messages show a progress bar (on a terminal)."""
+
+
+@dataclass(frozen=True)
+class DroneSeries:
+    """States of one drone, in time order, one per (step, stamp)."""
+
+    drone_id: int
+    t_s: FloatArray
+    step: IntArray
+    position_m: FloatArray  # (N, 3) ENU
+    spraying: BoolArray
+    landed: BoolArray
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return int(self.t_s.shape[0])
+
+
+@dataclass(frozen=True)
+class ReferenceSegment:
+    """A reference trajectory and the absolute time of its ``time_from_start = 0`` (s)."""
+
+    trajectory: Trajectory
+    t0_s: float
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    """One ``agri_msgs/PlanInfo``."""
+
+    plan_id: int
+    method: str
+    planning_time_s: float
+    path_length_m: float
+    duration_s: float
+    reached: bool
+    message: str
+
+
+@dataclass(frozen=True)
+class MissionData:
+    """Everything the report needs, from one bag."""
+
+    source: Path
+    field: Field
+    drones: tuple[DroneSeries, ...]
+    references: tuple[tuple[ReferenceSegment, ...], ...]  # aligned with ``drones``
+    plans: tuple[PlanRecord, ...]
+
+
+@dataclass
+class _Acc:
+    states: dict[tuple[int, int], tuple[float, float, float, float, bool, bool, int]] = field(default_factory=dict)
+    refs: list[tuple[int, int, Any]] = field(default_factory=list)  # (log ns, stamp ns, msg)
+    commands: list[tuple[int, int]] = field(default_factory=list)  # (log ns, step), hold excluded
+    state_logs: list[tuple[int, int, float]] = field(default_factory=list)  # (log ns, step, t_s)
+
+
+def _add_state(acc: dict[int, _Acc], msg: Any, log_ns: int) -> None:
+    a = acc.setdefault(int(msg.drone_id), _Acc())
+    stamp = time_to_ns(msg.header.stamp)
+    key = (int(msg.step), stamp)
+    t_s = (stamp if stamp else log_ns) / NS_PER_S
+    if key not in a.states:
+        p = msg.position
+        a.states[key] = (t_s, p.x, p.y, p.z, bool(msg.spraying), bool(msg.landed), int(msg.step))
+    a.state_logs.append((log_ns, int(msg.step), t_s))
+
+
+def _add_command(acc: dict[int, _Acc], msg: Any, log_ns: int) -> None:
+    if not msg.hold:
+        acc.setdefault(int(msg.drone_id), _Acc()).commands.append((log_ns, int(msg.step)))
+
+
+def _series(drone_id: int, a: _Acc) -> DroneSeries:
+    rows = sorted(a.states.values())
+    arr = np.array([r[:4] for r in rows], dtype=np.float64).reshape(-1, 4)
+    return DroneSeries(
+        drone_id=drone_id, t_s=arr[:, 0], step=np.array([r[6] for r in rows], dtype=np.int64),
+        position_m=arr[:, 1:4], spraying=np.array([r[4] for r in rows], dtype=np.bool_),
+        landed=np.array([r[5] for r in rows], dtype=np.bool_),
+    )
+
+
+def _start_time(a: _Acc, log_ns: int, stamp_ns: int) -> float | None:
+    if stamp_ns:
+        return stamp_ns / NS_PER_S
+    step_time: dict[int, float] = {}
+    for _, step, t_s in a.state_logs:
+        step_time.setdefault(step, t_s)
+    for c_log, step in a.commands:
+        if c_log >= log_ns and step in step_time:
+            return step_time[step]
+    for s_log, _, t_s in a.state_logs:
+        if s_log >= log_ns:
+            return t_s
+    return None
+
+
+def _segments(drone_id: int, a: _Acc, source: Path) -> tuple[ReferenceSegment, ...]:
+    out = []
+    for log_ns, stamp_ns, msg in a.refs:
+        t0 = _start_time(a, log_ns, stamp_ns)
+        if t0 is None:
+            continue  # never answered: the drone did not fly it
+        try:
+            out.append(ReferenceSegment(trajectory_from_msg(msg), t0))
+        except ValueError as exc:
+            raise BagError(f"{source}: /drone_{drone_id}/reference is malformed ({exc})") from exc
+    return tuple(sorted(out, key=lambda s: s.t0_s))
+
+
+def load_mission(path: str | Path, progress: bool | None = None) -> MissionData:
+    """Read a bag into :class:`MissionData` (raises BagError / MissingTopicError)."""
+    with BagReader(path) as bag:
+        topics = bag.topics()
+        wanted = [t for t in topics if _DRONE_TOPIC.match(t)] + [
+            t for t in (FIELD_TOPIC, PLAN_INFO_TOPIC, FLEET_STATE_TOPIC, FLEET_COMMAND_TOPIC) if t in topics
+        ]
+        if FIELD_TOPIC not in topics:
+            raise MissingTopicError(f"{bag.path}: no {FIELD_TOPIC} topic; the report needs the field")
+        if not any(t.endswith("/state") for t in wanted):
+            raise MissingTopicError(f"{bag.path}: no /drone_<i>/state nor {FLEET_STATE_TOPIC} topic")
+        total = bag.count(wanted)
+        show = (total >= PROGRESS_MIN_MESSAGES) if progress is None else progress
+        field_msg: Any = None
+        plans: list[PlanRecord] = []
+        acc: dict[int, _Acc] = {}
+        bar = tqdm(total=total, desc="reading bag", unit="msg", disable=True if not show else None, leave=False)
+        for topic, log_ns, msg in bag.messages(wanted):
+            bar.update()
+            m = _DRONE_TOPIC.match(topic)
+            if m is not None:
+                kind = m.group(2)
+                if kind == "state":
+                    _add_state(acc, msg, log_ns)
+                elif kind == "command":
+                    _add_command(acc, msg, log_ns)
+                else:
+                    acc.setdefault(int(m.group(1)), _Acc()).refs.append(
+                        (log_ns, time_to_ns(msg.header.stamp), msg)
+                    )
+            elif topic == FLEET_STATE_TOPIC:
+                for d in msg.drones:
+                    _add_state(acc, d, log_ns)
+            elif topic == FLEET_COMMAND_TOPIC:
+                for c in msg.commands:
+                    _add_command(acc, c, log_ns)
+            elif topic == FIELD_TOPIC:
+                field_msg = msg
+            elif topic == PLAN_INFO_TOPIC:
+                plans.append(PlanRecord(
+                    int(msg.plan_id), str(msg.method), float(msg.planning_time_s), float(msg.path_length_m),
+                    float(msg.duration_s), bool(msg.reached), str(msg.message),
+                ))
+        bar.close()
+        if field_msg is None:
+            raise MissingTopicError(f"{bag.path}: {FIELD_TOPIC} has no message")
+        try:
+            fld = field_from_msg(field_msg, source=f"{bag.path}:{FIELD_TOPIC}")
+        except ValueError as exc:
+            raise BagError(f"{bag.path}: {FIELD_TOPIC} is not a valid field ({exc})") from exc
+        ids = sorted(i for i, a in acc.items() if a.states)
+        if not ids:
+            raise MissingTopicError(f"{bag.path}: the state topics have no message")
+        return MissionData(
+            source=bag.path, field=fld, drones=tuple(_series(i, acc[i]) for i in ids),
+            references=tuple(_segments(i, acc[i], bag.path) for i in ids), plans=tuple(plans),
+        )
