@@ -41,7 +41,7 @@ def plot_plan(fld: Field, plan: Plan, path: Path, turn_margin_m: float) -> None:
         tg = plan.route.targets_xy_m
         for k, kind in enumerate(plan.route.leg_kinds):
             if kind is LegKind.PASS:
-                strip = LineString([tg[k], tg[k + 1]]).buffer(swath / 2, cap_style="flat")
+                strip = LineString([tg[k], tg[k + 1]]).buffer(swath / 2, cap_style="flat")  # one leg of a pass
                 ax.add_patch(PolygonPatch(np.asarray(strip.exterior.coords), closed=True, facecolor="#1f77b4",
                                           alpha=0.18, edgecolor="none"))
         ax.plot([], [], lw=8, color="#1f77b4", alpha=0.25, label=f"formation swath ({swath:g} m)")

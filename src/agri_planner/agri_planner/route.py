@@ -55,6 +55,9 @@ class RouteConfig:
         runout_m: straight beyond the field edge before the turn's half circle (m); 3 m is
             three smoothing deviations of the time law, so the pass is straight up to the edge.
         turn_step_rad: angular spacing of the turn targets on the half circle (rad).
+        pass_target_spacing_m: spacing of intermediate targets along a pass (m); 15 m is
+            the paper's Rp, so the attraction along a pass stays in its a1 regime and the
+            path returns to the pass line within one spacing after an obstacle.
     """
 
     n_drones: int = 5
@@ -63,11 +66,12 @@ class RouteConfig:
     turn_margin_m: float = 20.0
     runout_m: float = 3.0
     turn_step_rad: float = math.radians(5.0)
+    pass_target_spacing_m: float = 15.0
 
     def __post_init__(self) -> None:
         if isinstance(self.n_drones, bool) or not isinstance(self.n_drones, int) or self.n_drones < 1:
             raise PlannerConfigError(f"n_drones must be an integer >= 1, got {self.n_drones!r}")
-        for name in ("spray_radius_m", "turn_margin_m", "runout_m", "turn_step_rad"):
+        for name in ("spray_radius_m", "turn_margin_m", "runout_m", "turn_step_rad", "pass_target_spacing_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise PlannerConfigError(f"{name} must be finite and > 0, got {v!r}")
@@ -101,6 +105,15 @@ class Route:
     n_passes: int
 
 
+WIDTH_SLACK_M = 0.05
+"""A field wider than a whole number of swaths by less than this needs no extra pass
+(a GeoJSON field converted to metres is 90.00004 m wide, not 90)."""
+
+
+def _n_passes(width_m: float, swath_m: float) -> int:
+    return max(1, math.ceil((width_m - WIDTH_SLACK_M) / swath_m))
+
+
 def _rotated(poly: Polygon, angle_rad: float) -> Polygon:
     """The polygon in the pass frame (along-track s = x', across c = y')."""
     return affinity.rotate(poly, -angle_rad, origin=(0.0, 0.0), use_radians=True)
@@ -109,7 +122,7 @@ def _rotated(poly: Polygon, angle_rad: float) -> Polygon:
 def count_passes(field: Field, angle_rad: float, swath_m: float) -> int:
     """Number of passes at ``angle_rad``: ceil(across-track extent / swath)."""
     _, c0, _, c1 = _rotated(field.boundary, angle_rad).bounds
-    return max(1, math.ceil((float(c1) - float(c0)) / swath_m - 1e-9))
+    return _n_passes(float(c1) - float(c0), swath_m)
 
 
 def auto_pass_angle(field: Field, swath_m: float) -> float:
@@ -131,7 +144,7 @@ def auto_pass_angle(field: Field, swath_m: float) -> float:
 
 def _pass_offsets(rot: Polygon, swath_m: float) -> list[float]:
     _, c0, _, c1 = rot.bounds
-    n = max(1, math.ceil((c1 - c0) / swath_m - 1e-9))
+    n = _n_passes(c1 - c0, swath_m)
     first = c0 + 0.5 * ((c1 - c0) - n * swath_m) + 0.5 * swath_m
     return [first + k * swath_m for k in range(n)]
 
@@ -175,8 +188,10 @@ def build_route(field: Field, config: RouteConfig) -> Route:
         else:
             kinds.append(LegKind.TURN)  # from the turn's last target to this pass's start
             pts.append((start, c))
-        kinds.append(LegKind.PASS)
-        pts.append((end, c))
+        n_legs = max(1, math.ceil(abs(end - start) / config.pass_target_spacing_m - 1e-9))
+        for s_k in np.linspace(start, end, n_legs + 1)[1:]:
+            kinds.append(LegKind.PASS)
+            pts.append((float(s_k), c))
         if k + 1 < len(strips):
             c_next, a_next, b_next = strips[k + 1]
             sign = 1.0 if forward else -1.0

@@ -15,9 +15,26 @@ from agri_planner.route import LegKind, RouteConfig, auto_pass_angle, build_rout
 RECT = Field(Polygon([(0, 0), (150, 0), (150, 90), (0, 90)]), source="rect.yaml")
 
 
-def _passes(route):  # (start, end) of each PASS leg
+def _passes(route):  # (start, end) of each run of PASS legs
     tg = route.targets_xy_m
-    return [(tg[k], tg[k + 1]) for k, kind in enumerate(route.leg_kinds) if kind is LegKind.PASS]
+    out, start = [], None
+    for k, kind in enumerate(route.leg_kinds):
+        if kind is LegKind.PASS and start is None:
+            start = tg[k]
+        if kind is not LegKind.PASS and start is not None:
+            out.append((start, tg[k]))
+            start = None
+    if start is not None:
+        out.append((start, tg[-1]))
+    return out
+
+
+def test_intermediate_pass_targets_are_evenly_spaced() -> None:
+    route = build_route(RECT, RouteConfig(pass_target_spacing_m=15.0))
+    tg = route.targets_xy_m
+    steps = [np.hypot(*(tg[k + 1] - tg[k])) for k, kind in enumerate(route.leg_kinds) if kind is LegKind.PASS]
+    assert len(steps) == 3 * 10
+    np.testing.assert_allclose(steps, 15.0)
 
 
 def test_paper_field_has_three_passes_30m_apart_over_the_whole_length() -> None:
