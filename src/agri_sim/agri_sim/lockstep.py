@@ -54,8 +54,9 @@ class CommandRow:
 
     def finite(self) -> bool:
         """All numbers finite."""
-        return all(math.isfinite(v) for v in (self.collective_thrust_n, self.moment_x_nm, self.moment_y_nm,
-                                              self.moment_z_nm))
+        isfinite = math.isfinite
+        return (isfinite(self.collective_thrust_n) and isfinite(self.moment_x_nm) and isfinite(self.moment_y_nm)
+                and isfinite(self.moment_z_nm))
 
 
 class LockstepGate:

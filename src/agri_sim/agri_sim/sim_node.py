@@ -35,6 +35,14 @@ from agri_common.errors import AgriError
 from agri_common.msg_convert import NS_PER_S
 from agri_common.vehicle import VehicleParams, load_vehicle
 from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
+from agri_sim.cdr import (
+    CommandRecord,
+    DroneStateRow,
+    decode_drone_command,
+    decode_fleet_command,
+    encode_drone_state,
+    encode_fleet_state,
+)
 from agri_sim.errors import SimCommandError, SimConfigError
 from agri_sim.fleet import FleetSim
 from agri_sim.lockstep import CommandRow, LockstepGate, Offer, RealtimeWatchdog
@@ -48,9 +56,9 @@ CHECK_PERIOD_S = 0.02
 LOG_THROTTLE_S = 5.0
 
 
-def _row(m: Any) -> CommandRow:
-    mb = m.moment_body
-    return CommandRow(m.collective_thrust, mb.x, mb.y, mb.z, m.spray, m.hold)
+def _row(rec: CommandRecord) -> CommandRow:
+    mx, my, mz = rec.moment_body_nm
+    return CommandRow(rec.collective_thrust_n, mx, my, mz, rec.spray, rec.hold)
 
 
 class SimNode(Node):
@@ -84,18 +92,9 @@ class SimNode(Node):
         self._fleet_pub = self.create_publisher(FleetState, "/fleet/state", STATE_QOS) if self._pub_fleet else None
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         for i in range(self.n):
-            self.create_subscription(DroneCommand, f"/drone_{i}/command", self._on_drone_command, STATE_QOS)
-        self.create_subscription(FleetCommand, "/fleet/command", self._on_fleet_command, STATE_QOS)
-        self._msgs = [DroneState() for _ in range(self.n)]
-        for i, m in enumerate(self._msgs):
-            m.header.frame_id = "map"
-            m.drone_id = i
-            m.armed = True
-            m.link_ok = True
-            m.healthy = True
-        self._fleet_msg = FleetState()
-        self._fleet_msg.header.frame_id = "map"
-        self._fleet_msg.drones = self._msgs
+            self.create_subscription(DroneCommand, f"/drone_{i}/command", self._on_drone_command, STATE_QOS,
+                                     raw=True)
+        self.create_subscription(FleetCommand, "/fleet/command", self._on_fleet_command, STATE_QOS, raw=True)
         self._clock_msg = ClockMsg()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         now = time.monotonic()
@@ -124,12 +123,12 @@ class SimNode(Node):
                                    reason=f"sim_node reads its parameters at start-up only ({names}); restart it")
 
     # --------------------------------------------------------------- commands
-    def _offer(self, m: Any, now_s: float) -> None:
+    def _offer(self, m: CommandRecord, now_s: float) -> None:
         row = _row(m)
         if self.cfg.lockstep:
-            result = self.gate.offer(int(m.drone_id), int(m.step), row)
+            result = self.gate.offer(m.drone_id, m.step, row)
         else:
-            result = self.watchdog.offer(int(m.drone_id), row, now_s)
+            result = self.watchdog.offer(m.drone_id, row, now_s)
         if result is Offer.NON_FINITE:
             self.refused_non_finite += 1
             self.get_logger().warning(
@@ -143,15 +142,15 @@ class SimNode(Node):
         elif result is Offer.REJOINED:
             self.get_logger().info(f"drone {m.drone_id}: commands are back at step {self.gate.step}, it rejoins")
 
-    def _on_drone_command(self, msg: DroneCommand) -> None:
+    def _on_drone_command(self, data: bytes) -> None:
         now = time.monotonic()
-        self._offer(msg, now)
+        self._offer(decode_drone_command(data), now)
         if self.cfg.lockstep:
             self._maybe_step(now)
 
-    def _on_fleet_command(self, msg: FleetCommand) -> None:
+    def _on_fleet_command(self, data: bytes) -> None:
         now = time.monotonic()
-        for c in msg.commands:
+        for c in decode_fleet_command(data)[1]:
             self._offer(c, now)
         if self.cfg.lockstep:
             self._maybe_step(now)
@@ -193,38 +192,31 @@ class SimNode(Node):
 
     # ------------------------------------------------------------- publishing
     def _publish_state(self) -> None:
+        """State k on the configured topics and /clock, CDR-encoded from the arrays (see agri_sim.cdr)."""
         sim = self.sim
         k = sim.step_index
         ns = round(k * NS_PER_S / self.cfg.sim.control_rate_hz)
-        stamp = Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+        sec, nanosec = ns // NS_PER_S, ns % NS_PER_S
         rows = sim.state_array(copy=False).tolist()
-        mass = sim.mass_kg().tolist()
+        dry_kg, rho = self.cfg.vehicle.dry_mass_kg, self.cfg.vehicle.liquid_density_kg_per_l
         spraying = sim.spraying().tolist()
         landed = sim.landed.tolist()
         holding = sim.holding.tolist()
-        for i, m in enumerate(self._msgs):
+        out = []
+        for i in range(self.n):
             r = rows[i]
-            m.header.stamp = stamp
-            m.step = k
-            p, v, a, w = m.position, m.velocity, m.attitude, m.angular_velocity
-            p.x, p.y, p.z = r[0], r[1], r[2]
-            v.x, v.y, v.z = r[3], r[4], r[5]
-            a.x, a.y, a.z = r[6], r[7], r[8]
-            w.x, w.y, w.z = r[9], r[10], r[11]
-            m.mass_kg = mass[i]
-            m.tank_l = r[12]
-            m.spraying = spraying[i]
-            m.landed = landed[i]
-            m.holding = holding[i]
-            m.mode = "HOLD" if holding[i] else ("LANDED" if landed[i] else "SIM")
+            values = r[:12]  # position, velocity, attitude, body rates, then mass_kg, tank_l
+            values.append(dry_kg + rho * max(r[12], 0.0))  # as VehicleParams.mass_kg
+            values.append(r[12])
+            mode = "HOLD" if holding[i] else ("LANDED" if landed[i] else "SIM")
+            out.append(DroneStateRow(drone_id=i, values=values, spraying=spraying[i], armed=True, mode=mode,
+                                     link_ok=True, healthy=True, holding=holding[i], landed=landed[i]))
         if self._pub_drone:
-            for pub, m in zip(self._state_pubs, self._msgs, strict=True):
-                pub.publish(m)
+            for pub, row in zip(self._state_pubs, out, strict=True):
+                pub.publish(encode_drone_state(sec, nanosec, k, row))
         if self._fleet_pub is not None:
-            self._fleet_msg.header.stamp = stamp
-            self._fleet_msg.step = k
-            self._fleet_pub.publish(self._fleet_msg)
-        self._clock_msg.clock = stamp
+            self._fleet_pub.publish(encode_fleet_state(sec, nanosec, k, out))
+        self._clock_msg.clock = Time(sec=sec, nanosec=nanosec)
         self._clock_pub.publish(self._clock_msg)
         self._last_publish_s = time.monotonic()
 

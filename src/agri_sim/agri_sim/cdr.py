@@ -1,0 +1,170 @@
+"""Fast CDR (XCDR1, little endian, the rmw_fastrtps encoding) of the sim's hot-path
+messages: agri_msgs/DroneState and agri_msgs/FleetState, written with cached
+``struct`` layouts straight from the state arrays, and agri_msgs/DroneCommand /
+FleetCommand read back the same way.
+
+rclpy converts a FleetState of 5 drones in about 50 us and its field setters cost
+as much again; this encoder does both in a few microseconds. A published
+``bytes`` goes through ``Publisher.publish`` (``publish_raw``) and a raw
+subscription hands ``bytes`` to the callback. The tests check every field
+against ``rclpy.serialization`` round trips, so a change of the .msg files or of
+the wire encoding shows up there.
+
+CDR rules used: a 4-byte encapsulation header (0x00 0x01 0x00 0x00 = CDR_LE),
+then every primitive aligned to its size (8-byte types to 8) counted from the end
+of that header; strings as uint32 length (including the NUL), bytes, NUL;
+sequences as uint32 count then the elements.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+ENCAPSULATION = b"\x00\x01\x00\x00"
+FRAME_ID = b"map\x00"
+
+
+def _pad(offset: int, align: int) -> int:
+    return (-offset) % align
+
+
+@lru_cache(maxsize=64)
+def _drone_layout(phase: int, mode_len: int) -> struct.Struct:
+    """Struct of one DroneState that starts at payload offset ``phase`` (mod 8)."""
+    fmt = ["<"]
+    off = phase
+
+    def add(code: str, size: int, align: int, count: int = 1) -> None:
+        nonlocal off
+        pad = _pad(off, align)
+        if pad:
+            fmt.append(f"{pad}x")
+        fmt.append(f"{count}{code}" if count != 1 else code)
+        off += pad + size * count
+
+    add("i", 4, 4)  # header.stamp.sec
+    add("I", 4, 4)  # header.stamp.nanosec
+    add("I", 4, 4)  # frame_id length
+    add("s", 1, 1, len(FRAME_ID))
+    add("I", 4, 4)  # drone_id
+    add("Q", 8, 8)  # step
+    add("d", 8, 8, 14)  # position, velocity, attitude, angular_velocity, mass_kg, tank_l
+    add("?", 1, 1, 2)  # spraying, armed
+    add("I", 4, 4)  # mode length
+    add("s", 1, 1, mode_len + 1)
+    add("?", 1, 1, 4)  # link_ok, healthy, holding, landed
+    return struct.Struct("".join(fmt))
+
+
+@dataclass(frozen=True)
+class DroneStateRow:
+    """The fields of one DroneState as plain Python values (SI, ENU/FLU)."""
+
+    drone_id: int
+    values: Sequence[float]  # 12 kinematic values then mass_kg and tank_l (14)
+    spraying: bool
+    armed: bool
+    mode: str
+    link_ok: bool
+    healthy: bool
+    holding: bool
+    landed: bool
+
+
+def _pack_drone(buf: bytearray, offset: int, stamp: tuple[int, int, int], row: DroneStateRow) -> int:
+    sec, nanosec, step = stamp
+    mode = row.mode.encode("utf-8") + b"\x00"
+    layout = _drone_layout((offset - len(ENCAPSULATION)) % 8, len(mode) - 1)
+    end = offset + layout.size
+    if len(buf) < end:
+        buf.extend(bytes(end - len(buf)))
+    layout.pack_into(buf, offset, sec, nanosec, len(FRAME_ID), FRAME_ID, row.drone_id, step, *row.values,
+                     row.spraying, row.armed, len(mode), mode, row.link_ok, row.healthy, row.holding, row.landed)
+    return end
+
+
+def encode_drone_state(sec: int, nanosec: int, step: int, row: DroneStateRow) -> bytes:
+    """Serialized agri_msgs/DroneState (header frame_id 'map')."""
+    buf = bytearray(ENCAPSULATION)
+    end = _pack_drone(buf, len(ENCAPSULATION), (sec, nanosec, step), row)
+    return bytes(buf[:end])
+
+
+_FLEET_HEAD = struct.Struct("<4siII4sQI")  # encapsulation, stamp, frame_id (ends at 16: aligned), step, count
+
+
+def encode_fleet_state(sec: int, nanosec: int, step: int, rows: Sequence[DroneStateRow]) -> bytes:
+    """Serialized agri_msgs/FleetState (every drone stamped like the fleet)."""
+    buf = bytearray(_FLEET_HEAD.size)
+    _FLEET_HEAD.pack_into(buf, 0, ENCAPSULATION, sec, nanosec, len(FRAME_ID), FRAME_ID, step, len(rows))
+    offset = _FLEET_HEAD.size
+    stamp = (sec, nanosec, step)
+    for row in rows:
+        offset = _pack_drone(buf, offset + _pad(offset - len(ENCAPSULATION), 4), stamp, row)
+    return bytes(buf[:offset])
+
+
+@dataclass(frozen=True)
+class CommandRecord:
+    """The fields of one DroneCommand the sim uses."""
+
+    drone_id: int
+    step: int
+    collective_thrust_n: float
+    moment_body_nm: tuple[float, float, float]
+    spray: bool
+    hold: bool
+
+
+_U32 = struct.Struct("<I")
+
+
+@lru_cache(maxsize=16)
+def _command_tail(phase: int) -> tuple[struct.Struct, int]:
+    """Struct of a DroneCommand after its header frame_id, starting at payload phase (mod 8);
+    returns it and its leading padding."""
+    pad_id = _pad(phase, 4)
+    off = phase + pad_id + 4
+    pad_step = _pad(off, 8)
+    # drone_id, step, thrust_world (3 d), collective_thrust, moment_body (3 d), attitude_setpoint (3 d), spray, hold
+    fmt = f"<{pad_id}xI{pad_step}xQ3dd3d3d??"
+    return struct.Struct(fmt), pad_id
+
+
+def _unpack_command(data: bytes, offset: int) -> tuple[CommandRecord, int]:
+    base = len(ENCAPSULATION)
+    offset += _pad(offset - base, 4)
+    offset += 8  # stamp
+    (n,) = _U32.unpack_from(data, offset)
+    offset += 4 + n
+    tail, _ = _command_tail((offset - base) % 8)
+    f = tail.unpack_from(data, offset)
+    rec = CommandRecord(drone_id=f[0], step=f[1], collective_thrust_n=f[5], moment_body_nm=(f[6], f[7], f[8]),
+                        spray=f[12], hold=f[13])
+    return rec, offset + tail.size
+
+
+def decode_drone_command(data: bytes) -> CommandRecord:
+    """Fields of a serialized agri_msgs/DroneCommand."""
+    return _unpack_command(data, len(ENCAPSULATION))[0]
+
+
+def decode_fleet_command(data: bytes) -> tuple[int, list[CommandRecord]]:
+    """(step, commands) of a serialized agri_msgs/FleetCommand."""
+    base = len(ENCAPSULATION)
+    offset = base + 8
+    (n,) = _U32.unpack_from(data, offset)
+    offset += 4 + n
+    offset += _pad(offset - base, 8)
+    (step,) = struct.unpack_from("<Q", data, offset)
+    offset += 8
+    (count,) = _U32.unpack_from(data, offset)
+    offset += 4
+    out = []
+    for _ in range(count):
+        rec, offset = _unpack_command(data, offset)
+        out.append(rec)
+    return int(step), out
