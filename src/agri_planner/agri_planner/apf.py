@@ -15,12 +15,16 @@ distance to its centre, ``n`` the unit vector away from the centre):
   beyond (``l_t`` the distance to the target); force ``F_pt = -2 a (X - X_t)``;
 - loop force, active inside any barrier band (``d < rho0``), in the plane of motion:
   direction ``(F_po x F_pt) x F_p`` normalised = ``sign(c) * rot90(F_p) / |F_p|`` with
-  ``c = (F_po x F_pt)_z``; magnitude ``mu |F_p . F_pt| / |F_pt|``. Degenerate points:
-  when ``F_po`` is parallel to ``F_pt`` (``c = 0``: obstacle straight between drone and
-  target) the sense of the previous step is kept, initially ``ApfConfig.loop_sense``
-  (+1 = counter-clockwise); when ``F_p = 0`` (a true stagnation point) the direction is
-  ``rot90(F_pt)`` with that sense and the magnitude is floored at
-  ``loop_floor * |F_pt|``.
+  ``c = (F_po x F_pt)_z``; magnitude ``mu |F_p . F_pt| / |F_pt|``. The sense ``sign(c)``
+  is taken when the path enters a band and kept for that obstacle encounter (until the
+  path is clear of every band and has gained ``rho0`` on the target), so the path
+  circulates one way instead of dithering. Degenerate points: when ``F_po`` is parallel
+  to ``F_pt`` (``c = 0``: an obstacle straight between drone and target) the sense is
+  ``ApfConfig.loop_sense`` (+1 = counter-clockwise); at a stagnation point (``F_p = 0``,
+  or no progress for ``escape_window`` band steps, where the projection magnitude
+  vanishes or dithers) the magnitude is floored at ``loop_floor * |F_pt|`` along the
+  nearest keep-out's tangent ``sense * rot90(n)`` (``n`` its outward normal), which
+  follows the wall out of a concave group.
 
 Stepping: the APF is a path generator. Each step moves the point by ``delta`` (0.1 m)
 along the unit resultant force. Near a surface the step shrinks to half the clearance
