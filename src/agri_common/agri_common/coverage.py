@@ -27,8 +27,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
-from shapely.geometry import LineString
+from shapely.geometry import LineString, Polygon
 
 from agri_common.errors import CoverageError
 from agri_common.field import Field
@@ -104,23 +103,65 @@ class CoverageGrid:
         return xs.astype(np.float64), ys.astype(np.float64)
 
 
-def make_grid(field: Field, resolution_m: float = DEFAULT_RESOLUTION_M, pad_m: float = 10.0) -> CoverageGrid:
-    """Raster the field: which cells are inside it and which are excluded."""
+def polygon_mask(poly: Polygon, xs: FloatArray, ys: FloatArray) -> BoolArray:
+    """(len(ys), len(xs)) cells whose centre is inside ``poly`` (even-odd rule over its rings).
+
+    A scanline fill: per row, the x where each ring edge crosses the row's centre line,
+    then the parity of crossings left of each cell centre. Equal to
+    ``shapely.contains_xy`` except for centres exactly on an edge.
+    """
+    mask = np.zeros((ys.size, xs.size), dtype=np.bool_)
+    for ring in (poly.exterior, *poly.interiors):
+        c = np.asarray(ring.coords, dtype=np.float64)
+        x0, y0, x1, y1 = c[:-1, 0], c[:-1, 1], c[1:, 0], c[1:, 1]
+        yy = ys[:, None]
+        crosses = ((y0 <= yy) & (yy < y1)) | ((y1 <= yy) & (yy < y0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = np.where(crosses, x0 + (yy - y0) * (x1 - x0) / (y1 - y0), np.inf)
+        xc.sort(axis=1)
+        for i in np.flatnonzero(crosses.any(axis=1)):
+            row = xc[i][np.isfinite(xc[i])]
+            mask[i] ^= (np.searchsorted(row, xs, side="right") % 2).astype(np.bool_)
+    return mask
+
+
+def make_grid(
+    field: Field, resolution_m: float = DEFAULT_RESOLUTION_M, pad_m: float = 10.0,
+    bounds_m: tuple[float, float, float, float] | None = None,
+) -> CoverageGrid:
+    """Raster the field: which cells are inside it and which are excluded.
+
+    ``bounds_m`` (min_x, min_y, max_x, max_y) restricts the raster to a window; its
+    cells are those of the whole-field raster (same lattice), so counts agree.
+    """
     if not (np.isfinite(resolution_m) and resolution_m > 0):
         raise CoverageError(f"resolution_m must be > 0, got {resolution_m}")
     minx, miny, maxx, maxy = field.bounds_m
     x0, y0 = minx - pad_m, miny - pad_m
     nx = int(np.ceil((maxx - minx + 2 * pad_m) / resolution_m))
     ny = int(np.ceil((maxy - miny + 2 * pad_m) / resolution_m))
+    if bounds_m is not None:
+        bx0, by0, bx1, by1 = (float(v) for v in bounds_m)
+        if not (np.all(np.isfinite([bx0, by0, bx1, by1])) and bx1 > bx0 and by1 > by0):
+            raise CoverageError(f"bounds_m must be a finite (min_x, min_y, max_x, max_y), got {bounds_m}")
+        j0 = int(np.floor((bx0 - x0) / resolution_m))
+        i0 = int(np.floor((by0 - y0) / resolution_m))
+        nx = int(np.ceil((bx1 - x0) / resolution_m)) - j0
+        ny = int(np.ceil((by1 - y0) / resolution_m)) - i0
+        x0 += j0 * resolution_m
+        y0 += i0 * resolution_m
     xs = x0 + (np.arange(nx) + 0.5) * resolution_m
     ys = y0 + (np.arange(ny) + 0.5) * resolution_m
-    gx, gy = np.meshgrid(xs, ys)
-    in_field = shapely.contains_xy(field.boundary, gx, gy)
+    in_field = polygon_mask(field.boundary, xs, ys)
     excluded = np.zeros_like(in_field)
     for ob in field.obstacles:
-        excluded |= (gx - ob.center_m[0]) ** 2 + (gy - ob.center_m[1]) ** 2 <= ob.radius_m**2
+        cx, cy = ob.center_m
+        jj = slice(*np.searchsorted(xs, [cx - ob.radius_m, cx + ob.radius_m]))
+        ii = slice(*np.searchsorted(ys, [cy - ob.radius_m, cy + ob.radius_m]))
+        gx, gy = np.meshgrid(xs[jj], ys[ii])
+        excluded[ii, jj] |= (gx - cx) ** 2 + (gy - cy) ** 2 <= ob.radius_m**2
     for zone in field.no_spray_zones:
-        excluded |= shapely.contains_xy(zone, gx, gy)
+        excluded |= polygon_mask(zone, xs, ys)
     return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
 
 

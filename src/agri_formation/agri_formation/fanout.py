@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 from shapely.geometry import Polygon
 
-from agri_common.coverage import make_grid
 from agri_common.field import Field
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, Phase
@@ -179,8 +178,7 @@ def fan_out(
     xy_mid = part.positions_m[..., :2]
     spray_mid = base_spray(field, xy_mid, part.leader.phase[None, :] == int(Phase.SPRAY))
     if np.any(detour[:, mid] & spray_mid):
-        grid = make_grid(field, pad_m=cfg.spray_radius_m + 1.0)
-        spray_mid = section_control(grid, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
+        spray_mid = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
                                     min_new_fraction=cfg.section_min_new_fraction)
     spray[:, mid] = spray_mid
     trajs = tuple(

@@ -86,8 +86,13 @@ def field_limits(origin_m: FloatArray, axis: FloatArray, region: Polygon) -> tup
     return lo, hi
 
 
+_MAX_KERNELS = 96
+
+
 def _raised_cosine(u: FloatArray) -> FloatArray:
-    return np.where(np.abs(u) < 1.0, 0.5 * (1.0 + np.cos(np.pi * np.clip(u, -1.0, 1.0))), 0.0)
+    a = np.minimum(np.abs(u), 1.0)
+    out: FloatArray = 0.5 * (1.0 + np.cos(np.pi * a))
+    return out
 
 
 def envelope(
@@ -120,12 +125,13 @@ def envelope(
         lo = int(np.searchsorted(coord, coord[cols[0]] - wmax, side="left"))
         hi = int(np.searchsorted(coord, coord[cols[-1]] + wmax, side="right"))
         rows = np.arange(lo, hi)
-        # Columns in blocks to bound memory.
-        best = np.zeros(rows.size)
-        for b0 in range(0, cols.size, 512):
-            cb = cols[b0:b0 + 512]
-            u = (coord[rows][:, None] - coord[cb][None, :]) / wcols[b0:b0 + 512][None, :]
-            best = np.maximum(best, np.max(r[cb][None, :] * _raised_cosine(u), axis=1))
+        # Kernels of at most _MAX_KERNELS columns (every k-th support sample and the peak);
+        # the final max with r keeps E >= r exactly at the skipped samples.
+        stride = max(1, cols.size // _MAX_KERNELS)
+        pick = np.unique(np.concatenate((np.arange(0, cols.size, stride), [int(np.argmax(r[cols]))])))
+        cb, wb = cols[pick], wcols[pick]
+        u = (coord[rows][:, None] - coord[cb][None, :]) / wb[None, :]
+        best = np.max(r[cb][None, :] * _raised_cosine(u), axis=1)
         out[lo:hi] = np.maximum(out[lo:hi], best)
     out[support] = np.maximum(out[support], r[support])
     return out
