@@ -36,17 +36,13 @@ def sample_positions(traj: Trajectory, t_s: FloatArray) -> tuple[FloatArray, UIn
     """Positions (N, 3), phases (N,) and in-range flags (N,) of ``traj`` at times ``t_s``.
 
     Linear interpolation between samples, the phase of the sample at or before t,
-    like :meth:`Trajectory.sample`; ``in_range`` is ``0 <= t < duration`` (a
-    single-sample trajectory is in range only at t = 0).
+    like :meth:`Trajectory.sample`; ``in_range`` is ``0 <= t <= duration``.
     """
     t = np.asarray(t_s, dtype=np.float64)
     pos = np.stack([np.interp(t, traj.t_s, traj.position_m[:, k]) for k in range(3)], axis=-1)
     idx = np.clip(np.searchsorted(traj.t_s, t, side="right") - 1, 0, traj.n - 1)
     phase = traj.phase[idx]
-    if traj.n == 1:
-        in_range = t == traj.t_s[0]
-    else:
-        in_range = (t >= traj.t_s[0]) & (t < traj.t_s[-1])
+    in_range = (t >= traj.t_s[0]) & (t <= traj.t_s[-1])
     return pos, phase, in_range
 
 
@@ -136,12 +132,12 @@ def keepout_entries(field: Field, series: DroneSeries) -> int:
 
 
 def spray_outside_samples(field: Field, series: DroneSeries) -> int:
-    """Number of states spraying with the ground projection outside the field."""
+    """Number of states spraying with the ground projection outside the field (boundary is inside)."""
     on = series.spraying
     if not np.any(on):
         return 0
     xy = series.position_m[on, :2]
-    return int(np.count_nonzero(~shapely.contains_xy(field.boundary, xy[:, 0], xy[:, 1])))
+    return int(np.count_nonzero(~shapely.intersects_xy(field.boundary, xy[:, 0], xy[:, 1])))
 
 
 def operation_interval_s(series: DroneSeries, segments: tuple[ReferenceSegment, ...]) -> tuple[float, float]:

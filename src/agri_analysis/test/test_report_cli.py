@@ -1,0 +1,134 @@
+"""``./agri report`` on synthetic bags: the reference clock convention (t = 0 at the
+first answered state), resent lockstep states counted once, /fleet/state as the
+only state source, the files written, and every bad input exiting 2 writing nothing."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from shapely.geometry import box
+
+from agri_analysis.mission_data import load_mission
+from agri_analysis.report_cli import main as report_main
+from agri_common.field import Field, Obstacle
+from agri_common.msg_convert import field_to_msg, trajectory_to_msg
+from agri_common.trajectory import Trajectory
+from agri_common.types import Phase
+from agri_msgs.msg import DroneCommand, FleetState, PlanInfo
+
+_spec = importlib.util.spec_from_file_location("bagmaker", Path(__file__).with_name("bagmaker.py"))
+assert _spec is not None
+assert _spec.loader is not None
+bagmaker = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bagmaker)
+
+MS = 1_000_000
+FIELD = Field(box(0, 0, 40, 20), (Obstacle("pole", (30.0, 15.0), 1.0),), keepout_margin_m=1.0)
+
+
+def _reference(n: int = 200) -> Trajectory:
+    t = 0.1 * np.arange(n)
+    pos = np.stack([5 + 0.15 * t * 10 / 1.5, np.full(n, 5.0), np.full(n, 5.0)], axis=1)
+    phase = np.full(n, int(Phase.SPRAY), np.uint8)
+    phase[:10] = Phase.TAKEOFF
+    z = np.zeros((n, 3))
+    return Trajectory(t, pos, z, z, np.zeros(n), np.zeros(n), phase == Phase.SPRAY, phase, 0, 7)
+
+
+def _items(offset_m: float, fleet: bool) -> list[tuple[str, object, int]]:
+    """Step 0 is resent 3 times before the reference arrives; the first command answers step 0
+    at sim time 0.5 s; the drone then tracks the reference with a lateral ``offset_m``."""
+    ref = _reference()
+    items: list[tuple[str, object, int]] = [("/fleet/field", field_to_msg(FIELD), 0)]
+    plan = PlanInfo(plan_id=7, method="apf", planning_time_s=1.25, duration_s=ref.duration_s, reached=True)
+    items.append(("/fleet/plan_info", plan, 0))
+    t_first = 0.5
+    for k in range(3):  # resends of the first state while nothing answers
+        items.append(("/drone_0/state", bagmaker.state_msg(0, 0, t_first, ref.position_m[0]), k * MS))
+    items.append(("/drone_0/reference", trajectory_to_msg(ref), 10 * MS))
+    for k in range(ref.n):
+        t = t_first + ref.t_s[k]
+        p = ref.position_m[k] + np.array([0.0, offset_m if ref.phase[k] == Phase.SPRAY else 3.0, 0.0])
+        st = bagmaker.state_msg(0, k, t, p, spraying=bool(ref.spray[k]))
+        log = round(t * 1e9) + 20 * MS
+        if fleet:
+            items.append(("/fleet/state", FleetState(step=k, drones=[st]), log))
+        else:
+            items.append(("/drone_0/state", st, log))
+        items.append(("/drone_0/command", DroneCommand(drone_id=0, step=k), log + MS))
+    return sorted(items, key=lambda it: it[2])
+
+
+@pytest.mark.parametrize("fleet", [False, True])
+def test_report_from_a_bag(tmp_path: Path, fleet: bool) -> None:
+    bag = bagmaker.write_bag(tmp_path / "bag", _items(0.25, fleet))
+    mission = load_mission(bag, progress=False)
+    (series,) = mission.drones
+    assert series.n == 200  # the resends count once
+    assert mission.references[0][0].t0_s == pytest.approx(0.5)
+    out = tmp_path / "report"
+    assert report_main([str(bag), "--out", str(out), "--no-progress"]) == 0
+    data = json.loads((out / "report.json").read_text())
+    assert data["max_tracking_error_m"] == pytest.approx(0.25)  # the take-off offset of 3 m is excluded
+    assert data["planning_time_s"] == pytest.approx(1.25)
+    assert data["keepout_entries"] == 0
+    assert data["drones"][0]["tracked_samples"] == 190
+    for name in ("report.md", "paths.png", "coverage.png", "tracking_error.png"):
+        assert (out / name).stat().st_size > 0
+    assert "over-spray" in (out / "report.md").read_text()
+
+
+def _expect_exit_2(tmp_path: Path, bag: Path, out: Path, capsys: pytest.CaptureFixture[str], what: str) -> None:
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    assert report_main([str(bag), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert what in err[0]
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before  # nothing written
+
+
+def test_not_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "notabag").mkdir()
+    _expect_exit_2(tmp_path, tmp_path / "notabag", tmp_path / "out", capsys, "not a rosbag2 bag")
+
+
+def test_truncated_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = bagmaker.write_bag(tmp_path / "bag", _items(0.1, False))
+    mcap = next(bag.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])
+    _expect_exit_2(tmp_path, bag, tmp_path / "out", capsys, "repair")
+
+
+def test_bag_without_the_field(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    items = [it for it in _items(0.1, False) if it[0] != "/fleet/field"]
+    bag = bagmaker.write_bag(tmp_path / "bag", items)
+    _expect_exit_2(tmp_path, bag, tmp_path / "out", capsys, "/fleet/field")
+
+
+def test_bag_without_states(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    items = [it for it in _items(0.1, False) if not it[0].endswith("/state")]
+    bag = bagmaker.write_bag(tmp_path / "bag", items)
+    _expect_exit_2(tmp_path, bag, tmp_path / "out", capsys, "state")
+
+
+def test_unwritable_report_dir(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = bagmaker.write_bag(tmp_path / "bag", _items(0.1, False))
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    _expect_exit_2(tmp_path, bag, blocker / "report", capsys, "not a directory")
+
+
+def test_the_bag_is_never_modified(tmp_path: Path) -> None:
+    bag = bagmaker.write_bag(tmp_path / "bag", _items(0.1, False))
+    copy = tmp_path / "copy"
+    shutil.copytree(bag, copy)
+    assert report_main([str(bag), "--out", str(tmp_path / "r"), "--no-progress"]) == 0
+    for f in copy.iterdir():
+        assert (bag / f.name).read_bytes() == f.read_bytes()
+    assert sorted(p.name for p in bag.iterdir()) == sorted(p.name for p in copy.iterdir())
