@@ -150,8 +150,8 @@ def make_grid(
         ny = int(np.ceil((by1 - y0) / resolution_m)) - i0
         x0 += j0 * resolution_m
         y0 += i0 * resolution_m
-    xs = x0 + (np.arange(nx) + 0.5) * resolution_m
-    ys = y0 + (np.arange(ny) + 0.5) * resolution_m
+    xs = (x0 + (np.arange(nx) + 0.5) * resolution_m).astype(np.float64)
+    ys = (y0 + (np.arange(ny) + 0.5) * resolution_m).astype(np.float64)
     in_field = polygon_mask(field.boundary, xs, ys)
     excluded = np.zeros_like(in_field)
     for ob in field.obstacles:
