@@ -12,10 +12,10 @@ defaults below are sized for the 24-40 kg vehicle of :mod:`agri_common.vehicle`:
   ``phi2_radps = 0.5`` (S2 is an angular rate, rad/s);
 - ``eps = 0.01``: regularisation of (S^T)^-1 e^T e as S (e^T e) / (|S|^2 + eps), which
   bounds that term by |e^T e| / (2 sqrt(eps));
-- ``approach_speed_mps = 0.5``: level of the smooth saturation of (k1 + c1) e1 in S1
-  (only felt far from the path: a 2 m start offset, a reference step). It must stay
-  below about a_max / (k1 + c1) = 7 / 14 m/s so that the approach never asks more than
-  the 35 deg tilt can give.
+- ``approach_speed_mps = 0.3``: level of the smooth saturation of (k1 + c1) e1 in S1
+  (only felt far from the path: a 2 m start offset, a reference step). Sliding in, the
+  law asks up to (k1 + c1) v_max = 4.2 m/s^2 where the saturation bends; it must stay
+  well below the 6.9 m/s^2 the 35 deg tilt gives (0.5 m/s limit-cycles in the sim).
 
 Every gain must be > 0 (bounds >= 0); :class:`ControllerConfigError` names the
 offending parameter.
@@ -78,7 +78,7 @@ class SmcGains:
     phi1_mps: float = 0.2
     phi2_radps: float = 0.5
     eps: float = 1e-2
-    approach_speed_mps: float = 0.5
+    approach_speed_mps: float = 0.3
 
     def __post_init__(self) -> None:
         _check_positive(self, ("c1", "k1", "k2", "eta1_mps2", "c2", "k3", "k4", "eta2_radps2",
