@@ -22,7 +22,6 @@ Spray model:
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
@@ -165,44 +164,85 @@ def make_grid(
     return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
 
 
-def _paint_capsule(mask: BoolArray, grid: CoverageGrid, a: FloatArray, b: FloatArray, r: float) -> None:
-    """Set every cell whose centre is within ``r`` of segment a-b."""
+def _capsule_spans(
+    grid: CoverageGrid, a: FloatArray, b: FloatArray, r: float
+) -> tuple[IntArray, IntArray, IntArray]:
+    """Row spans of the cells whose centre is within ``r`` of segments a-b ((S, 2) each).
+
+    Per segment and raster row, the capsule (segment grown by ``r``) cuts the row's
+    centre line in one interval: the hull of the two end discs' chords and of the
+    straight band's chord. Returns (row, first column, last column) per span.
+    """
     res = grid.resolution_m
     ny, nx = grid.shape
-    lo = np.minimum(a, b) - r
-    hi = np.maximum(a, b) + r
-    j0 = max(int(np.floor((lo[0] - grid.x0_m) / res)), 0)
-    j1 = min(int(np.ceil((hi[0] - grid.x0_m) / res)) + 1, nx)
-    i0 = max(int(np.floor((lo[1] - grid.y0_m) / res)), 0)
-    i1 = min(int(np.ceil((hi[1] - grid.y0_m) / res)) + 1, ny)
-    if j0 >= j1 or i0 >= i1:
-        return
-    xs = grid.x0_m + (np.arange(j0, j1) + 0.5) * res
-    ys = grid.y0_m + (np.arange(i0, i1) + 0.5) * res
-    d = b - a
-    dd = float(d @ d)
-    px = xs[None, :] - a[0]
-    py = ys[:, None] - a[1]
-    if dd > 0.0:
-        t = np.clip((px * d[0] + py * d[1]) / dd, 0.0, 1.0)
-    else:
-        t = np.zeros((ys.size, xs.size))
-    ex = px - t * d[0]
-    ey = py - t * d[1]
-    mask[i0:i1, j0:j1] |= ex * ex + ey * ey <= r * r
+    ylo = np.minimum(a[:, 1], b[:, 1]) - r
+    yhi = np.maximum(a[:, 1], b[:, 1]) + r
+    i_lo = np.maximum(np.ceil((ylo - grid.y0_m) / res - 0.5), 0).astype(np.int64)
+    i_hi = np.minimum(np.floor((yhi - grid.y0_m) / res - 0.5), ny - 1).astype(np.int64)
+    cnt = np.maximum(i_hi - i_lo + 1, 0)
+    seg = np.repeat(np.arange(a.shape[0]), cnt)
+    rows = i_lo[seg] + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    y = grid.y0_m + (rows + 0.5) * res
+    ax, ay, bx, by = a[seg, 0], a[seg, 1], b[seg, 0], b[seg, 1]
+    lo = np.full(y.shape, np.inf)
+    hi = np.full(y.shape, -np.inf)
+    for px, py in ((ax, ay), (bx, by)):
+        w2 = r * r - (y - py) ** 2
+        ok = w2 >= 0.0
+        w = np.sqrt(np.where(ok, w2, 0.0))
+        lo = np.where(ok, np.minimum(lo, px - w), lo)
+        hi = np.where(ok, np.maximum(hi, px + w), hi)
+    dx, dy = bx - ax, by - ay
+    l2 = dx * dx + dy * dy
+    rl = r * np.sqrt(l2)
+    q = (y - ay) * dy  # projection parameter t * l2 = (x - ax) dx + q, in [0, l2]
+    m = dx * (y - ay)  # perpendicular: |m - dy (x - ax)| <= r |d|
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = ax - q / dx, ax + (l2 - q) / dx
+        c1, c2 = ax + (m - rl) / dy, ax + (m + rl) / dy
+    t_all = (q >= 0.0) & (q <= l2)
+    tlo = np.where(dx != 0.0, np.minimum(t1, t2), np.where(t_all, -np.inf, np.inf))
+    thi = np.where(dx != 0.0, np.maximum(t1, t2), np.where(t_all, np.inf, -np.inf))
+    c_all = np.abs(m) <= rl
+    clo = np.where(dy != 0.0, np.minimum(c1, c2), np.where(c_all, -np.inf, np.inf))
+    chi = np.where(dy != 0.0, np.maximum(c1, c2), np.where(c_all, np.inf, -np.inf))
+    slo, shi = np.maximum(tlo, clo), np.minimum(thi, chi)
+    band = (l2 > 0.0) & (slo <= shi)
+    lo = np.where(band, np.minimum(lo, slo), lo)
+    hi = np.where(band, np.maximum(hi, shi), hi)
+    keep = np.isfinite(lo) & np.isfinite(hi)
+    j_lo = np.maximum(np.ceil((lo[keep] - grid.x0_m) / res - 0.5), 0)
+    j_hi = np.minimum(np.floor((hi[keep] - grid.x0_m) / res - 0.5), nx - 1)
+    ok = j_lo <= j_hi
+    return rows[keep][ok], j_lo[ok].astype(np.int64), j_hi[ok].astype(np.int64)
+
+
+def _pass_window(grid: CoverageGrid, polyline_m: FloatArray, radius_m: float) -> tuple[int, int, BoolArray]:
+    """(first row, first column, local mask) of the cells covered by one pass."""
+    pts = np.asarray(polyline_m, dtype=np.float64)
+    if len(pts) >= 2:
+        simplified = np.asarray(LineString(pts).simplify(_SIMPLIFY_TOLERANCE_M).coords)
+        pts = simplified if len(simplified) >= 2 else pts[[0, -1]]
+    a, b = (pts, pts) if len(pts) == 1 else (pts[:-1], pts[1:])
+    rows, j_lo, j_hi = _capsule_spans(grid, a, b, radius_m)
+    if rows.size == 0:
+        return 0, 0, np.zeros((0, 0), dtype=np.bool_)
+    r0, c0 = int(rows.min()), int(j_lo.min())
+    nr, nc = int(rows.max()) - r0 + 1, int(j_hi.max()) - c0 + 1
+    # Union of the spans of a row: +1 at each start, -1 after each end, running sum > 0.
+    width = nc + 1
+    idx_start = (rows - r0) * width + (j_lo - c0)
+    idx_stop = (rows - r0) * width + (j_hi - c0 + 1)
+    diff = np.bincount(idx_start, minlength=nr * width) - np.bincount(idx_stop, minlength=nr * width)
+    local = np.cumsum(diff.reshape(nr, width), axis=1)[:, :nc] > 0
+    return r0, c0, local
 
 
 def pass_mask(grid: CoverageGrid, polyline_m: FloatArray, radius_m: float) -> BoolArray:
     """Cells covered by one pass (union of discs along the polyline)."""
     mask = np.zeros(grid.shape, dtype=np.bool_)
-    pts = np.asarray(polyline_m, dtype=np.float64)
-    if len(pts) >= 2:
-        simplified = np.asarray(LineString(pts).simplify(_SIMPLIFY_TOLERANCE_M).coords)
-        pts = simplified if len(simplified) >= 2 else pts[[0, -1]]
-    if len(pts) == 1:
-        _paint_capsule(mask, grid, pts[0], pts[0], radius_m)
-    for a, b in itertools.pairwise(pts):
-        _paint_capsule(mask, grid, a, b, radius_m)
+    r0, c0, local = _pass_window(grid, polyline_m, radius_m)
+    mask[r0:r0 + local.shape[0], c0:c0 + local.shape[1]] = local
     return mask
 
 
@@ -211,7 +251,8 @@ def coverage_counts(grid: CoverageGrid, tracks: Iterable[SprayTrack]) -> IntArra
     counts = np.zeros(grid.shape, dtype=np.int16)
     for track in tracks:
         for poly in track.passes():
-            counts += pass_mask(grid, poly, track.radius_m)
+            r0, c0, local = _pass_window(grid, poly, track.radius_m)
+            counts[r0:r0 + local.shape[0], c0:c0 + local.shape[1]] += local
     return counts
 
 

@@ -119,3 +119,17 @@ def test_pass_mask_is_a_capsule() -> None:
     mask = pass_mask(grid, np.array([[10.0, 6.0], [20.0, 6.0]]), 3.0)
     area = mask.sum() * grid.cell_area_m2
     assert area == pytest.approx(10.0 * 6.0 + np.pi * 9.0, rel=0.01)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(2, 28), st.floats(2, 10)), min_size=1, max_size=6), st.floats(0.5, 3.0))
+def test_pass_mask_equals_the_distance_rule(points: list[tuple[float, float]], radius: float) -> None:
+    grid = make_grid(_rect_field(), pad_m=4.0)
+    pts = np.array(points)
+    mask = pass_mask(grid, pts, radius)
+    xs, ys = grid.centers()
+    gx, gy = np.meshgrid(xs, ys)
+    geom = shapely.LineString(pts) if len(pts) > 1 and shapely.LineString(pts).length > 0 else shapely.Point(pts[0])
+    dist = shapely.distance(geom, shapely.points(gx.ravel(), gy.ravel())).reshape(gx.shape)
+    clear = np.abs(dist - radius) > 0.005  # away from the rim (simplification tolerance 2 mm)
+    np.testing.assert_array_equal(mask[clear], (dist <= radius)[clear])
