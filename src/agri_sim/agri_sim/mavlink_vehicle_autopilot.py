@@ -102,6 +102,7 @@ class CopterAutopilot:
         self._next_prearm_s = 30.0
         self._state: DroneStateCore | None = None
         self._ready_flag = False
+        self._brake: tuple[float, FloatArray, FloatArray] | None = None
         self.commands = CommandHandler(self)
 
     # ---- helpers ------------------------------------------------------------------------------
@@ -177,6 +178,7 @@ class CopterAutopilot:
             self._target = GuidedTarget(TargetKind.ATTITUDE, attitude_rad=np.array([0.0, 0.0, self.yaw_enu()]),
                                         climb_rate_mps=0.0)
         self._target_s = now_s
+        self._brake = None
 
     def arm_failures(self, now_s: float) -> list[str]:
         """The "Arm: ..." reasons ArduCopter gives at this point of its boot (empty: armable)."""
@@ -226,6 +228,7 @@ class CopterAutopilot:
         climb = self.params["WPNAV_SPEED_UP"] / 100.0
         self._target = GuidedTarget(TargetKind.POSITION, position_m=p, yaw_rad=self.yaw_enu(), max_climb_mps=climb)
         self._target_s = now_s
+        self._brake = None
 
     # ---- guided targets -----------------------------------------------------------------------
     def on_position_target(self, msg: Any, now_s: float) -> None:
@@ -248,6 +251,7 @@ class CopterAutopilot:
                                     max_climb_mps=self.params["PILOT_SPEED_UP"] / 100.0,
                                     max_descent_mps=self.params["PILOT_SPEED_DN"] / 100.0)
         self._target_s = now_s
+        self._brake = None
 
     def on_attitude_target(self, msg: Any, now_s: float) -> None:
         """SET_ATTITUDE_TARGET while in GUIDED or GUIDED_NOGPS (attitude ignored if mask bit 7)."""
@@ -267,6 +271,7 @@ class CopterAutopilot:
                                         max_climb_mps=up, max_descent_mps=dn)
         self.submode = Submode.ANGLE
         self._target_s = now_s
+        self._brake = None
 
     def target(self, now_s: float) -> GuidedTarget:
         """What the inner loops track now (GUID_TIMEOUT applied)."""
@@ -279,25 +284,49 @@ class CopterAutopilot:
         timed_out = now_s - self._target_s > self.params["GUID_TIMEOUT"]
         t = self._target
         if timed_out and self.submode is Submode.VELACCEL:
-            self._target = GuidedTarget(TargetKind.POSITION, position_m=self._stopping_point(), yaw_rad=t.yaw_rad)
-            self.submode = Submode.VELACCEL  # ArduPilot stays in the velocity sub-mode, braking to a stop
-            self._target_s = math.inf
-            return self._target
+            # ArduPilot zeroes the velocity target and shapes the stop at the acceleration limit, staying in
+            # the velocity sub-mode; here: a braking trajectory from where the timeout found the drone
+            if self._brake is None:
+                self._brake = (now_s, self.position_enu(), self._velocity_enu())
+            return self._braking_target(now_s)
         if timed_out and self.submode is Submode.POSVELACCEL:
             return GuidedTarget(TargetKind.POSITION, position_m=t.position_m, yaw_rad=t.yaw_rad)
         if timed_out and self.submode is Submode.ANGLE:
             return GuidedTarget(TargetKind.ATTITUDE, attitude_rad=np.array([0.0, 0.0, t.attitude_rad[2]]))
         return t
 
-    def _stopping_point(self) -> FloatArray:
-        """Where braking at the acceleration limit from the current velocity ends (ENU)."""
-        p = self.position_enu()
-        if self._state is None:
-            return p
-        v = self._state.velocity_mps
-        a = self.params["WPNAV_ACCEL"] / 100.0 * 0.6
-        p[0:2] += v[0:2] * np.hypot(v[0], v[1]) / (2.0 * a)
-        return p
+    @property
+    def braking(self) -> bool:
+        """GUID_TIMEOUT expired on a velocity target: braking to a hold."""
+        return self._brake is not None and self.submode is Submode.VELACCEL
+
+    def _velocity_enu(self) -> FloatArray:
+        return np.zeros(3) if self._state is None else self._state.velocity_mps.copy()
+
+    def _braking_target(self, now_s: float) -> GuidedTarget:
+        """Decelerate along the velocity at the timeout, then hold where it stops (ENU).
+
+        ArduPilot shapes the stop with jerk and acceleration limits; here a raised-cosine speed profile
+        v0 (1 + cos(pi tau / T)) / 2 with peak deceleration WPNAV_ACCEL (T = pi v0 / (2 a)): no jerk step at
+        either end. From 2 m/s it stops 1.26 m further (the recording: about 1.5 m, its lag included).
+        """
+        assert self._brake is not None
+        t0, p0, v0 = self._brake
+        v0 = v0.copy()
+        v0[2] = 0.0
+        speed = float(np.linalg.norm(v0))
+        a = self.params["WPNAV_ACCEL"] / 100.0
+        yaw = self._target.yaw_rad
+        if speed < 1e-6 or a <= 0.0:
+            return GuidedTarget(TargetKind.POSITION, position_m=p0, yaw_rad=yaw)
+        u = v0 / speed
+        T = math.pi * speed / (2.0 * a)
+        tau = min(now_s - t0, T)
+        w = math.pi * tau / T
+        p = p0 + u * speed * (tau / 2.0 + T / (2.0 * math.pi) * math.sin(w))
+        v = u * speed * 0.5 * (1.0 + math.cos(w))
+        acc = -u * speed * math.pi / (2.0 * T) * math.sin(w)
+        return GuidedTarget(TargetKind.POSITION, position_m=p, velocity_mps=v, acceleration_mps2=acc, yaw_rad=yaw)
 
     def _rtl_descending(self) -> bool:
         d = self.position_enu()[0:2] - self.home_enu_m[0:2]

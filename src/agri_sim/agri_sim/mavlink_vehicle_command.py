@@ -147,7 +147,7 @@ class CommandHandler:
             mask = ECHO_MASK_POS
         elif ap.submode is Submode.VELACCEL:
             mask = ECHO_MASK_VELACCEL
-            if t.kind.value == "position":  # GUID_TIMEOUT passed: braking, the echo shows zero velocity
+            if ap.braking:  # GUID_TIMEOUT passed: the echo shows the zeroed velocity target
                 v = v * 0.0
         else:
             mask = ECHO_MASK_POSVELACCEL

@@ -46,8 +46,8 @@ class BootTimeline:
     @classmethod
     def quick(cls) -> BootTimeline:
         """A compressed boot for fleets and tests: ready at 0.5 s, position at 2 s."""
-        return cls(first_heartbeat_s=0.1, ready_s=0.5, attitude_s=0.5, home_s=1.0, position_s=2.0, accels_consistent_s=0.0,
-                   gyros_consistent_s=0.0)
+        return cls(first_heartbeat_s=0.1, ready_s=0.5, attitude_s=0.5, home_s=1.0, position_s=2.0,
+                   accels_consistent_s=0.0, gyros_consistent_s=0.0)
 
 
 @dataclass(frozen=True)

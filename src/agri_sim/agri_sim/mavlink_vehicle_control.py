@@ -10,7 +10,9 @@ simple (ENU/FLU, SI, one drone, scalar maths):
 - acceleration -> desired thrust vector m (a + g z) with tilt <= ANGLE_MAX,
   collective thrust its projection on the body z axis, desired roll/pitch from
   its direction and the yaw set-point;
-- attitude: angle P (4.5 /s, ATC_ANG_*_P) -> body-rate demand; rate loop
+- attitude: angle P (6 /s; ATC_ANG_*_P is 4.5, ours is a little higher to match the recorded
+  pitch response) plus the rate of the demand (feed-forward, as
+  ArduPilot's input shaping) -> body-rate demand; rate loop
   moment = J K_rate (rate demand - rate), clipped by the vehicle's limits.
 
 ``update(t_s, state, target) -> ControlCommand`` like every controller here.
@@ -63,7 +65,7 @@ class InnerLoopGains:
     ki_vel_per_s2: float = 0.5
     kp_z_per_s: float = 1.0
     kp_vz_per_s: float = 4.0
-    kp_angle_per_s: float = 4.5
+    kp_angle_per_s: float = 6.0
     kp_rate_per_s: float = 18.0
     kp_yaw_per_s: float = 2.0
     kp_yaw_rate_per_s: float = 6.0
@@ -73,6 +75,7 @@ class InnerLoopGains:
     max_accel_z_mps2: float = 2.5
     max_tilt_rad: float = math.radians(30.0)
     max_rate_radps: float = math.radians(90.0)
+    rate_feedforward: bool = True
 
 
 class CopterInnerLoops:
@@ -83,10 +86,12 @@ class CopterInnerLoops:
         self.gains = gains if gains is not None else InnerLoopGains()
         self.hover_thrust = hover_thrust
         self._vel_integral = np.zeros(3)
+        self._prev_att: FloatArray | None = None
 
     def reset(self) -> None:
-        """Forget the velocity integrator."""
+        """Forget the velocity integrator and the previous attitude demand."""
         self._vel_integral = np.zeros(3)
+        self._prev_att = None
 
     def _velocity_demand(self, state: DroneStateCore, target: GuidedTarget) -> FloatArray:
         g = self.gains
@@ -142,11 +147,16 @@ class CopterInnerLoops:
         roll = math.atan2(-fy_h, math.hypot(fx_h, f[2]))
         return np.array([roll, pitch, yaw_rad]), float(np.linalg.norm(f))
 
-    def _moment(self, state: DroneStateCore, att_dem: FloatArray) -> FloatArray:
+    def _moment(self, state: DroneStateCore, att_dem: FloatArray, dt_s: float) -> FloatArray:
         g = self.gains
         err = att_dem - state.attitude_rad
         err[2] = math.atan2(math.sin(err[2]), math.cos(err[2]))
         rate_dem = np.array([g.kp_angle_per_s * err[0], g.kp_angle_per_s * err[1], g.kp_yaw_per_s * err[2]])
+        if self._prev_att is not None and g.rate_feedforward:  # demand-rate feed-forward (input shaping)
+            d = att_dem - self._prev_att
+            d[2] = math.atan2(math.sin(d[2]), math.cos(d[2]))
+            rate_dem = rate_dem + d / dt_s
+        self._prev_att = att_dem.copy()
         rate_dem = np.clip(rate_dem, -g.max_rate_radps, g.max_rate_radps)
         kr = np.array([g.kp_rate_per_s, g.kp_rate_per_s, g.kp_yaw_rate_per_s])
         J = self.vehicle.inertia_kgm2(state.tank_l)
@@ -183,7 +193,7 @@ class CopterInnerLoops:
             thrust = mass * max(float(f_vec @ b3), 0.0)
         thrust = min(max(thrust, self.vehicle.min_thrust_n), self.vehicle.max_thrust_n)
         return ControlCommand(thrust_world_n=thrust * _body_z(state.attitude_rad), collective_thrust_n=thrust,
-                              moment_body_nm=self._moment(state, att), attitude_setpoint_rad=att)
+                              moment_body_nm=self._moment(state, att, dt_s), attitude_setpoint_rad=att)
 
 
 
