@@ -12,6 +12,9 @@ Writes a JSON object with:
   law, not the SMC),
   ``cold_start_s`` (a fresh process: import + first FleetSim, kernels loaded
   from numba's on-disk cache; the very first run after a change compiles),
+  ``node_step_us_*``: sim_node's own Python per lockstep step (decode the fleet
+  command, step, encode and publish the states and /clock), in-process with DDS
+  discovery off (ROS is only used for these three numbers),
   the targets and whether they are met.
 Targets (issue #5): rtf_5 >= 200, rtf_20 >= 100.
 """
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -105,6 +109,19 @@ def cold_start_s() -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def node_step_us(n: int, transport: str) -> float | None:
+    """sim_node's own cost per lockstep step (see sim_node.measure_step_cost_us), in a fresh
+    process with DDS discovery off; None when ROS is not available."""
+    code = f"from agri_sim.sim_node import measure_step_cost_us as m; print(m({n}, {transport!r}))"
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}
+    try:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env,
+                             timeout=120)
+    except (subprocess.CalledProcessError, subprocess.TimeoutExpired):
+        return None
+    return float(out.stdout.strip().splitlines()[-1])
+
+
 def run() -> dict[str, Any]:
     """All measurements as one JSON-ready dict."""
     fly_mission(1)  # warm caches and the allocator
@@ -115,7 +132,9 @@ def run() -> dict[str, Any]:
         "rtf_1": r1["rtf"], "rtf_5": r5["rtf"], "rtf_20": r20["rtf"],
         "mission_s": r5["mission_s"], "sprayed_fraction_5": r5["sprayed_fraction"],
         "max_track_error_m_5": r5["max_track_error_m"], "all_landed_5": bool(r5["all_landed"]),
-        "cold_start_s": cold_start_s(), "control_rate_hz": 100.0, "integration_rate_hz": 1000.0,
+        "cold_start_s": cold_start_s(),
+        "node_step_us_5_fleet": node_step_us(5, "fleet"), "node_step_us_5_both": node_step_us(5, "both"),
+        "node_step_us_20_fleet": node_step_us(20, "fleet"), "control_rate_hz": 100.0, "integration_rate_hz": 1000.0,
         "target_rtf_5": TARGET_RTF_5, "target_rtf_20": TARGET_RTF_20,
         "python": platform.python_version(), "machine": platform.machine(),
     }

@@ -58,6 +58,13 @@ class CommandRow:
         return (isfinite(self.collective_thrust_n) and isfinite(self.moment_x_nm) and isfinite(self.moment_y_nm)
                 and isfinite(self.moment_z_nm))
 
+    def store(self, cmd: FloatArray, hold_req: BoolArray, drone_id: int) -> None:
+        """Write this command into row ``drone_id`` of (n, NC) ``cmd`` and of ``hold_req``."""
+        c = cmd[drone_id]
+        c[0], c[1], c[2], c[3] = self.collective_thrust_n, self.moment_x_nm, self.moment_y_nm, self.moment_z_nm
+        c[4] = 1.0 if self.spray else 0.0
+        hold_req[drone_id] = self.hold
+
 
 class LockstepGate:
     """Collects step-k commands of n drones (see module doc)."""
@@ -96,10 +103,7 @@ class LockstepGate:
             return Offer.FUTURE
         if self.have[drone_id]:
             return Offer.DUPLICATE
-        c = self.cmd[drone_id]
-        c[0], c[1], c[2], c[3] = row.collective_thrust_n, row.moment_x_nm, row.moment_y_nm, row.moment_z_nm
-        c[4] = 1.0 if row.spray else 0.0
-        self.hold_req[drone_id] = row.hold
+        row.store(self.cmd, self.hold_req, drone_id)
         self.have[drone_id] = True
         self.seen[drone_id] = True
         self._count += 1
@@ -146,10 +150,7 @@ class RealtimeWatchdog:
             return Offer.UNKNOWN_DRONE
         if not row.finite():
             return Offer.NON_FINITE
-        c = self.cmd[drone_id]
-        c[0], c[1], c[2], c[3] = row.collective_thrust_n, row.moment_x_nm, row.moment_y_nm, row.moment_z_nm
-        c[4] = 1.0 if row.spray else 0.0
-        self.hold_req[drone_id] = row.hold
+        row.store(self.cmd, self.hold_req, drone_id)
         self.last_s[drone_id] = now_s
         return Offer.ACCEPTED
 

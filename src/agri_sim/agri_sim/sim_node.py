@@ -221,6 +221,41 @@ class SimNode(Node):
         self._last_publish_s = time.monotonic()
 
 
+def measure_step_cost_us(n_drones: int, transport: str, steps: int = 2000) -> float:
+    """Wall time (us) of one lockstep step inside sim_node: decode a /fleet/command,
+    step the core, encode and publish the states and /clock. In-process, no
+    subscribers (the benchmark runs it with discovery off); the inter-process
+    round trip (~1 ms here) comes on top. Median over 5 blocks (the machine is shared)."""
+    from rclpy.serialization import serialize_message
+
+    rclpy.init(args=["--ros-args", "-p", f"n_drones:={n_drones}", "-p", f"state_transport:={transport}",
+                     "--log-level", "warn"])
+    try:
+        node = SimNode()
+        fleet = FleetCommand()
+        cmds = [DroneCommand(drone_id=i, collective_thrust=0.0) for i in range(n_drones)]
+        blobs = []
+        for k in range(steps):
+            for c in cmds:
+                c.step = k
+            fleet.step = k
+            fleet.commands = cmds
+            blobs.append(serialize_message(fleet))
+        block = max(steps // 5, 1)
+        costs = []
+        for first in range(0, steps - block + 1, block):
+            start = time.perf_counter()
+            for blob in blobs[first:first + block]:
+                node._on_fleet_command(blob)
+            costs.append((time.perf_counter() - start) / block)
+        if node.sim.step_index != block * len(costs):
+            raise RuntimeError(f"lockstep did not advance: {node.sim.step_index} of {steps} steps")
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return sorted(costs)[len(costs) // 2] * 1e6
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run agri_sim sim_node``; exits 2 on bad parameters."""
     rclpy.init(args=args)
