@@ -23,7 +23,14 @@ from shapely.geometry import Polygon
 from agri_common.field import Field
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, Phase
-from agri_formation.checks import field_region, min_clearance_m, min_separation_m, violation
+from agri_formation.checks import (
+    TOLERANCE_M,
+    field_region,
+    max_field_excess_m,
+    min_clearance_m,
+    min_separation_m,
+    violation,
+)
 from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.deform import deform_lateral
 from agri_formation.errors import FormationConfigError, FormationError
@@ -137,10 +144,15 @@ def fan_out(
     part = formation_part(leader, field, cfg, regions)
     spraying = part.leader.phase == int(Phase.SPRAY)
     why = violation(field, part.positions_m, cfg.min_separation_m)
+    if why is not None:
+        raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
     for region, sel, what in ((regions[0], spraying, "spraying"), (regions[1], ~spraying, "turning")):
-        why = why or violation(field, part.positions_m[:, sel], cfg.min_separation_m, region)
-        if why is not None:
-            raise FormationError(f"formation part of plan {leader.plan_id} ({what}): {why}")
+        excess = max_field_excess_m(region, part.positions_m[:, sel]) if np.any(sel) else 0.0
+        if excess > TOLERANCE_M:
+            raise FormationError(
+                f"formation part of plan {leader.plan_id} ({what}): a drone leaves the field plus margin "
+                f"by {excess:.3f} m"
+            )
 
     def ok(p: FloatArray) -> str | None:
         return violation(field, p, cfg.min_separation_m)
