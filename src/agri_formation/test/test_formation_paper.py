@@ -111,3 +111,24 @@ def test_mission_wrap_phases_and_time(plan: FormationPlan) -> None:
         assert not np.any(tr.spray[tr.phase != Phase.SPRAY])
         speed = np.linalg.norm(tr.velocity_mps, axis=1)
         assert speed.max() <= cfg.max_speed_mps * 1.01
+
+
+def _planned(field: Field, plan: FormationPlan) -> tuple[float, float]:
+    from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
+
+    grid = make_grid(field)
+    stats = coverage_stats(grid, coverage_counts(grid, [SprayTrack(t.drone_id, t.position_m, t.spray)
+                                                        for t in plan.trajectories]))
+    return stats.over_spray_m2, stats.under_spray_m2
+
+
+def test_section_control_halves_the_double_spraying_of_the_detours(field: Field, plan: FormationPlan) -> None:
+    leader = boustrophedon_leader((0.0, 150.0), PASSES_Y)
+    always_on = fan_out(leader, field, FormationConfig(section_min_new_fraction=0.0))
+    over_on, under_on = _planned(field, always_on)
+    over, under = _planned(field, plan)
+    assert over < 0.5 * over_on
+    assert under < under_on + 0.5 * (over_on - over)  # what is saved twice costs little once
+    # Without detours there is nothing to switch off: an open field is covered exactly once.
+    open_field = field_from_dict({**PAPER_FIELD, "obstacles": []})
+    assert _planned(open_field, fan_out(leader, open_field)) == (0.0, 0.0)
