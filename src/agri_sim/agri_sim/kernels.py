@@ -4,7 +4,7 @@ period (``n_sub`` RK4 substeps with the command held), ground contact included.
 The equations, layouts and ground rules are those of :mod:`agri_sim.dynamics` and
 :mod:`agri_sim.reference` (the pure-numpy reference); the tests check that both
 agree to 1e-12. Compiled with ``@njit``: the first call in a fresh
-checkout compiles (about 5-10 s for this module) and writes the machine code to
+checkout compiles (about 5 s for this module) and writes the machine code to
 ``__pycache__``; later processes load it in well under a second.
 :class:`agri_sim.fleet.FleetSim` calls the kernels once at construction so no
 step pays that cost.
