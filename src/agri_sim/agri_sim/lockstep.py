@@ -12,8 +12,9 @@ A lost drone holds (hover in place, spray off). It *rejoins* as soon as a
 command for the current step arrives from it; that command is used.
 
 Real-time: :class:`RealtimeWatchdog` holds a drone whose latest command is older
-than ``command_timeout_s`` (or which never sent one), and reports each start and
-end of a hold once.
+than ``command_timeout_s``, and reports each start and end of such a hold once. A
+drone that never sent a command holds too (an airborne start must not fall while
+its controller starts); it is reported once its silence exceeds the timeout.
 """
 
 from __future__ import annotations
@@ -143,6 +144,7 @@ class RealtimeWatchdog:
         self.hold_req: BoolArray = np.zeros(n_drones, dtype=np.bool_)
         self.last_s: FloatArray = np.full(n_drones, start_s)
         self.timed_out: BoolArray = np.zeros(n_drones, dtype=np.bool_)
+        self.ever: BoolArray = np.zeros(n_drones, dtype=np.bool_)
 
     def offer(self, drone_id: int, row: CommandRow, now_s: float) -> Offer:
         """Keep the latest finite command of a known drone."""
@@ -152,6 +154,7 @@ class RealtimeWatchdog:
             return Offer.NON_FINITE
         row.store(self.cmd, self.hold_req, drone_id)
         self.last_s[drone_id] = now_s
+        self.ever[drone_id] = True
         return Offer.ACCEPTED
 
     def update(self, now_s: float) -> tuple[list[int], list[int]]:
@@ -164,5 +167,5 @@ class RealtimeWatchdog:
 
     def hold_mask(self) -> BoolArray:
         """(n,) drones to hold this step."""
-        mask: BoolArray = self.hold_req | self.timed_out
+        mask: BoolArray = self.hold_req | self.timed_out | ~self.ever
         return mask

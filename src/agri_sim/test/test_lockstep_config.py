@@ -81,7 +81,9 @@ def test_gate_never_seen_drone_is_not_lost() -> None:
 def test_watchdog_holds_silent_drones_once_and_releases_them() -> None:
     w = RealtimeWatchdog(2, command_timeout_s=0.5, start_s=0.0)
     assert w.update(0.4) == ([], [])
+    assert w.hold_mask().tolist() == [True, True]  # no command yet: hold, not free fall
     assert w.offer(0, _row(), 0.45) is Offer.ACCEPTED
+    assert w.hold_mask().tolist() == [False, True]
     assert w.update(0.6) == ([1], [])
     assert w.update(0.7) == ([], [])
     assert w.hold_mask().tolist() == [False, True]
