@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,19 +45,22 @@ def _spin_until(node: Node, done: Callable[[], bool], wait_s: float) -> bool:
 
 
 @pytest.fixture(scope="module")
-def formation(tmp_path_factory: pytest.TempPathFactory) -> Iterator[NodeProcess]:
-    tmp = tmp_path_factory.mktemp("formation")
-    field_file = tmp / "field.yaml"
+def ros() -> Iterator[None]:
+    rclpy.init()
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
+
+
+@pytest.fixture
+def formation(ros: None, tmp_path: Path) -> Iterator[NodeProcess]:
+    field_file = tmp_path / "field.yaml"
     field_file.write_text(yaml.safe_dump(FIELD), encoding="utf-8")
     argv = node_argv("agri_formation", "formation_node",
                      ros_args=ros_param_args({"field_file": str(field_file), "n_drones": N_DRONES}))
-    proc = NodeProcess(argv, tmp / "formation.log").start()
-    rclpy.init()
-    try:
+    with NodeProcess(argv, tmp_path / "formation.log") as proc:
         yield proc
-    finally:
-        rclpy.try_shutdown()
-        proc.stop()
 
 
 def _leader_msg(lanes: tuple[float, ...], plan_id: int) -> TrajectoryMsg:
@@ -115,3 +119,34 @@ def test_late_subscriber_gets_every_reference_and_refusals_publish_nothing(forma
     for n in (pub_node, sub_node, sub2):
         n.destroy_node()
 
+
+
+def test_field_from_the_topic_and_a_leader_that_came_first(ros: None, tmp_path: Path) -> None:
+    """Without field_file the node waits for /fleet/field, then fans out the held leader."""
+    from agri_common.field import field_from_dict
+    from agri_common.msg_convert import field_to_msg
+    from agri_msgs.msg import Field as FieldMsg
+
+    argv = node_argv("agri_formation", "formation_node",
+                     ros_args=ros_param_args({"n_drones": 3, "home_y_m": -20.0}, name="formation_topic"))
+    with NodeProcess(argv, tmp_path / "formation_topic.log") as proc:
+        node = rclpy.create_node("topic_source")
+        leader_pub = node.create_publisher(TrajectoryMsg, "/fleet/leader_trajectory", _latched())
+        field_pub = node.create_publisher(FieldMsg, "/fleet/field", _latched())
+        got: dict[int, TrajectoryMsg] = {}
+        for i in range(3):
+            node.create_subscription(TrajectoryMsg, f"/drone_{i}/reference",
+                                     lambda m, i=i: got.__setitem__(i, m), _latched())
+        small = {"name": "small", "keepout_margin_m": 1.0, "boundary": [[0, 0], [60, 0], [60, 18], [0, 18]],
+                 "obstacles": [{"name": "pole", "center": [30, 3], "radius_m": 1.5}]}
+        leader_pub.publish(trajectory_to_msg(boustrophedon_leader((0.0, 60.0), (9.0,), plan_id=21)))
+        assert _spin_until(node, lambda: "waiting for /fleet/field" in proc.output(), 30.0), proc.output()
+        field_pub.publish(field_to_msg(field_from_dict(small)))
+        assert _spin_until(node, lambda: len(got) == 3, 60.0), proc.output()
+        trajs = {i: trajectory_from_msg(m) for i, m in got.items()}
+        assert {t.plan_id for t in trajs.values()} == {21}
+        low = trajs[0].position_m
+        assert np.min(np.hypot(low[:, 0] - 30.0, low[:, 1] - 3.0)) >= 2.5 - 1e-6  # detoured round the pole
+        assert np.max(np.abs(low[:, 1] - 3.0)[trajs[0].spray]) > 1.0
+        assert low[0, 1] == pytest.approx(-20.0)  # home line from the parameter
+        node.destroy_node()
