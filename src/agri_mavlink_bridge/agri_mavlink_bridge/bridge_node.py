@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from agri_common.errors import TrajectoryError
+from agri_common.errors import AgriError, TrajectoryError
 from agri_common.msg_convert import command_from_msg, state_to_msg, time_to_ns, trajectory_from_msg
 from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
@@ -166,11 +166,18 @@ class BridgeNode(Node):
         self._last_pub_s = time.monotonic()
 
     def _poll(self) -> None:
-        self.bridge.poll()
+        try:
+            self.bridge.poll()
+        except (AgriError, OSError, ValueError) as exc:  # never let one bad read stop the node
+            self.get_logger().error(f"MAVLink poll failed: {exc}")
 
     def _tick(self) -> None:
-        self.bridge.tick()
-        if time.monotonic() - self._last_pub_s > 0.5:
+        try:
+            d = self.bridge.tick()
+        except (AgriError, OSError, ValueError) as exc:
+            self.get_logger().error(f"setpoint tick failed: {exc}")
+            return
+        if d.link_lost or d.link_restored or time.monotonic() - self._last_pub_s > 0.5:
             self._publish()
 
     @staticmethod

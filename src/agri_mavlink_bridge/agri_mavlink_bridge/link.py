@@ -130,6 +130,8 @@ class MavLink:
         return self._conn.mav
 
     def _send(self, msg: Any) -> None:
+        if self._conn is None:
+            return
         try:
             self._mav().send(msg)
             self.counters.sent += 1
@@ -138,20 +140,28 @@ class MavLink:
 
     def send_heartbeat(self) -> None:
         """GCS HEARTBEAT (type GCS, autopilot invalid), as the reference ground station."""
+        if self._conn is None:
+            return  # closed (reopening with backoff): nothing to send on
         self._send(self._mav().heartbeat_encode(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, 0))
 
     def send_command(self, cmd: CommandLong, confirmation: int = 0) -> None:
         """COMMAND_LONG to the target."""
+        if self._conn is None:
+            return  # closed (reopening with backoff): nothing to send on
         c = self.config
         self._send(self._mav().command_long_encode(c.target_system, c.target_component, cmd.command,
                                                    confirmation, *cmd.params))
 
     def send_set_mode(self, base_mode: int, custom_mode: int) -> None:
         """SET_MODE message (ArduPilot answers with a HEARTBEAT only)."""
+        if self._conn is None:
+            return  # closed (reopening with backoff): nothing to send on
         self._send(self._mav().set_mode_encode(self.config.target_system, base_mode, custom_mode))
 
     def send_setpoint(self, sp: PositionTarget | AttitudeTarget) -> None:
         """SET_POSITION_TARGET_LOCAL_NED or SET_ATTITUDE_TARGET."""
+        if self._conn is None:
+            return  # closed (reopening with backoff): nothing to send on
         c = self.config
         if isinstance(sp, PositionTarget):
             p, v, a = sp.position_ned_m, sp.velocity_ned_mps, sp.acceleration_ned_mps2

@@ -1,8 +1,8 @@
 """The bridge core against the simulated ArduCopter endpoint, in one process over loopback UDP.
 
 The vehicle server runs in a background thread (it is ROS-free); the bridge is
-pumped by the test (poll + tick at its setpoint rate). A UDP proxy between them
-drops every packet for 2 s to cut the link.
+pumped by the test (poll + tick at its setpoint rate). A UDP relay between them
+(:class:`UdpRelay`) drops every packet for 2 s to cut the link.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from agri_common.types import ControlCommand
 from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.frames import euler_ned_to_enu, quaternion_wxyz_to_euler
+from agri_mavlink_bridge.relay import UdpRelay
 from agri_mavlink_bridge.setpoints import AttitudeTarget, CommandLong, PositionTarget, Setpoint
 from agri_mavlink_bridge.signing import SigningKey, load_key
 from agri_sim.disturbance import DisturbanceConfig
@@ -65,48 +66,6 @@ def make_server(port: int, key: SigningKey | None = None) -> VehicleServer:
     ep = EndpointConfig(url=f"udpin:127.0.0.1:{port}", boot=BootTimeline.quick())
     return VehicleServer(ServerConfig(endpoints=(ep,), homes_enu_m=((0.0, 0.0, 0.0),),
                                       disturbance=DisturbanceConfig.calm()), key)
-
-
-class Proxy:
-    """UDP relay bridge <-> vehicle that can drop everything (``cut``)."""
-
-    def __init__(self, vehicle_port: int) -> None:
-        self.port = free_udp_port()
-        self.vehicle = ("127.0.0.1", vehicle_port)
-        self.cut = False
-        self._sock_bridge = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock_bridge.bind(("127.0.0.1", self.port))
-        self._sock_vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock_vehicle.bind(("127.0.0.1", 0))
-        for s in (self._sock_bridge, self._sock_vehicle):
-            s.settimeout(0.01)
-        self._peer: tuple[str, int] | None = None
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            for src in (self._sock_bridge, self._sock_vehicle):
-                try:
-                    data, addr = src.recvfrom(65535)
-                except (TimeoutError, OSError):
-                    continue
-                if src is self._sock_bridge:
-                    self._peer = addr
-                    if not self.cut:
-                        self._sock_vehicle.sendto(data, self.vehicle)
-                elif self._peer is not None and not self.cut:
-                    self._sock_bridge.sendto(data, self._peer)
-
-    def __enter__(self) -> Proxy:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self._sock_bridge.close()
-        self._sock_vehicle.close()
 
 
 def pump(bridge: Bridge, seconds: float, each: Callable[[], None] | None = None) -> None:
@@ -179,7 +138,7 @@ def test_arming_sequence_and_refused_mode_change(vehicle_port: int) -> None:
 
 
 def test_two_second_link_drop_holds_sprays_off_and_sends_nothing_stale(vehicle_port: int) -> None:
-    with Served(make_server(vehicle_port)) as served, Proxy(vehicle_port) as proxy:
+    with Served(make_server(vehicle_port)) as served, UdpRelay(vehicle_port) as proxy:
         b = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{proxy.port}", setpoint_mode="attitude",  # type: ignore[arg-type]
                                 hover_thrust=0.5))
         _arm_and_take_off(b)
@@ -195,14 +154,14 @@ def test_two_second_link_drop_holds_sprays_off_and_sends_nothing_stale(vehicle_p
         assert b.spraying
         assert served.server.autopilots[0].spray_on
         t_cut = time.monotonic()
-        proxy.cut = True
+        proxy.set_cut(True)
         lost: list[float] = []
         pump(b, 2.0, lambda: (command(), lost.append(time.monotonic()) if not b.link_ok else None))
         assert lost, "the bridge never noticed the cut"
         assert not b.spraying  # spray taken as off while the link is down
         assert not b.state().spraying
         seq_at_restore = seq[0]
-        proxy.cut = False
+        proxy.set_cut(False)
         t_restore = time.monotonic()
         pump(b, 1.5, command)
         assert b.link_ok
@@ -286,6 +245,21 @@ def test_silent_udp_peer_is_reported_unreachable(caplog: pytest.LogCaptureFixtur
     with caplog.at_level(logging.ERROR):
         pump(b, 1.0)
     assert any("unreachable" in r.getMessage() for r in caplog.records)
+    b.close()
+
+
+def test_vehicle_that_goes_away_and_comes_back(vehicle_port: int, caplog: pytest.LogCaptureFixture) -> None:
+    b = _bridge(vehicle_port, connect_timeout_s=0.5, retry_min_s=0.1, retry_max_s=0.2)
+    with Served(make_server(vehicle_port)):
+        assert wait_for(b, lambda: b.link_ok, 3.0)
+        b.on_command(hover_command(1))
+    with caplog.at_level(logging.ERROR):
+        pump(b, 2.5)  # endpoint closed: link lost, reported unreachable, port reopened; nothing raises
+    assert not b.link_ok
+    assert any("HEARTBEAT lost" in r.getMessage() for r in caplog.records)
+    assert any("unreachable" in r.getMessage() for r in caplog.records)
+    with Served(make_server(vehicle_port)):
+        assert wait_for(b, lambda: b.link_ok, 3.0)
     b.close()
 
 

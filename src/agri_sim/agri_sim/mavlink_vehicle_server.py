@@ -19,6 +19,7 @@ import contextlib
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,6 +49,7 @@ class EndpointCounters:
     sent: int = 0
     bad_signature: int = 0
     malformed: int = 0
+    setpoints: int = 0
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,8 @@ class VehicleServer:
         self.loops = [CopterInnerLoops(config.vehicle, hover_thrust=hover) for _ in range(n)]
         self.counters = [EndpointCounters() for _ in range(n)]
         self._conns: list[Any] = []
+        self.on_sent: Callable[[int, Any], None] | None = None
+        """Called with (drone index, message) after each send (benchmarks: telemetry latency)."""
         self._start_wall_s = math.nan
         self._lag_s = 0.0
 
@@ -157,6 +161,8 @@ class VehicleServer:
                     c.malformed += 1
                 continue
             c.received += 1
+            if msg.get_type() in ("SET_POSITION_TARGET_LOCAL_NED", "SET_ATTITUDE_TARGET"):
+                c.setpoints += 1
             self.autopilots[i].handle(msg, now_s)
             self._flush(i)
 
@@ -181,6 +187,8 @@ class VehicleServer:
             try:
                 conn.mav.send(msg)
                 self.counters[i].sent += 1
+                if self.on_sent is not None:
+                    self.on_sent(i, msg)
             except OSError as exc:  # no peer yet (udpin before the first packet) or a closed peer
                 LOG.debug("drone %d: send failed: %s", i, exc)
         ap.outbox.clear()
