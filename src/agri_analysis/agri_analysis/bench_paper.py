@@ -68,7 +68,7 @@ def _homes() -> list[list[float]]:
 def _processes(v: Variant, bag: Path, logs: Path, env: dict[str, str]) -> list[NodeProcess]:
     homes = _homes()
     sim_time = {"use_sim_time": True}
-    specs = [
+    specs: list[tuple[str, str, dict[str, object]]] = [
         ("agri_bringup", "recorder_node", {"bag_path": str(bag), **sim_time}),
         ("agri_sim", "sim_node", {"n_drones": N_DRONES, "state_transport": "fleet", "lockstep": True,
                                   "initial_positions": [c for h in homes for c in h]}),
