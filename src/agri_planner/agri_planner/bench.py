@@ -3,7 +3,9 @@
 Plans the paper's simulation field ``--runs`` times (50) with each method (``apf``,
 ``apf_classic``, ``astar``), the whole leader trajectory with its time law, and writes
 ``{"methods": {NAME: {"median_ms", "max_ms", "path_length_m", "max_curvature_1pm",
-"keepout_entries", "reached"}}, "astar_over_apf": ..., ...}``.
+"keepout_entries", "reached"}}, "astar_over_apf": ..., ...}``. Times are wall clock
+(``Plan.planning_time_s``); ``cpu_median_ms`` is the thread CPU time of the same runs,
+which a loaded machine disturbs less.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import json
 import platform
 import statistics
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -38,10 +41,13 @@ def bench_method(field_path: Path, method: Method, runs: int) -> dict[str, Any]:
     fld = load_field(field_path)
     cfg = PlannerConfig(method=method)
     times_ms: list[float] = []
+    cpu_ms: list[float] = []
     try:
         plan_leader(fld, cfg)  # warm-up: imports and caches, not counted
         for _ in range(runs):
+            c0 = time.thread_time()
             plan = plan_leader(fld, cfg)
+            cpu_ms.append((time.thread_time() - c0) * 1e3)
             times_ms.append(plan.planning_time_s * 1e3)
     except AgriError as exc:
         return {"reached": False, "error": str(exc), "median_ms": None, "max_ms": None}
@@ -49,6 +55,7 @@ def bench_method(field_path: Path, method: Method, runs: int) -> dict[str, Any]:
         "median_ms": statistics.median(times_ms),
         "max_ms": max(times_ms),
         "min_ms": min(times_ms),
+        "cpu_median_ms": statistics.median(cpu_ms),
         "runs": runs,
         "path_length_m": plan.path_length_m,
         "duration_s": plan.trajectory.duration_s,
@@ -79,6 +86,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "machine": {"python": platform.python_version(), "processor": platform.machine()},
         "methods": methods,
         "astar_over_apf": (astar / apf) if apf and astar else None,
+        "astar_over_apf_cpu": (
+            methods["astar"]["cpu_median_ms"] / methods["apf"]["cpu_median_ms"] if apf and astar else None
+        ),
         "targets": {"apf_median_ms_max": 20.0, "astar_over_apf_min": 10.0, "keepout_entries": 0},
     }
     args.json.parent.mkdir(parents=True, exist_ok=True)
