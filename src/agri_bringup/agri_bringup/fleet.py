@@ -1,0 +1,184 @@
+"""The fleet's process list: the one source of truth for what `./agri fleet`,
+`./agri demo`, `./agri bench fleet` and the graph tests start.
+
+ROS-free: :func:`build_processes` turns :class:`FleetOptions` into
+:class:`ProcessSpec` rows (package, executable, ``--ros-args``), each started as
+``ros2 run PKG EXE --ros-args ...`` (or the installed executable, the same file).
+``scripts/fleet.sh`` prints them with ``python -m agri_bringup.fleet_cli`` and starts
+them; Python callers start them with :func:`agri_common.launch.node_argv`.
+
+Parameters come from ``config/fleet.yaml`` (``--params-file``, one section per node
+name) plus the run-dependent overrides (``-p``) set here: fleet size, homes, seed,
+field file, bag path.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from agri_bringup.errors import FleetConfigError
+from agri_common.field import Field, load_field
+from agri_common.launch import WORKSPACE_ROOT, ros_param_args
+
+CONFIG_DIR = WORKSPACE_ROOT / "src" / "agri_bringup" / "config"
+DEFAULT_PARAMS_FILE = CONFIG_DIR / "fleet.yaml"
+DEFAULT_FLEET_FILE = CONFIG_DIR / "fleet_mavlink.yaml"
+DEFAULT_FIELD_FILE = WORKSPACE_ROOT / "src" / "agri_planner" / "config" / "paper_sim_field.yaml"
+HOME_Y_M = -10.0
+"""Homes on a line 10 m south of the field (ENU y, m)."""
+HOME_SPACING_M = 6.0
+"""Distance between neighbouring homes (m); >= the 4 m minimum separation."""
+HOME_CENTER_X_M = 15.0
+"""ENU x of the middle of the home line (m): homes x = 3..27 m for 5 drones."""
+MAVLINK_SIM_BASE_PORT = 14560
+MAVLINK_SIM_PORT_STEP = 10
+
+
+class Backend(enum.Enum):
+    """What flies: the lockstep simulator, simulated MAVLink vehicles, or real aircraft."""
+
+    SIM = "sim"
+    MAVLINK_SIM = "mavlink-sim"
+    MAVLINK = "mavlink"
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One node process: ``ros2 run <pkg> <exe> --ros-args <ros_args>``; ``name`` names its log."""
+
+    name: str
+    pkg: str
+    exe: str
+    ros_args: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class FleetOptions:
+    """One run of the fleet.
+
+    ``solo_controllers``: drones flown by their own ``controller_node`` process
+    (namespace ``/drone_<i>``) instead of the shared ``controller_container``
+    (the fault test kills one of them). ``bag_path`` empty: no recorder.
+    """
+
+    backend: Backend = Backend.SIM
+    n_drones: int = 5
+    field_file: Path = DEFAULT_FIELD_FILE
+    params_file: Path = DEFAULT_PARAMS_FILE
+    fleet_file: Path = DEFAULT_FLEET_FILE
+    bag_path: str = ""
+    seed: int = 0
+    solo_controllers: tuple[int, ...] = ()
+    summary_file: str = ""
+    measure_roundtrip: bool = False
+    exit_on_complete: bool = True
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.n_drones <= 64:
+            raise FleetConfigError(f"n_drones must be in 1..64, got {self.n_drones}")
+        bad = [i for i in self.solo_controllers if not 0 <= i < self.n_drones]
+        if bad:
+            raise FleetConfigError(f"solo_controllers {bad} are not drones of a fleet of {self.n_drones}")
+        if not self.params_file.is_file():
+            raise FleetConfigError(f"{self.params_file}: parameter file not found")
+
+
+def homes_m(n_drones: int) -> np.ndarray:
+    """(n, 3) ENU homes on the ground: a line at y = HOME_Y_M centred on HOME_CENTER_X_M."""
+    homes = np.zeros((n_drones, 3))
+    homes[:, 0] = HOME_CENTER_X_M + (np.arange(n_drones) - (n_drones - 1) / 2.0) * HOME_SPACING_M
+    homes[:, 1] = HOME_Y_M
+    return homes
+
+
+def check_field(path: Path) -> Field:
+    """Load the field file or raise FleetConfigError naming the file and the problem.
+
+    The fleet refuses to take off on a broken field: nothing is started.
+    """
+    try:
+        return load_field(path)
+    except (OSError, ValueError) as exc:
+        raise FleetConfigError(f"refusing to take off: field file {path}: {exc}") from exc
+
+
+def load_fleet_urls(path: Path, n_drones: int) -> list[str]:
+    """Per-drone MAVLink URLs from a fleet file (``drones: [{id, url}, ...]``)."""
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise FleetConfigError(f"{path}: cannot read fleet file: {exc}") from exc
+    rows = doc.get("drones") if isinstance(doc, dict) else None
+    if not isinstance(rows, list):
+        raise FleetConfigError(f"{path}: expected a mapping with a 'drones' list")
+    urls: dict[int, str] = {}
+    for row in rows:
+        if not isinstance(row, dict) or not isinstance(row.get("id"), int) or not isinstance(row.get("url"), str):
+            raise FleetConfigError(f"{path}: each drone needs an integer 'id' and a string 'url', got {row!r}")
+        urls[row["id"]] = row["url"]
+    missing = [i for i in range(n_drones) if i not in urls]
+    if missing:
+        raise FleetConfigError(f"{path}: no url for drones {missing}")
+    return [urls[i] for i in range(n_drones)]
+
+
+def _spec(name: str, pkg: str, exe: str, opts: FleetOptions, params: dict[str, object], *,
+          namespace: str | None = None) -> ProcessSpec:
+    args = ["--params-file", str(opts.params_file), *ros_param_args(params, namespace)]
+    return ProcessSpec(name, pkg, exe, tuple(args))
+
+
+def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
+    """The processes of one run, in start order (recorder first, so it sees everything)."""
+    n = opts.n_drones
+    homes = homes_m(n)
+    ids = list(range(n))
+    out: list[ProcessSpec] = []
+    if opts.bag_path:
+        out.append(_spec("recorder", "agri_bringup", "recorder_node", opts, {"bag_path": opts.bag_path}))
+    out.append(_spec("mission", "agri_bringup", "mission_node", opts, {
+        "n_drones": n, "summary_file": opts.summary_file, "measure_roundtrip": opts.measure_roundtrip,
+        "exit_on_complete": opts.exit_on_complete,
+    }))
+    lockstep = opts.backend is Backend.SIM
+    if lockstep:
+        out.append(_spec("sim", "agri_sim", "sim_node", opts, {
+            "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
+        }))
+    else:
+        if opts.backend is Backend.MAVLINK_SIM:
+            out.append(_spec("mavlink_vehicle", "agri_sim", "mavlink_vehicle", opts, {
+                "n_drones": n, "seed": opts.seed, "homes_m": [float(v) for v in homes.reshape(-1)],
+                "base_port": MAVLINK_SIM_BASE_PORT, "port_step": MAVLINK_SIM_PORT_STEP, "boot": "quick",
+            }))
+            urls = [f"udpout:127.0.0.1:{MAVLINK_SIM_BASE_PORT + i * MAVLINK_SIM_PORT_STEP}" for i in ids]
+        else:
+            urls = load_fleet_urls(opts.fleet_file, n)
+        for i, url in enumerate(urls):
+            out.append(_spec(f"bridge_{i}", "agri_mavlink_bridge", "bridge_node", opts, {
+                "drone_id": i, "connection_url": url, "target_system": i + 1,
+            }, namespace=f"/drone_{i}"))
+    shared = [i for i in ids if i not in opts.solo_controllers] if lockstep else []
+    if shared:
+        out.append(_spec("controller_container", "agri_smc_controller", "controller_container", opts,
+                         {"drone_ids": shared}))
+    for i in ids:
+        if i in shared:
+            continue
+        params: dict[str, object] = {"drone_id": i, "lockstep": lockstep}
+        if not lockstep:
+            params["state_topic"] = "state"
+        out.append(_spec(f"controller_{i}", "agri_smc_controller", "controller_node", opts, params,
+                         namespace=f"/drone_{i}"))
+    out.append(_spec("formation", "agri_formation", "formation_node", opts, {
+        "n_drones": n, "homes_x_m": [float(v) for v in homes[:, 0]], "homes_y_m": [float(v) for v in homes[:, 1]],
+    }))
+    out.append(_spec("planner", "agri_planner", "planner_node", opts, {
+        "field_file": str(opts.field_file), "n_drones": n,
+    }))
+    return out

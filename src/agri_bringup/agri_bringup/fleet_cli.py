@@ -1,0 +1,81 @@
+"""Print the fleet's process list for ``scripts/fleet.sh`` (one shell-quoted line each).
+
+    python -m agri_bringup.fleet_cli [--backend sim|mavlink-sim|mavlink] [--drones N]
+        [--field FILE] [--params FILE] [--fleet-file FILE] [--bag DIR] [--seed S]
+        [--solo-controllers 0,3] [--summary FILE] [--measure-roundtrip] [--no-exit]
+
+Each line is ``NAME PKG EXE ROS_ARGS...`` (shlex-quoted). The field file is loaded
+first: a broken field prints one line naming the file and the problem and exits 2,
+so the fleet never takes off with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from agri_bringup.errors import FleetConfigError
+from agri_bringup.fleet import (
+    DEFAULT_FIELD_FILE,
+    DEFAULT_FLEET_FILE,
+    DEFAULT_PARAMS_FILE,
+    Backend,
+    FleetOptions,
+    build_processes,
+    check_field,
+)
+
+
+def _ids(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(t) for t in text.split(",") if t.strip())
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated drone indices, got {text!r}") from exc
+
+
+def parser() -> argparse.ArgumentParser:
+    """Command-line options shared by fleet.sh, the demo and the bench."""
+    p = argparse.ArgumentParser(prog="agri fleet", description="start the fleet as separate node processes")
+    p.add_argument("--backend", choices=[b.value for b in Backend], default=Backend.SIM.value)
+    p.add_argument("--drones", type=int, default=5, help="fleet size (default 5)")
+    p.add_argument("--field", type=Path, default=DEFAULT_FIELD_FILE, help="field file (YAML or GeoJSON)")
+    p.add_argument("--params", type=Path, default=DEFAULT_PARAMS_FILE, help="ROS 2 params file")
+    p.add_argument("--fleet-file", type=Path, default=DEFAULT_FLEET_FILE, help="per-drone URLs (mavlink backend)")
+    p.add_argument("--bag", default="", help="record to this bag directory ('' = no recorder)")
+    p.add_argument("--seed", type=int, default=0, help="disturbance seed of the simulation")
+    p.add_argument("--solo-controllers", type=_ids, default=(), help="drones with their own controller_node")
+    p.add_argument("--summary", default="", help="mission_node writes its JSON summary here")
+    p.add_argument("--measure-roundtrip", action="store_true", help="mission_node times the control step")
+    p.add_argument("--no-exit", action="store_true", help="keep running after every drone landed")
+    return p
+
+
+def options_from_args(ns: argparse.Namespace) -> FleetOptions:
+    """FleetOptions from parsed arguments (raises FleetConfigError)."""
+    return FleetOptions(
+        backend=Backend(ns.backend), n_drones=ns.drones, field_file=ns.field.resolve(),
+        params_file=ns.params.resolve(), fleet_file=ns.fleet_file.resolve(), bag_path=ns.bag, seed=ns.seed,
+        solo_controllers=ns.solo_controllers, summary_file=ns.summary, measure_roundtrip=ns.measure_roundtrip,
+        exit_on_complete=not ns.no_exit,
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the process list, or one error line and exit 2."""
+    ns = parser().parse_args(argv)
+    try:
+        opts = options_from_args(ns)
+        check_field(opts.field_file)
+        procs = build_processes(opts)
+    except FleetConfigError as exc:
+        print(f"agri fleet: {exc}", file=sys.stderr)
+        return 2
+    lines = [shlex.join([p.name, p.pkg, p.exe, *p.ros_args]) for p in procs]
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

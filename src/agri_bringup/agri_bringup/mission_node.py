@@ -1,0 +1,176 @@
+"""mission_node: watches every drone's /drone_<i>/mission_status, logs the fleet's
+progress, reports dead controllers, and ends the run when every drone has landed.
+
+``ros2 run agri_bringup mission_node --ros-args -p n_drones:=5``. With
+``exit_on_complete`` it exits 0 when every drone landed, 3 when the live ones
+landed but some controllers died (so ``scripts/fleet.sh`` can shut the fleet
+down). ``summary_file`` gets a JSON summary (outcome, sim and wall time,
+real-time factor, dead drones and, with ``measure_roundtrip``, the control-step
+round trip seen on /fleet/state -> /fleet/command). Core: ``mission_monitor``.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from agri_bringup.errors import MissionConfigError
+from agri_bringup.mission_monitor import FleetMonitor, FleetReport, MonitorConfig, Outcome
+from agri_msgs.msg import FleetCommand, FleetState, MissionStatus
+
+RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+EXIT_COMPLETE, EXIT_LOSSES = 0, 3
+_PARAMS: dict[str, tuple[Any, str]] = {
+    "n_drones": (5, "number of drones watched (/drone_0 .. /drone_<n-1>)"),
+    "status_timeout_s": (3.0, "a controller silent this long (wall s) after being heard is dead"),
+    "report_period_s": (1.0, "period of the progress line (wall s)"),
+    "summary_file": ("", "write a JSON summary here at the end ('' = none)"),
+    "measure_roundtrip": (False, "time /fleet/state step k -> /fleet/command step k (bench only)"),
+    "exit_on_complete": (True, "exit when every live drone has landed"),
+}
+
+
+def cdr_step(data: bytes) -> int:
+    """``step`` of a serialised FleetState/FleetCommand: after the header (stamp, frame_id)."""
+    (n,) = struct.unpack_from("<I", data, 12)
+    off = 16 + n
+    off = ((off - 4 + 7) & ~7) + 4  # CDR aligns uint64 to 8 from the start of the payload (after 4 bytes)
+    return int(struct.unpack_from("<Q", data, off)[0])
+
+
+class MissionNode(Node):
+    """Mission watcher (see the module doc)."""
+
+    def __init__(self) -> None:
+        super().__init__("mission")
+        for name, (default, text) in _PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text, read_only=True))
+        p = self.get_parameter
+        period_s = float(p("report_period_s").value)
+        if not period_s > 0.0:
+            raise MissionConfigError(f"parameter report_period_s={period_s} must be > 0")
+        self.config = MonitorConfig(int(p("n_drones").value), float(p("status_timeout_s").value))
+        self.monitor = FleetMonitor(self.config)
+        self.summary_file = str(p("summary_file").value)
+        self.exit_on_complete = bool(p("exit_on_complete").value)
+        self.exit_code: int | None = None
+        self._wall0 = time.monotonic()
+        self._first: tuple[float, float] | None = None  # (sim s, wall s) of the first sim time seen
+        self._last_sim_s = 0.0
+        for i in range(self.config.n_drones):
+            self.create_subscription(MissionStatus, f"/drone_{i}/mission_status",
+                                     lambda m, i=i: self._on_status(i, m), RELIABLE_10)
+        self._state_wall: dict[int, float] = {}
+        self._rtt_s: list[float] = []
+        if bool(p("measure_roundtrip").value):
+            self.create_subscription(FleetState, "/fleet/state", self._on_state_raw, RELIABLE_10, raw=True)
+            self.create_subscription(FleetCommand, "/fleet/command", self._on_command_raw, RELIABLE_10, raw=True)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = self.create_timer(period_s, self._tick, clock=steady)
+        self.get_logger().info(f"watching {self.config.n_drones} drones")
+
+    def _sim_s(self) -> float:
+        return float(self.get_clock().now().nanoseconds) * 1e-9
+
+    def _on_status(self, drone_id: int, msg: MissionStatus) -> None:
+        if not self.monitor.on_status(drone_id, int(msg.phase), float(msg.progress_pct), str(msg.detail),
+                                      time.monotonic()):
+            self.get_logger().warning(f"drone {drone_id}: status with unknown phase {msg.phase}",
+                                      throttle_duration_sec=5.0)
+
+    def _on_state_raw(self, data: bytes) -> None:
+        self._state_wall.setdefault(cdr_step(data), time.perf_counter())
+
+    def _on_command_raw(self, data: bytes) -> None:
+        t_state = self._state_wall.pop(cdr_step(data), None)
+        if t_state is not None:
+            self._rtt_s.append(time.perf_counter() - t_state)
+        if len(self._state_wall) > 1000:
+            self._state_wall.clear()
+
+    def _tick(self) -> None:
+        wall = time.monotonic()
+        sim = self._sim_s()
+        if sim > 0.0:
+            self._last_sim_s = sim
+            if self._first is None:
+                self._first = (sim, wall)
+        rep = self.monitor.report(wall)
+        for i in rep.newly_dead:
+            v = rep.drones[i]
+            self.get_logger().error(
+                f"drone {i}: controller dead (no mission status for {self.config.status_timeout_s:.1f} s, "
+                f"last phase {v.phase.name if v.phase else 'none'}, {v.progress_pct:.1f} %); its drone holds")
+        self.get_logger().info(rep.line(sim if sim > 0 else None))
+        if rep.outcome is not Outcome.RUNNING and self.exit_code is None:
+            self._finish(rep, sim, wall)
+
+    def _finish(self, rep: FleetReport, sim_s: float, wall_s: float) -> None:
+        losses = rep.outcome is Outcome.COMPLETE_WITH_LOSSES
+        self.get_logger().info(f"mission {rep.outcome.value}: sim {sim_s:.1f} s"
+                               + (f", dead controllers {list(rep.dead)}" if losses else ""))
+        if self.summary_file:
+            self._write_summary(rep, sim_s, wall_s)
+        if self.exit_on_complete:
+            self.exit_code = EXIT_LOSSES if losses else EXIT_COMPLETE
+
+    def _write_summary(self, rep: FleetReport, sim_s: float, wall_s: float) -> None:
+        rtf = float("nan")
+        if self._first is not None and wall_s > self._first[1]:
+            rtf = (sim_s - self._first[0]) / (wall_s - self._first[1])
+        rtt_ms = np.asarray(self._rtt_s) * 1e3
+        summary = {
+            "outcome": rep.outcome.value, "sim_time_s": sim_s, "wall_s": wall_s - self._wall0, "rtf": rtf,
+            "dead_drones": list(rep.dead),
+            "phases": [d.phase.name if d.phase else None for d in rep.drones],
+            "roundtrip_count": int(rtt_ms.size),
+            "roundtrip_median_ms": float(np.median(rtt_ms)) if rtt_ms.size else None,
+            "roundtrip_p99_ms": float(np.percentile(rtt_ms, 99)) if rtt_ms.size else None,
+        }
+        path = Path(self.summary_file)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(path.suffix + ".tmp")
+            tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+            tmp.replace(path)
+        except OSError as exc:
+            self.get_logger().error(f"{path}: cannot write the summary: {exc}")
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run agri_bringup mission_node``."""
+    rclpy.init(args=args)
+    node: MissionNode | None = None
+    code = 0
+    try:
+        node = MissionNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and node.exit_code is None:
+            executor.spin_once(timeout_sec=0.2)
+        code = node.exit_code or 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except MissionConfigError as exc:
+        print(f"mission_node: {exc}", flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    raise SystemExit(code)
+
+
+if __name__ == "__main__":
+    main()

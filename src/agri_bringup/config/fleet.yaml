@@ -1,0 +1,75 @@
+# The default scenario of the fleet (docs/ARCHITECTURE.md, "Mission lifecycle"):
+# 5 drones on the paper's simulation field (agri_planner/config/paper_sim_field.yaml),
+# spray altitude 5 m, cruise 4 m/s along the passes, 2 m/s^2, spray radius 3 m
+# (lanes at -12, -6, 0, 6, 12 m), keep-out margin 1 m (in the field file),
+# minimum separation 4 m, homes on a line 10 m south of the field, 6 m apart
+# (x = 3..27 m, the sim's default homes). Lockstep at 100 Hz control, RK4 at 1 kHz.
+#
+# ROS 2 params-file format: one section per node name. Every node of the fleet
+# gets this file (`--params-file`); `agri_bringup.fleet` adds what depends on the
+# run (n_drones, homes for other fleet sizes, bag path, field file, seed).
+#
+# Node names: planner, formation, sim, controller_container, controller
+# (per-drone, /drone_<i>/controller), recorder, mission.
+planner:
+  ros__parameters:
+    # no use_sim_time: the planner's timers must not wait for a /clock that
+    # itself waits for the plan (lockstep step 0 waits for the references).
+    method: apf              # the paper's improved APF
+    n_drones: 5
+    spray_radius_m: 3.0
+    altitude_m: 5.0
+    speed_mps: 4.0
+    accel_mps2: 2.0
+formation:
+  ros__parameters:
+    n_drones: 5
+    spacing_m: 6.0
+    frame: world
+    min_separation_m: 4.0
+    max_speed_mps: 5.0
+    max_accel_mps2: 2.0
+    spray_radius_m: 3.0
+    homes_x_m: [3.0, 9.0, 15.0, 21.0, 27.0]
+    homes_y_m: [-10.0, -10.0, -10.0, -10.0, -10.0]
+    altitude_m: 5.0
+    transit_speed_mps: 4.0
+sim:
+  ros__parameters:
+    n_drones: 5
+    control_rate_hz: 100.0
+    integration_rate_hz: 1000.0
+    lockstep: true
+    resend_period_s: 0.2
+    lockstep_drone_timeout_s: 0.5   # a silent controller is dropped from the lockstep and its drone holds
+    state_transport: fleet          # /fleet/state only: one message per step (see agri_bringup/README.md)
+    seed: 0
+    initial_positions: [3.0, -10.0, 0.0, 9.0, -10.0, 0.0, 15.0, -10.0, 0.0, 21.0, -10.0, 0.0, 27.0, -10.0, 0.0]
+controller_container:
+  ros__parameters:
+    use_sim_time: true
+    drone_ids: [0, 1, 2, 3, 4]
+    method: smc
+    control_rate_hz: 100.0
+    lockstep: true
+    require_reference: true
+    status_rate_hz: 2.0
+controller:
+  ros__parameters:
+    use_sim_time: true
+    method: smc
+    control_rate_hz: 100.0
+    lockstep: true
+    require_reference: true
+    status_rate_hz: 2.0
+    state_topic: /fleet/state
+recorder:
+  ros__parameters:
+    use_sim_time: true
+    flush_period_s: 0.5
+mission:
+  ros__parameters:
+    use_sim_time: true
+    n_drones: 5
+    status_timeout_s: 3.0
+    report_period_s: 1.0

@@ -1,0 +1,129 @@
+"""The fleet's process list (agri_bringup.fleet) and its CLI (fleet_cli)."""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from agri_bringup import fleet_cli
+from agri_bringup.errors import FleetConfigError
+from agri_bringup.fleet import (
+    HOME_SPACING_M,
+    Backend,
+    FleetOptions,
+    build_processes,
+    check_field,
+    homes_m,
+    load_fleet_urls,
+)
+
+
+def _arg(spec_args: tuple[str, ...], key: str) -> str:
+    """Value of ``-p key:=value`` in a --ros-args list."""
+    for i, a in enumerate(spec_args):
+        if a == "-p" and spec_args[i + 1].startswith(key + ":="):
+            value = spec_args[i + 1].split(":=", 1)[1]
+            return value[1:-1] if value.startswith("'") else value  # YAML-quoted string
+    raise KeyError(key)
+
+
+@given(st.integers(1, 64))
+def test_homes_are_a_line_south_of_the_field_spaced_beyond_separation(n: int) -> None:
+    h = homes_m(n)
+    assert h.shape == (n, 3)
+    assert np.all(h[:, 1] < 0.0)
+    assert np.all(h[:, 2] == 0.0)
+    if n > 1:
+        assert np.allclose(np.diff(h[:, 0]), HOME_SPACING_M)
+        assert HOME_SPACING_M >= 4.0
+
+
+def test_default_homes_match_the_params_file() -> None:
+    """fleet.yaml states the 5-drone homes literally; they must be the ones the launcher sets."""
+    import yaml
+
+    from agri_bringup.fleet import DEFAULT_PARAMS_FILE
+
+    doc = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text())
+    h = homes_m(5)
+    assert doc["formation"]["ros__parameters"]["homes_x_m"] == h[:, 0].tolist()
+    assert doc["sim"]["ros__parameters"]["initial_positions"] == h.reshape(-1).tolist()
+
+
+@given(st.integers(1, 24), st.sets(st.integers(0, 23), max_size=4))
+def test_every_drone_has_exactly_one_controller(n: int, solo: set[int]) -> None:
+    solo_ids = tuple(sorted(i for i in solo if i < n))
+    procs = build_processes(FleetOptions(n_drones=n, solo_controllers=solo_ids))
+    owners: list[int] = []
+    for p in procs:
+        if p.exe == "controller_container":
+            owners += [int(v) for v in _arg(p.ros_args, "drone_ids").strip("[]").split(",")]
+        elif p.exe == "controller_node":
+            owners.append(int(_arg(p.ros_args, "drone_id")))
+            assert f"__ns:=/drone_{_arg(p.ros_args, 'drone_id')}" in p.ros_args
+    assert sorted(owners) == list(range(n))
+    assert len({p.name for p in procs}) == len(procs), "log names must be unique"
+
+
+def test_recorder_only_with_a_bag_and_started_first() -> None:
+    assert all(p.exe != "recorder_node" for p in build_processes(FleetOptions()))
+    procs = build_processes(FleetOptions(bag_path="/tmp/b"))
+    assert procs[0].exe == "recorder_node"
+    assert _arg(procs[0].ros_args, "bag_path") == "/tmp/b"
+
+
+def test_mavlink_sim_backend_has_a_bridge_per_drone_and_realtime_controllers() -> None:
+    procs = build_processes(FleetOptions(backend=Backend.MAVLINK_SIM, n_drones=3))
+    exes = [p.exe for p in procs]
+    assert "sim_node" not in exes
+    assert exes.count("mavlink_vehicle") == 1
+    bridges = [p for p in procs if p.exe == "bridge_node"]
+    ports = [int(_arg(b.ros_args, "connection_url").rsplit(":", 1)[1]) for b in bridges]
+    assert len(set(ports)) == 3
+    ctrls = [p for p in procs if p.exe == "controller_node"]
+    assert len(ctrls) == 3
+    assert all(_arg(c.ros_args, "lockstep") == "false" for c in ctrls)
+
+
+def test_mavlink_backend_takes_urls_from_the_fleet_file(tmp_path: Path) -> None:
+    f = tmp_path / "fleet.yaml"
+    f.write_text("drones:\n  - {id: 1, url: 'udpin:0.0.0.0:15001'}\n  - {id: 0, url: 'tcp:10.0.0.2:5760'}\n")
+    assert load_fleet_urls(f, 2) == ["tcp:10.0.0.2:5760", "udpin:0.0.0.0:15001"]
+    procs = build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=2, fleet_file=f))
+    assert [_arg(p.ros_args, "connection_url") for p in procs if p.exe == "bridge_node"] == [
+        "tcp:10.0.0.2:5760", "udpin:0.0.0.0:15001"]
+    with pytest.raises(FleetConfigError, match="no url for drones \\[2\\]"):
+        load_fleet_urls(f, 3)
+
+
+@pytest.mark.parametrize("text", ["bad: [", "boundary: [[0, 0], [1, 0]]\n", ""])
+def test_broken_field_refuses_take_off_naming_the_file(tmp_path: Path, text: str,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "field.yaml"
+    f.write_text(text)
+    with pytest.raises(FleetConfigError, match="refusing to take off"):
+        check_field(f)
+    assert fleet_cli.main(["--field", str(f)]) == 2
+    captured = capsys.readouterr()
+    assert str(f) in captured.err
+    assert captured.out == ""
+
+
+def test_cli_lines_round_trip_through_the_shell(capsys: pytest.CaptureFixture[str]) -> None:
+    assert fleet_cli.main(["--drones", "3", "--solo-controllers", "2", "--summary", ""]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = [shlex.split(line) for line in lines]
+    expected = build_processes(FleetOptions(n_drones=3, solo_controllers=(2,)))
+    assert [(r[0], r[1], r[2], tuple(r[3:])) for r in rows] == [(p.name, p.pkg, p.exe, p.ros_args) for p in expected]
+
+
+def test_bad_options_are_refused() -> None:
+    with pytest.raises(FleetConfigError):
+        FleetOptions(n_drones=0)
+    with pytest.raises(FleetConfigError, match="solo_controllers"):
+        FleetOptions(n_drones=2, solo_controllers=(5,))
