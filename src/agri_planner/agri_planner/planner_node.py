@@ -8,8 +8,8 @@ starts it on receipt), ``/fleet/leader_path`` (nav_msgs/Path), ``/fleet/field``
 
 Parameters: see :mod:`agri_planner.params`. A parameter change is validated on set
 (an invalid value is rejected with the reason) and replans; ``plan_id`` increases per
-plan. A bad field or a failed plan is logged, nothing is published, the node keeps
-running, and a corrected parameter replans.
+plan. A bad field or a failed plan is logged, nothing is published (the last good
+plan, if any, stays latched), the node keeps running, and a corrected parameter replans.
 """
 
 from __future__ import annotations

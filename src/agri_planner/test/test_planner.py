@@ -16,7 +16,7 @@ from agri_common.field import Field, Obstacle, load_field
 from agri_common.trajectory import LEADER_ID
 from agri_common.types import Phase
 from agri_planner.errors import PlannerError
-from agri_planner.planner import Method, PlannerConfig, plan_leader
+from agri_planner.planner import Method, PlannerConfig, keepout_entries, plan_leader
 from agri_planner.route import RouteConfig, path_within
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
@@ -100,6 +100,20 @@ def test_targets_inside_keepouts_are_skipped_and_the_rest_reached() -> None:
     plan = plan_leader(fld)
     assert plan.skipped_targets >= 1
     assert plan.keepout_entries == 0
+
+
+def test_keepout_entries_count_each_crossing() -> None:
+    fld = _field((50.0, 45.0, 3.0))  # keep-out radius 4 m
+    x = np.linspace(0, 100, 1001)
+    there = np.column_stack([x, np.full_like(x, 45.0)])
+    back = np.column_stack([x[::-1], np.full_like(x, 47.0)])
+    entries, clearance = keepout_entries(fld, there)
+    assert entries == 1
+    assert clearance == pytest.approx(-4.0)
+    assert keepout_entries(fld, np.vstack([there, back]))[0] == 2
+    assert keepout_entries(fld, there[500:])[0] == 1  # starting inside counts as an entry
+    assert keepout_entries(fld, there + [0.0, 10.0]) == (0, pytest.approx(6.0))
+    assert keepout_entries(_field(), there) == (0, math.inf)
 
 
 @st.composite
