@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -38,6 +39,16 @@ class LinkCounters:
     bad_signature: int = 0
     open_failures: int = 0
     sent: int = 0
+
+
+def use_mavlink2() -> None:
+    """Make pymavlink frame MAVLink 2 from the first packet (its documented switch, ``MAVLINK20``).
+
+    Without it a connection starts in MAVLink 1 and swaps its ``mav`` object when the first MAVLink 2
+    packet arrives, which silently drops the signing set-up (the new object has no key).
+    """
+    if "MAVLINK20" not in os.environ:
+        os.environ["MAVLINK20"] = "1"
 
 
 class MavLink:
@@ -78,13 +89,13 @@ class MavLink:
 
     def _open(self) -> Any:
         c = self.config
+        use_mavlink2()
         conn = mavutil.mavlink_connection(
             c.connection_url, source_system=c.source_system, source_component=c.source_component,
             dialect="ardupilotmega", retries=0, reconnect_delay=0.05, autoreconnect=False,
         )
         if conn is None:
             raise LinkError(f"unsupported connection URL {c.connection_url!r}")
-        conn.mav.WIRE_PROTOCOL_VERSION = "2.0"
         if self.key is not None:
             conn.setup_signing(self.key.secret, sign_outgoing=True, allow_unsigned_callback=None,
                                initial_timestamp=initial_timestamp(self.key, time.time()), link_id=c.link_id)

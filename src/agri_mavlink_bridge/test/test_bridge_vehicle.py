@@ -198,6 +198,9 @@ def test_unsigned_commands_are_refused_by_a_signed_endpoint(vehicle_port: int, t
         unsigned.close()
         signed = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{vehicle_port}", key_file=str(key_path)), key)
         assert wait_for(signed, lambda: signed.link_ok, 3.0)
+        # MAVLink 2 from the first packet: a v1 -> v2 switch would have replaced the unsigned-by-then mav object
+        assert signed.link._conn.WIRE_PROTOCOL_VERSION == "2.0"
+        assert signed.link._conn.mav.signing.secret_key == key.secret
         assert signed.set_mode("GUIDED").success
         signed.close()
         assert key.timestamp_path.exists()  # persisted on close

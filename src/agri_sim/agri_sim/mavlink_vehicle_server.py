@@ -28,6 +28,7 @@ from pymavlink import mavutil
 
 from agri_common.types import ControlCommand
 from agri_common.vehicle import VehicleParams
+from agri_mavlink_bridge.link import use_mavlink2
 from agri_mavlink_bridge.signing import SigningKey, wall_clock_ticks
 from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.errors import SimConfigError
@@ -101,6 +102,7 @@ class VehicleServer:
 
     def start(self, wall_now_s: float | None = None) -> None:
         """Open every port (raises OSError naming the URL if one cannot be bound)."""
+        use_mavlink2()
         for e in self.config.endpoints:
             try:
                 conn = mavutil.mavlink_connection(e.url, source_system=e.system_id, source_component=e.component_id,
@@ -108,7 +110,6 @@ class VehicleServer:
             except OSError as exc:
                 self.close()
                 raise OSError(f"cannot open vehicle endpoint {e.url}: {exc}") from exc
-            conn.mav.WIRE_PROTOCOL_VERSION = "2.0"
             if self.key is not None:
                 conn.setup_signing(self.key.secret, sign_outgoing=True, allow_unsigned_callback=None,
                                    initial_timestamp=wall_clock_ticks(time.time()), link_id=0)
