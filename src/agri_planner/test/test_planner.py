@@ -112,7 +112,7 @@ def test_keepout_entries_count_each_crossing() -> None:
     assert clearance == pytest.approx(-4.0)
     assert keepout_entries(fld, np.vstack([there, back]))[0] == 2
     assert keepout_entries(fld, there[500:])[0] == 1  # starting inside counts as an entry
-    assert keepout_entries(fld, there + [0.0, 10.0]) == (0, pytest.approx(6.0))
+    assert keepout_entries(fld, there + np.array([0.0, 10.0])) == (0, pytest.approx(6.0))
     assert keepout_entries(_field(), there) == (0, math.inf)
 
 
