@@ -77,6 +77,7 @@ class FleetOptions:
     summary_file: str = ""
     measure_roundtrip: bool = False
     exit_on_complete: bool = True
+    max_sim_time_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_drones <= 64:
@@ -143,7 +144,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         out.append(_spec("recorder", "agri_bringup", "recorder_node", opts, {"bag_path": opts.bag_path}))
     out.append(_spec("mission", "agri_bringup", "mission_node", opts, {
         "n_drones": n, "summary_file": opts.summary_file, "measure_roundtrip": opts.measure_roundtrip,
-        "exit_on_complete": opts.exit_on_complete,
+        "exit_on_complete": opts.exit_on_complete, "max_sim_time_s": float(opts.max_sim_time_s),
     }))
     lockstep = opts.backend is Backend.SIM
     if lockstep:

@@ -49,6 +49,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", default="", help="mission_node writes its JSON summary here")
     p.add_argument("--measure-roundtrip", action="store_true", help="mission_node times the control step")
     p.add_argument("--no-exit", action="store_true", help="keep running after every drone landed")
+    p.add_argument("--max-sim-time", type=float, default=0.0, help="end the run at this sim time (s; 0: none)")
     return p
 
 
@@ -58,7 +59,7 @@ def options_from_args(ns: argparse.Namespace) -> FleetOptions:
         backend=Backend(ns.backend), n_drones=ns.drones, field_file=ns.field.resolve(),
         params_file=ns.params.resolve(), fleet_file=ns.fleet_file.resolve(), bag_path=ns.bag, seed=ns.seed,
         solo_controllers=ns.solo_controllers, summary_file=ns.summary, measure_roundtrip=ns.measure_roundtrip,
-        exit_on_complete=not ns.no_exit,
+        exit_on_complete=not ns.no_exit, max_sim_time_s=ns.max_sim_time,
     )
 
 

@@ -38,6 +38,7 @@ _PARAMS: dict[str, tuple[Any, str]] = {
     "summary_file": ("", "write a JSON summary here at the end ('' = none)"),
     "measure_roundtrip": (False, "time /fleet/state step k -> /fleet/command step k (bench only)"),
     "exit_on_complete": (True, "exit when every live drone has landed"),
+    "max_sim_time_s": (0.0, "end the run at this sim time, outcome 'time_limit' (0: no limit; benches)"),
 }
 
 
@@ -64,6 +65,7 @@ class MissionNode(Node):
         self.monitor = FleetMonitor(self.config)
         self.summary_file = str(p("summary_file").value)
         self.exit_on_complete = bool(p("exit_on_complete").value)
+        self.max_sim_time_s = float(p("max_sim_time_s").value)
         self.exit_code: int | None = None
         self._wall0 = time.monotonic()
         self._first: tuple[float, float] | None = None  # (sim s, wall s) of the first sim time seen
@@ -113,25 +115,26 @@ class MissionNode(Node):
                 f"drone {i}: controller dead (no mission status for {self.config.status_timeout_s:.1f} s, "
                 f"last phase {v.phase.name if v.phase else 'none'}, {v.progress_pct:.1f} %); its drone holds")
         self.get_logger().info(rep.line(sim if sim > 0 else None))
-        if rep.outcome is not Outcome.RUNNING and self.exit_code is None:
+        if self.exit_code is None and (rep.outcome is not Outcome.RUNNING or 0.0 < self.max_sim_time_s <= sim):
             self._finish(rep, sim, wall)
 
     def _finish(self, rep: FleetReport, sim_s: float, wall_s: float) -> None:
         losses = rep.outcome is Outcome.COMPLETE_WITH_LOSSES
-        self.get_logger().info(f"mission {rep.outcome.value}: sim {sim_s:.1f} s"
+        outcome = "time_limit" if rep.outcome is Outcome.RUNNING else rep.outcome.value
+        self.get_logger().info(f"mission {outcome}: sim {sim_s:.1f} s"
                                + (f", dead controllers {list(rep.dead)}" if losses else ""))
         if self.summary_file:
-            self._write_summary(rep, sim_s, wall_s)
+            self._write_summary(rep, outcome, sim_s, wall_s)
         if self.exit_on_complete:
             self.exit_code = EXIT_LOSSES if losses else EXIT_COMPLETE
 
-    def _write_summary(self, rep: FleetReport, sim_s: float, wall_s: float) -> None:
+    def _write_summary(self, rep: FleetReport, outcome: str, sim_s: float, wall_s: float) -> None:
         rtf = float("nan")
         if self._first is not None and wall_s > self._first[1]:
             rtf = (sim_s - self._first[0]) / (wall_s - self._first[1])
         rtt_ms = np.asarray(self._rtt_s) * 1e3
         summary = {
-            "outcome": rep.outcome.value, "sim_time_s": sim_s, "wall_s": wall_s - self._wall0, "rtf": rtf,
+            "outcome": outcome, "sim_time_s": sim_s, "wall_s": wall_s - self._wall0, "rtf": rtf,
             "dead_drones": list(rep.dead),
             "phases": [d.phase.name if d.phase else None for d in rep.drones],
             "roundtrip_count": int(rtt_ms.size),

@@ -1,0 +1,89 @@
+"""``./agri bench fleet --json OUT``: real-time factor of the ROS-graph mission in
+lockstep (5 and 20 drones), CPU seconds per node, and the control-step round trip.
+
+Each size runs ``scripts/fleet.sh`` (the same processes as ``./agri fleet``, no
+recorder) with ``measure_roundtrip``: mission_node times /fleet/state step k ->
+/fleet/command step k on raw subscriptions. ``rtf`` is sim time / wall time from
+the first sim time mission_node saw to the end (so it excludes the start-up:
+planning, reference fan-out and discovery). The 5-drone run flies the whole
+mission; the 20-drone run stops at ``--sim-time-20`` s of sim time. CPU seconds
+per process come from fleet.sh's ``cpu.tsv`` (read just before it stops them) and
+include each node's start-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from agri_common.launch import WORKSPACE_ROOT
+
+FLEET_SH = WORKSPACE_ROOT / "src" / "agri_bringup" / "scripts" / "fleet.sh"
+
+
+def run_size(out: Path, n: int, max_sim_s: float, timeout_s: float) -> dict[str, object]:
+    """One fleet.sh run of ``n`` drones; its summary plus the CPU seconds per node."""
+    logs = out / f"logs_{n}"
+    summary_path = out / f"summary_{n}.json"
+    argv = [str(FLEET_SH), "--log-dir", str(logs), "--drones", str(n), "--summary", str(summary_path),
+            "--measure-roundtrip", "--max-sim-time", str(max_sim_s)]
+    t0 = time.monotonic()
+    try:
+        rc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout_s,
+                            check=False).returncode
+    except subprocess.TimeoutExpired:
+        rc = -1
+    summary: dict[str, object] = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    cpu: dict[str, float] = {}
+    if (logs / "cpu.tsv").exists():
+        with (logs / "cpu.tsv").open() as fh:
+            cpu = {row[0]: float(row[1]) for row in csv.reader(fh, delimiter="\t") if len(row) == 2}
+    return {"returncode": rc, "wall_total_s": time.monotonic() - t0, "summary": summary, "cpu_s": cpu}
+
+
+def _summary(run: dict[str, object]) -> dict[str, object]:
+    value = run["summary"]
+    return value if isinstance(value, dict) else {}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    p = argparse.ArgumentParser(prog="agri bench fleet", description=__doc__.splitlines()[0])
+    p.add_argument("--json", type=Path, required=True, help="write the results here")
+    p.add_argument("--sim-time-20", type=float, default=60.0, help="sim seconds flown by the 20-drone run")
+    p.add_argument("--timeout", type=float, default=900.0, help="wall limit per run (s)")
+    args = p.parse_args(argv)
+    out = args.json.resolve().parent / (args.json.stem + "_runs")
+    out.mkdir(parents=True, exist_ok=True)
+    runs = {5: run_size(out, 5, 0.0, args.timeout), 20: run_size(out, 20, args.sim_time_20, args.timeout)}
+    s5, s20 = _summary(runs[5]), _summary(runs[20])
+    result = {
+        "rtf_5": s5.get("rtf"), "rtf_20": s20.get("rtf"),
+        "cpu_s": runs[5]["cpu_s"], "cpu_s_20": runs[20]["cpu_s"],
+        "roundtrip_median_ms": s5.get("roundtrip_median_ms"), "roundtrip_p99_ms": s5.get("roundtrip_p99_ms"),
+        "roundtrip_median_ms_20": s20.get("roundtrip_median_ms"), "roundtrip_p99_ms_20": s20.get("roundtrip_p99_ms"),
+        "sim_time_s_5": s5.get("sim_time_s"), "sim_time_s_20": s20.get("sim_time_s"),
+        "outcome_5": s5.get("outcome"), "outcome_20": s20.get("outcome"),
+        "wall_total_s_5": runs[5]["wall_total_s"], "wall_total_s_20": runs[20]["wall_total_s"],
+        "load_avg_1min_at_end": os.getloadavg()[0], "cores": os.cpu_count(),
+        "targets": {"rtf_5": 10.0, "rtf_20": 1.0},
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    print(f"fleet bench: rtf_5 {result['rtf_5']}, rtf_20 {result['rtf_20']}, round trip median "
+          f"{result['roundtrip_median_ms']} ms p99 {result['roundtrip_p99_ms']} ms (5 drones); "
+          f"load {result['load_avg_1min_at_end']:.1f} on {result['cores']} cores -> {args.json}")
+    ok = all(r["returncode"] == 0 for r in runs.values())
+    if not ok:
+        print(f"fleet bench: a run failed; logs in {out}", file=sys.stderr)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
