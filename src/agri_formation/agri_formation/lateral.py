@@ -86,13 +86,37 @@ def field_limits(origin_m: FloatArray, axis: FloatArray, region: Polygon) -> tup
     return lo, hi
 
 
-_MAX_KERNELS = 96
+_BLOCK = 128
 
 
-def _raised_cosine(u: FloatArray) -> FloatArray:
+def _kernel(u: FloatArray) -> FloatArray:
+    """C1 bump: 1 - 3u^2 + 2|u|^3 on |u| < 1, else 0 (K(0) = 1, K' = 0 at 0 and +-1)."""
     a = np.minimum(np.abs(u), 1.0)
-    out: FloatArray = 0.5 * (1.0 + np.cos(np.pi * a))
+    out: FloatArray = 1.0 - a * a * (3.0 - 2.0 * a)
     return out
+
+
+_KERNEL_SLOPE = 1.5  # max |K'|
+_KERNEL_CURVATURE = 6.0  # max |K''|
+
+
+def _kernel_max(
+    coord: FloatArray, lo: int, hi: int, cols: np.ndarray, *, r: FloatArray, w: FloatArray
+) -> FloatArray:
+    """max over the columns of r_j K((coord_k - coord_j) / w_j) for rows lo..hi-1.
+
+    Columns go in blocks; each block only touches the rows within its kernels' reach.
+    """
+    best = np.zeros(hi - lo)
+    for b in range(0, cols.size, _BLOCK):
+        cb, rb, wb = cols[b:b + _BLOCK], r[b:b + _BLOCK], w[b:b + _BLOCK]
+        reach = float(wb.max())
+        r0 = int(np.searchsorted(coord, coord[cb[0]] - reach, side="left"))
+        r1 = int(np.searchsorted(coord, coord[cb[-1]] + reach, side="right"))
+        r0, r1 = max(r0, lo), min(r1, hi)
+        u = (coord[r0:r1, None] - coord[cb][None, :]) / wb[None, :]
+        best[r0 - lo:r1 - lo] = np.maximum(best[r0 - lo:r1 - lo], np.max(rb[None, :] * _kernel(u), axis=1))
+    return best
 
 
 def envelope(
@@ -100,8 +124,9 @@ def envelope(
 ) -> FloatArray:
     """Smallest-peak smooth upper envelope of a non-negative requirement.
 
-    ``E(k) = max_j r_j K((coord_k - coord_j) / W_j)`` with the raised-cosine kernel
-    ``K`` and half-width ``W_j = max(min_width, r_j pi / (2 slope), pi sqrt(r_j / (2 kappa)))``,
+    ``E(k) = max_j r_j K((coord_k - coord_j) / W_j)`` with the C1 bump
+    ``K(u) = 1 - 3u^2 + 2|u|^3`` and half-width
+    ``W_j = max(min_width, 1.5 r_j / slope, sqrt(6 r_j / kappa))``,
     so that ``E >= r`` at every sample, ``E <= max r`` (no overshoot at the peak, where
     a detour meets the next constraint), each kernel's slope is <= ``slope`` and its
     curvature <= ``kappa = max_curvature``, and E is C1 where one kernel dominates.
@@ -114,7 +139,7 @@ def envelope(
         return out
     rs = r[support]
     widths = np.maximum.reduce([
-        np.full(rs.shape, min_width), rs * np.pi / (2.0 * slope), np.pi * np.sqrt(rs / (2.0 * max_curvature))
+        np.full(rs.shape, min_width), rs * _KERNEL_SLOPE / slope, np.sqrt(_KERNEL_CURVATURE * rs / max_curvature)
     ])
     wmax = float(widths.max())
     # Split the support into groups whose windows do not interact.
@@ -124,14 +149,6 @@ def envelope(
         wcols = widths[grp]
         lo = int(np.searchsorted(coord, coord[cols[0]] - wmax, side="left"))
         hi = int(np.searchsorted(coord, coord[cols[-1]] + wmax, side="right"))
-        rows = np.arange(lo, hi)
-        # Kernels of at most _MAX_KERNELS columns (every k-th support sample and the peak);
-        # the final max with r keeps E >= r exactly at the skipped samples.
-        stride = max(1, cols.size // _MAX_KERNELS)
-        pick = np.unique(np.concatenate((np.arange(0, cols.size, stride), [int(np.argmax(r[cols]))])))
-        cb, wb = cols[pick], wcols[pick]
-        u = (coord[rows][:, None] - coord[cb][None, :]) / wb[None, :]
-        best = np.max(r[cb][None, :] * _raised_cosine(u), axis=1)
-        out[lo:hi] = np.maximum(out[lo:hi], best)
+        out[lo:hi] = np.maximum(out[lo:hi], _kernel_max(coord, lo, hi, cols, r=r[cols], w=wcols))
     out[support] = np.maximum(out[support], r[support])
     return out
