@@ -24,6 +24,10 @@ from agri_common.types import BoolArray, FloatArray, UInt8Array
 from agri_formation.config import FormationConfig
 from agri_formation.lateral import envelope
 
+_ACCEL_SHARE = 0.9
+"""Share of the acceleration budget a detour's own acceleration may take; the rest is
+left to the clock's own slow-down and speed-up (``v dsigma/dt`` terms)."""
+
 
 @dataclass(frozen=True)
 class LeaderSamples:
@@ -65,7 +69,7 @@ def warp_factor(
     speed = np.linalg.norm(vel, axis=2).max(axis=0)
     dev = positions_m - lanes_m
     acc = np.gradient(np.gradient(dev, tau_s, axis=1), tau_s, axis=1)
-    acc_n = np.linalg.norm(acc, axis=2).max(axis=0)
+    acc_n = np.linalg.norm(acc, axis=2).max(axis=0) / _ACCEL_SHARE
     need = np.maximum.reduce([
         np.ones_like(tau_s), speed / cfg.max_speed_mps, np.sqrt(acc_n / cfg.max_accel_mps2)
     ])

@@ -111,9 +111,9 @@ def test_mission_wrap_phases_and_time(plan: FormationPlan) -> None:
         assert not np.any(tr.spray[tr.phase != Phase.SPRAY])
         speed = np.linalg.norm(tr.velocity_mps, axis=1)
         assert speed.max() <= cfg.max_speed_mps * 1.01
-        # The time law keeps detours within the budget up to the finite-difference error of
-        # the smooth blends (no spikes at a blend's joints).
-        assert np.linalg.norm(tr.acceleration_mps2, axis=1).max() <= 1.1 * cfg.max_accel_mps2
+        # The time law keeps detours within the budget (up to the finite-difference error of
+        # the smooth blends; no spikes at a blend's joints).
+        assert np.linalg.norm(tr.acceleration_mps2, axis=1).max() <= 1.02 * cfg.max_accel_mps2
 
 
 def _planned(field: Field, plan: FormationPlan) -> tuple[float, float]:
