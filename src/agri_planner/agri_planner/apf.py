@@ -24,7 +24,9 @@ distance to its centre, ``n`` the unit vector away from the centre):
   or no progress for ``escape_window`` band steps, where the projection magnitude
   vanishes or dithers) the magnitude is floored at ``loop_floor * |F_pt|`` along the
   nearest keep-out's tangent ``sense * rot90(n)`` (``n`` its outward normal), which
-  follows the wall out of a concave group.
+  follows the wall out of a concave group. When that wall following makes no progress
+  for ``reverse_window`` steps (a dead-end corner where two keep-outs overlap) the sense
+  reverses, once per encounter.
 
 Stepping: the APF is a path generator. Each step moves the point by ``delta`` (0.1 m)
 along the unit resultant force. Near a surface the step shrinks to half the clearance
@@ -223,6 +225,7 @@ def _step_loop(start: FloatArray, goal: FloatArray, obs: FloatArray, cfg: ApfCon
     it = 0
     sense: int | None = None
     lock_dist = math.inf
+    flipped = False
     rho, delta, b2 = cfg.rho0_m, cfg.delta_m, 2.0 * cfg.b
     inv_rho2 = 1.0 / (rho * rho)
     horizon = rho + (_CANDIDATE_REFRESH + 1) * delta
@@ -291,7 +294,11 @@ def _step_loop(start: FloatArray, goal: FloatArray, obs: FloatArray, cfg: ApfCon
         fx, fy = tx + ox, ty + oy
         if improved and d_min < rho:
             if sense is None:
-                lock_dist = dist
+                lock_dist, flipped = dist, False
+            elif not flipped and it - best_at >= cfg.reverse_window:
+                # Wall following this way found no way out (a dead-end corner of
+                # overlapping keep-outs): go round the other way, once per encounter.
+                sense, flipped, best_at = -sense, True, it
             lx, ly, sense = loop_force_xy(
                 (ox, oy), (tx, ty), (nx, ny), cfg, sense=sense, stalled=it - best_at >= cfg.escape_window
             )

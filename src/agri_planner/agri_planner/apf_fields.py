@@ -44,6 +44,8 @@ class ApfConfig:
         loop_sense: turning sense at the collinear degenerate point (+1 CCW, -1 CW).
         loop_floor: loop-force magnitude at a stagnation point, as a multiple of ``|F_pt|``.
         escape_window: band steps without progress that make a stagnation point.
+        reverse_window: band steps without progress after which the loop sense reverses
+            (once per obstacle encounter).
         goal_tolerance_m: the target counts as reached within this distance (m).
         stall_window: iterations without ``stall_progress_m`` of progress that end a run.
         stall_progress_m: improvement of the best distance to the target that counts (m).
@@ -60,6 +62,7 @@ class ApfConfig:
     loop_sense: int = 1
     loop_floor: float = 2.0
     escape_window: int = 30
+    reverse_window: int = 400
     goal_tolerance_m: float = 0.1
     stall_window: int = 3000
     stall_progress_m: float = 0.05
@@ -77,8 +80,10 @@ class ApfConfig:
             raise ApfConfigError(f"ApfConfig.mu and loop_floor must be >= 0, got {self.mu}, {self.loop_floor}")
         if self.loop_sense not in (-1, 1):
             raise ApfConfigError(f"ApfConfig.loop_sense must be +1 or -1, got {self.loop_sense}")
-        if self.stall_window < 1 or self.max_iterations < 1 or self.escape_window < 1:
-            raise ApfConfigError("ApfConfig.stall_window, escape_window and max_iterations must be >= 1")
+        if min(self.stall_window, self.max_iterations, self.escape_window, self.reverse_window) < 1:
+            raise ApfConfigError(
+                "ApfConfig.stall_window, escape_window, reverse_window and max_iterations must be >= 1"
+            )
         if self.goal_tolerance_m < self.delta_m:
             raise ApfConfigError(
                 f"ApfConfig.goal_tolerance_m ({self.goal_tolerance_m}) must be >= delta_m ({self.delta_m})"

@@ -13,10 +13,11 @@ R0 + ``field.keepout_margin_m``. The planners see each keep-out grown by
 trajectory is checked against the keep-outs themselves (``keepout_entries``). The
 formation stage deforms each follower's path around the keep-outs.
 
-Targets: a turn or pass target inside a (grown) keep-out is skipped (the path aims at
-the next one); a first target inside one is a start inside a keep-out, and a last one
-an unreachable target: both raise :class:`PlannerError`, as does any target the method
-does not reach, and a path that leaves the field plus ``turn_margin_m``.
+Targets: a turn or pass target inside a (grown) keep-out or its APF barrier band is
+skipped (the path aims at the next one), for every method alike. A first target inside
+a keep-out is a start inside a keep-out, and a last one an unreachable target: both
+raise :class:`PlannerError`, as does any target the method does not reach, and a path
+that leaves the field plus ``turn_margin_m``.
 """
 
 from __future__ import annotations
@@ -145,8 +146,15 @@ def keepout_entries(fld: Field, xy_m: FloatArray) -> tuple[int, float]:
     return entries, best
 
 
-def _filter_targets(fld: Field, route: Route, obs: FloatArray) -> tuple[FloatArray, list[int], int]:
-    """Targets outside the grown keep-outs, the leg kind index of each kept leg, skipped count."""
+def _filter_targets(
+    fld: Field, route: Route, obs: FloatArray, band_m: float
+) -> tuple[FloatArray, list[int], int]:
+    """Kept targets, the leg kind index of each kept leg, and the skipped count.
+
+    An intermediate target is kept when it lies ``band_m`` or more outside every grown
+    keep-out: inside the APF's barrier band the barrier holds the path off the target
+    (the attraction vanishes at the target), so such a target cannot be reached.
+    """
     tg = route.targets_xy_m
     if obs.shape[0]:
         d = np.min(np.hypot(tg[:, None, 0] - obs[:, 0], tg[:, None, 1] - obs[:, 1]) - obs[:, 2], axis=1)
@@ -158,7 +166,9 @@ def _filter_targets(fld: Field, route: Route, obs: FloatArray) -> tuple[FloatArr
         raise PlannerError(
             f"{fld.source}: the last target ({tg[-1, 0]:.2f}, {tg[-1, 1]:.2f}) is inside a keep-out: unreachable"
         )
-    keep = np.flatnonzero(d > 0)
+    ok = d >= band_m
+    ok[0], ok[-1] = True, True
+    keep = np.flatnonzero(ok)
     # A kept leg i -> j takes the kind of the last original leg before j (a pass stays a pass).
     return tg[keep], [int(j) - 1 for j in keep[1:]], int(len(tg) - len(keep))
 
@@ -174,7 +184,7 @@ def plan_leader(fld: Field, config: PlannerConfig | None = None, plan_id: int = 
     t0 = time.perf_counter()
     route = build_route(fld, cfg.route)
     obs = planner_obstacles(fld, cfg.planning_buffer_m)
-    targets, kind_idx, skipped = _filter_targets(fld, route, obs)
+    targets, kind_idx, skipped = _filter_targets(fld, route, obs, cfg.apf.rho0_m + cfg.apf.goal_tolerance_m)
     grid = None
     if cfg.method is Method.ASTAR:
         region = fld.boundary.buffer(cfg.route.turn_margin_m + cfg.astar_cell_m)

@@ -140,22 +140,26 @@ def test_straight_line_without_obstacles_is_exact_fixed_step() -> None:
     np.testing.assert_array_equal(res.path_xy_m[-1], [10.05, 0.0])
 
 
-TRAPS = {
-    "one obstacle straight between": np.array([[10.0, 0.0, 2.0]]),
-    "concave group of three": np.array([[10.0, 0.0, 2.0], [9.0, 3.5, 2.0], [9.0, -3.5, 2.0]]),
+TRAPS = {  # name: (obstacles, goal); the start is the origin
+    "one obstacle straight between": (np.array([[10.0, 0.0, 2.0]]), (20.0, 0.0)),
+    "concave group of three": (np.array([[10.0, 0.0, 2.0], [9.0, 3.5, 2.0], [9.0, -3.5, 2.0]]), (20.0, 0.0)),
+    # Nearly collinear, so the loop force first turns towards a dead-end corner where a
+    # larger keep-out overlaps: the sense must reverse.
+    "dead-end corner of two overlapping keep-outs": (
+        np.array([[15.16, -0.38, 5.5], [7.98, 11.73, 8.59]]), (29.43, 0.0)),
 }
 
 
 @pytest.mark.parametrize("name", list(TRAPS))
 def test_local_minimum_trap_classic_stalls_improved_reaches(name: str) -> None:
-    obs = TRAPS[name]
-    classic = plan_apf((0.0, 0.0), (20.0, 0.0), obs, method=ApfMethod.CLASSIC)
-    improved = plan_apf((0.0, 0.0), (20.0, 0.0), obs, method=ApfMethod.IMPROVED)
+    obs, goal = TRAPS[name]
+    classic = plan_apf((0.0, 0.0), goal, obs, method=ApfMethod.CLASSIC)
+    improved = plan_apf((0.0, 0.0), goal, obs, method=ApfMethod.IMPROVED)
     assert not classic.reached
     assert classic.exit_reason is ExitReason.STALLED
-    assert np.linalg.norm(classic.path_xy_m[-1] - [20.0, 0.0]) > 10.0
+    assert np.linalg.norm(classic.path_xy_m[-1] - goal) > 10.0
     assert improved.reached
-    np.testing.assert_array_equal(improved.path_xy_m[-1], [20.0, 0.0])
+    np.testing.assert_array_equal(improved.path_xy_m[-1], goal)
     for path in (classic.path_xy_m, improved.path_xy_m):
         clearance = np.hypot(path[:, None, 0] - obs[:, 0], path[:, None, 1] - obs[:, 1]) - obs[:, 2]
         assert clearance.min() > 0.0
@@ -163,7 +167,7 @@ def test_local_minimum_trap_classic_stalls_improved_reaches(name: str) -> None:
 
 def test_start_inside_keepout_raises() -> None:
     with pytest.raises(PlannerError, match="inside the keep-out"):
-        plan_apf((10.5, 0.0), (20.0, 0.0), TRAPS["one obstacle straight between"])
+        plan_apf((10.5, 0.0), (20.0, 0.0), TRAPS["one obstacle straight between"][0])
 
 
 def test_enclosed_target_is_not_reached() -> None:
