@@ -307,15 +307,16 @@ class CopterAutopilot:
         """Decelerate along the velocity at the timeout, then hold where it stops (ENU).
 
         ArduPilot shapes the stop with jerk and acceleration limits; here a raised-cosine speed profile
-        v0 (1 + cos(pi tau / T)) / 2 with peak deceleration WPNAV_ACCEL (T = pi v0 / (2 a)): no jerk step at
-        either end. From 2 m/s it stops 1.26 m further (the recording: about 1.5 m, its lag included).
+        v0 (1 + cos(pi tau / T)) / 2 with peak deceleration a = 0.75 WPNAV_ACCEL (T = pi v0 / (2 a)): no
+        jerk step at either end. From 2 m/s it stops 1.68 m further in 1.7 s (the recording: about 1.5 m,
+        at rest 4.7 s after the last setpoint, i.e. 1.7 s after the timeout).
         """
         assert self._brake is not None
         t0, p0, v0 = self._brake
         v0 = v0.copy()
         v0[2] = 0.0
         speed = float(np.linalg.norm(v0))
-        a = self.params["WPNAV_ACCEL"] / 100.0
+        a = 0.75 * self.params["WPNAV_ACCEL"] / 100.0
         yaw = self._target.yaw_rad
         if speed < 1e-6 or a <= 0.0:
             return GuidedTarget(TargetKind.POSITION, position_m=p0, yaw_rad=yaw)

@@ -126,7 +126,7 @@ class CopterInnerLoops:
         axy = float(math.hypot(a[0], a[1]))
         if axy > g.max_accel_xy_mps2:
             a[0:2] *= g.max_accel_xy_mps2 / axy
-        else:  # integrate only while unsaturated (anti-windup)
+        elif float(np.linalg.norm(err)) < 0.5:  # integrate only near the demand, unsaturated (anti-windup)
             self._vel_integral = np.clip(self._vel_integral + err * dt_s, -1.0, 1.0)
         a[2] = min(max(a[2], -g.max_accel_z_mps2), g.max_accel_z_mps2)
         return a
