@@ -7,9 +7,12 @@ graph of separate processes recorded by ``recorder_node``:
 - ``proposed``: improved APF planner + sliding-mode controller;
 - ``baseline``: A* planner + cascaded PID controller.
 
-The graph: ``sim_node`` (lockstep, ``/fleet/state``), ``controller_container``,
-``formation_node``, ``planner_node``, ``recorder_node`` (``use_sim_time``), on a
-ROS domain of its own. The run ends when every drone reports LANDED. Each bag is
+The graph is the fleet's own (``agri_bringup.fleet.build_processes`` with
+``config/fleet.yaml``: lockstep ``sim_node`` on ``/fleet/state``,
+``controller_container``, ``formation_node``, ``planner_node``, ``mission_node``,
+``recorder_node`` with ``use_sim_time``), with the variant's ``method`` of the
+planner and the controllers, on a ROS domain of its own. The run ends when every
+drone reports LANDED and the sim ran 2 s more (touchdown). Each bag is
 then turned into a report (``agri_analysis.report``) and the JSON collects the
 Table 2 columns of both reports, plus the paper's numbers for comparison.
 """
@@ -29,7 +32,7 @@ from pathlib import Path
 from agri_analysis.mission_data import load_mission
 from agri_analysis.report import MissionReport, build_report, write_report
 from agri_common.errors import AgriError
-from agri_common.launch import WORKSPACE_ROOT, NodeProcess, node_argv, ros_param_args
+from agri_common.launch import WORKSPACE_ROOT, NodeProcess, node_argv
 
 N_DRONES = 5
 FIELD_FILE = WORKSPACE_ROOT / "src" / "agri_planner" / "config" / "paper_field_test.yaml"
@@ -59,29 +62,21 @@ class Variant:
 VARIANTS = (Variant("proposed", "apf", "smc"), Variant("baseline", "astar", "pid"))
 
 
-def _homes() -> list[list[float]]:
-    from agri_sim.mission import MissionSpec, default_homes_m
-
-    return [[float(v) for v in row] for row in default_homes_m(N_DRONES, MissionSpec())]
-
-
 def _processes(v: Variant, bag: Path, logs: Path, env: dict[str, str]) -> list[NodeProcess]:
-    homes = _homes()
-    sim_time = {"use_sim_time": True}
-    specs: list[tuple[str, str, dict[str, object]]] = [
-        ("agri_bringup", "recorder_node", {"bag_path": str(bag), **sim_time}),
-        ("agri_sim", "sim_node", {"n_drones": N_DRONES, "state_transport": "fleet", "lockstep": True,
-                                  "initial_positions": [c for h in homes for c in h]}),
-        ("agri_smc_controller", "controller_container", {"method": v.controller_method, **sim_time}),
-        ("agri_formation", "formation_node", {"n_drones": N_DRONES, "homes_x_m": [h[0] for h in homes],
-                                              "homes_y_m": [h[1] for h in homes]}),
-        # no use_sim_time: the planner's timers would wait for a /clock that waits for the plan
-        ("agri_planner", "planner_node", {"field_file": str(FIELD_FILE), "method": v.planner_method}),
-    ]
-    return [
-        NodeProcess(node_argv(pkg, exe, ros_args=ros_param_args(params)), logs / f"{exe}.log", env)
-        for pkg, exe, params in specs
-    ]
+    """The fleet's own process list (agri_bringup.fleet, config/fleet.yaml) on the
+    field-test field, recorded to ``bag``, with this variant's planner and controller."""
+    from agri_bringup.fleet import FleetOptions, build_processes
+
+    method = {"planner": v.planner_method, "controller_container": v.controller_method}
+    procs = []
+    for spec in build_processes(FleetOptions(field_file=FIELD_FILE, bag_path=str(bag))):
+        args = list(spec.ros_args)
+        if spec.name in method:
+            args += ["-p", f"method:={method[spec.name]}"]
+        if spec.name == "sim":  # a slow controller on a loaded machine delays, never drops, a drone
+            args += ["-p", "lockstep_drone_timeout_s:=0.0"]
+        procs.append(NodeProcess(node_argv(spec.pkg, spec.exe, ros_args=args), logs / f"{spec.name}.log", env))
+    return procs
 
 
 def fly(v: Variant, out: Path, timeout_s: float) -> tuple[Path, float, bool]:
@@ -95,12 +90,13 @@ def fly(v: Variant, out: Path, timeout_s: float) -> tuple[Path, float, bool]:
     t0 = time.monotonic()
     for p in procs:
         p.start()
+    rec, others = procs[0], procs[1:]
+    nodes = [p for p in others if "mission_node" not in p.argv[0]]  # the mission node exits on completion
     try:
         done = wait_for_mission_end(
-            N_DRONES, timeout_s, lambda: all(p.poll() is None for p in procs), lambda s: print(s, flush=True)
+            N_DRONES, timeout_s, lambda: all(p.poll() is None for p in [rec, *nodes]), lambda s: print(s, flush=True)
         )
     finally:
-        rec, others = procs[0], procs[1:]
         rec.send(signal.SIGINT)
         try:
             rec.wait(20.0)
