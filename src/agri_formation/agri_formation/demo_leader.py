@@ -35,11 +35,13 @@ def boustrophedon_leader(
         xs, xe = (x0, x1) if k % 2 == 0 else (x1, x0)
         heading = 0.0 if k % 2 == 0 else np.pi
         if k > 0:
-            seg = _leg(pts[-1], np.array([xs, y]), speed_mps, accel_mps2, dt_s)
+            a, b = pts[-1], np.array([xs, y])
+            lam = progress_profile(float(np.linalg.norm(b - a)), speed_mps, accel_mps2, dt_s)
+            seg = a[None, :] + lam[:, None] * (b - a)[None, :]
             pts.extend(seg)
             phase.extend([int(Phase.TURN)] * len(seg))
             prev = yaw[-1]
-            yaw.extend(np.linspace(prev, heading, len(seg) + 1)[1:].tolist())
+            yaw.extend((prev + lam * (heading - prev)).tolist())  # turns as it shifts, at rest at both ends
         seg = _leg(pts[-1], np.array([xe, y]), speed_mps, accel_mps2, dt_s)
         pts.extend(seg)
         phase.extend([int(Phase.SPRAY)] * len(seg))

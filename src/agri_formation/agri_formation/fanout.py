@@ -37,7 +37,11 @@ from agri_formation.errors import FormationConfigError, FormationError
 from agri_formation.lateral import arclength_m, lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.section import base_spray, section_control
-from agri_formation.timelaw import LeaderSamples, derivatives, retime, warp_factor
+from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, retime, warp_factor
+
+_RETIME_ROUNDS = 4
+"""Retimings at most: the first uses the detours on the leader's samples; later ones
+slow down where the published samples still exceed the acceleration budget."""
 
 DETOUR_TOLERANCE_M = 1e-3
 """A sample whose lateral coordinate differs from its lane by more than this is a detour (m)."""
@@ -100,20 +104,24 @@ def formation_part(
     """Detoured, retimed formation part (steps 2 and 3)."""
     offsets = np.asarray(cfg.offsets_m)
 
-    def geometry(ls: LeaderSamples) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def geometry(ls: LeaderSamples) -> tuple[FloatArray, FloatArray, FloatArray]:
         axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
         spraying = ls.phase == int(Phase.SPRAY)
         s = deform_lateral(ls.xy_m, axis, arclength_m(ls.xy_m), offsets, field=field, regions=regions,
                            spraying=spraying, cfg=cfg)
         pos = ls.xy_m[None] + s[:, :, None] * axis[None]
-        lanes = ls.xy_m[None] + offsets[:, None, None] * axis[None]
-        return axis, s, pos, lanes
+        return axis, s, pos
 
     ls0 = LeaderSamples.from_trajectory(leader)
-    _, _, pos0, lanes0 = geometry(ls0)
-    sigma = warp_factor(ls0.t_s, pos0, lanes0, cfg)
-    ls1, _ = retime(ls0, sigma, cfg.dt_s)
-    axis, s, pos, _ = geometry(ls1)
+    _, _, pos0 = geometry(ls0)
+    sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg)
+    for _ in range(_RETIME_ROUNDS):
+        ls1, tau_j = retime(ls0, sigma, cfg.dt_s)
+        axis, s, pos = geometry(ls1)
+        sigma, done = refine_warp(sigma, ls0.t_s, tau_j, ls1.t_s, positions_m=pos, leader_xy_m=ls1.xy_m,
+                                  cfg=cfg)
+        if done:
+            break
     z = np.broadcast_to(ls1.z_m[None, :, None], (cfg.n_drones, ls1.n, 1))
     return FormationPart(ls1, axis, s, np.concatenate([pos, z], axis=2))
 

@@ -7,7 +7,9 @@ letting it run ahead or lag (which breaks the equal-time separation argument of
 ``dt = sigma(tau) dtau`` with ``sigma >= 1`` the largest of
 
 - ``|dp_i/dtau| / v_max`` over the drones (speed), and
-- ``sqrt(|d^2 (p_i - lane_i)/dtau^2| / a_max)`` (the detour's own acceleration),
+- ``sqrt(|d^2 p_i/dtau^2| / (0.9 a_max))`` where some drone moves relative to the
+  leader (a detour, or its lane turning with the heading in the path frame); 10 % of
+  the budget is left to the clock's own slow-down and speed-up,
 
 smoothed by the same no-overshoot envelope, with a rate limit, so the slow-down
 is gentle. All drones keep equal time samples; the leader's geometry is unchanged.
@@ -56,25 +58,59 @@ class LeaderSamples:
 
 
 def warp_factor(
-    tau_s: FloatArray, positions_m: FloatArray, lanes_m: FloatArray, cfg: FormationConfig
+    tau_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray, cfg: FormationConfig
 ) -> FloatArray:
     """(N,) clock stretch sigma >= 1 over the leader's time ``tau_s``.
 
-    ``positions_m`` and ``lanes_m`` are (n, N, 2): the deformed paths and the rigid
-    lanes, both sampled at ``tau_s``.
+    ``positions_m`` is (n, N, 2), the drones' paths, and ``leader_xy_m`` (N, 2) the
+    leader's, both sampled at ``tau_s``. Where no drone moves relative to the leader
+    the leader's own time law (the planner's) stands.
     """
     if tau_s.shape[0] < 3:
         return np.ones_like(tau_s)
     vel = np.gradient(positions_m, tau_s, axis=1)
     speed = np.linalg.norm(vel, axis=2).max(axis=0)
-    dev = positions_m - lanes_m
-    acc = np.gradient(np.gradient(dev, tau_s, axis=1), tau_s, axis=1)
-    acc_n = np.linalg.norm(acc, axis=2).max(axis=0) / _ACCEL_SHARE
+    acc = np.gradient(vel, tau_s, axis=1)
+    rel_vel = np.gradient(positions_m - leader_xy_m[None, :, :], tau_s, axis=1)
+    moving = np.abs(rel_vel).max(axis=(0, 2)) > 1e-9
+    # Where some drone moves relative to the leader (a detour, a lane turning in the path
+    # frame) its whole acceleration is budgeted; elsewhere the leader's time law stands.
+    acc_n = np.where(moving, np.linalg.norm(acc, axis=2).max(axis=0) / _ACCEL_SHARE, 0.0)
     need = np.maximum.reduce([
         np.ones_like(tau_s), speed / cfg.max_speed_mps, np.sqrt(acc_n / cfg.max_accel_mps2)
     ])
     excess = np.where(need > 1.0 + 1e-9, need - 1.0, 0.0)
     return 1.0 + envelope(excess, tau_s, cfg.warp_rate_per_s, cfg.warp_width_s)
+
+
+def refine_warp(
+    sigma: FloatArray, tau_s: FloatArray, tau_j: FloatArray, t_j: FloatArray, *, positions_m: FloatArray,
+    leader_xy_m: FloatArray, cfg: FormationConfig,
+) -> tuple[FloatArray, bool]:
+    """Stretch ``sigma`` (over ``tau_s``) where the retimed samples still break a limit.
+
+    ``positions_m`` (n, M, 2) and ``leader_xy_m`` (M, 2) are sampled at the new times
+    ``t_j`` that came from leader times ``tau_j``. Where a drone moving relative to the
+    leader exceeds the acceleration budget or the speed limit, the clock is slowed by
+    the acceleration excess (a smooth bend's acceleration scales as 1 / sigma^2, a
+    kink's between two samples only as 1 / sigma, so the full ratio) or by the speed
+    excess. Returns the new sigma and whether nothing needed it.
+    """
+    if t_j.shape[0] < 3:
+        return sigma, True
+    vel = np.gradient(positions_m, t_j, axis=1)
+    acc = np.linalg.norm(np.gradient(vel, t_j, axis=1), axis=2).max(axis=0)
+    speed = np.linalg.norm(vel, axis=2).max(axis=0)
+    moving = np.abs(np.gradient(positions_m - leader_xy_m[None], t_j, axis=1)).max(axis=(0, 2)) > 1e-9
+    ratio = np.maximum(acc / cfg.max_accel_mps2, speed / cfg.max_speed_mps)
+    ratio = np.where(moving, ratio, 1.0)
+    if np.all(ratio <= 1.0 + 1e-3):
+        return sigma, True
+    # Back onto the leader's time: the largest excess of the new samples near each tau.
+    idx = np.clip(np.searchsorted(tau_j, tau_s), 0, tau_j.shape[0] - 1)
+    need = np.maximum(ratio[idx], ratio[np.maximum(idx - 1, 0)]) * 1.02
+    excess = np.where(need > 1.0 + 1e-3, sigma * need - sigma, 0.0)
+    return sigma + envelope(excess, tau_s, cfg.warp_rate_per_s, cfg.warp_width_s), False
 
 
 def retime(leader: LeaderSamples, sigma: FloatArray, dt_s: float) -> tuple[LeaderSamples, FloatArray]:
