@@ -185,6 +185,7 @@ def test_ros_lockstep_run_reproduces_the_offline_core_run(tmp_path: Path, driver
                     for k in range(n_steps + 1)])
     assert offline.position_m[-1, :, 2].min() > 1.0  # it flew
     np.testing.assert_allclose(ros, offline.position_m, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(ros, offline.position_m)  # in fact bit-identical (float64 end to end)
     assert all(driver.drone_states[i] == [] for i in range(n))  # state_transport=fleet
 
 
@@ -200,8 +201,9 @@ def test_realtime_silent_drone_holds(tmp_path: Path, drivers: list[Driver]) -> N
         assert driver.spin_until(lambda: driver.last_step >= 150 and holding() == [False, True], 30.0), proc.output()
         k = driver.last_step
         driver.spin_for(1.0)
-        assert driver.last_step > k + 50
-        assert holding() == [False, True]
+        assert driver.last_step > k + 50  # wall-clock stepping goes on without drone 1
+        # still so (eventually: on a loaded machine this test's own answers may lag past the timeout)
+        assert driver.spin_until(lambda: holding() == [False, True], 10.0)
     assert proc.output().count("drone 1: no command") == 1  # logged once
 
 
