@@ -296,15 +296,17 @@ class FleetSim:
         return self._dist.wind(self.t_s)
 
     def states(self) -> list[DroneStateCore]:
-        """State k of every drone as core value types."""
-        x = self._x
-        mass = self.mass_kg()
-        spraying = self.spraying()
+        """State k of every drone as core value types (arrays are views of one fresh copy)."""
+        x = self._x[:, 0:13].copy()
+        mass = self.mass_kg().tolist()
+        tank = x[:, X_TANK].tolist()
+        spraying = self.spraying().tolist()
+        landed = self._landed.tolist()
+        holding = self._holding.tolist()
         return [
             DroneStateCore(
-                position_m=x[i, 0:3].copy(), velocity_mps=x[i, 3:6].copy(), attitude_rad=x[i, X_ATT].copy(),
-                body_rate_radps=x[i, 9:12].copy(), mass_kg=float(mass[i]), tank_l=float(x[i, X_TANK]),
-                spraying=bool(spraying[i]), landed=bool(self._landed[i]), holding=bool(self._holding[i]),
+                position_m=x[i, 0:3], velocity_mps=x[i, 3:6], attitude_rad=x[i, X_ATT], body_rate_radps=x[i, 9:12],
+                mass_kg=mass[i], tank_l=tank[i], spraying=spraying[i], landed=landed[i], holding=holding[i],
             )
             for i in range(self._n)
         ]
