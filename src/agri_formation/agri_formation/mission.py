@@ -104,6 +104,24 @@ def _slide_waypoint(at_m: FloatArray, axis_xy: FloatArray, home_y_m: float) -> F
     return out
 
 
+def _spread_waypoint(at_m: FloatArray, axis_xy: FloatArray, spacing_m: float) -> FloatArray:
+    """The drones of ``at_m`` on its line along the axis, spaced at least ``spacing_m``, away from the field.
+
+    Moving between ``at_m`` and this keeps every drone on the line in order, so the
+    gaps stay at least the smaller of the two; and from the home line it blends as
+    well as the homes' own spacing allows.
+    """
+    s = (at_m[:, :2] - at_m[-1, :2]) @ axis_xy
+    order = np.argsort(s)
+    spread = s.copy()
+    for k in range(len(order) - 2, -1, -1):  # from the drone nearest the field downwards
+        i, j = order[k], order[k + 1]
+        spread[i] = min(s[i], spread[j] - spacing_m)
+    out = at_m.copy()
+    out[:, :2] = at_m[-1, :2][None, :] + spread[:, None] * axis_xy[None, :]
+    return out
+
+
 def choose_route(
     a_m: FloatArray, b_m: FloatArray, *, axis_a: FloatArray, axis_b: FloatArray, cfg: MissionConfig,
     dt_s: float, phase: Phase, ok: Callable[[FloatArray], str | None], outbound: bool,
@@ -113,14 +131,12 @@ def choose_route(
     ``ok(positions (n, M, 3))`` returns None or the reason a route fails.
     """
     candidates: list[list[FloatArray]] = [[a_m, b_m]]
-    if outbound:
-        w = _slide_waypoint(b_m, axis_b, cfg.home_y_m)
-        if w is not None:
-            candidates.append([a_m, w, b_m])
-    else:
-        w = _slide_waypoint(a_m, axis_a, cfg.home_y_m)
-        if w is not None:
-            candidates.append([a_m, w, b_m])
+    end, axis = (b_m, axis_b) if outbound else (a_m, axis_a)
+    w = _slide_waypoint(end, axis, cfg.home_y_m)
+    if w is not None:
+        spread = _spread_waypoint(w, axis, cfg.home_spacing_m)
+        for via in ([w], [spread, w]):
+            candidates.append([a_m, *via, b_m] if outbound else [a_m, *via[::-1], b_m])
     reasons = []
     for pts in candidates:
         segs = _route_segments(pts, cfg, dt_s, phase)
