@@ -12,7 +12,8 @@ Writes ``{"smc_sat": {...}, "smc_sgn": {...}, "pid": {...}, ...}``; each entry:
 max_error_m and rms_error_m (all drones, take-off and landing excluded),
 max_error_detour_m (reference within 10 m of an obstacle's surface), chattering
 (total variation of thrust (N) plus moments (N m) per second, mean over drones),
-its two parts, the per-drone maxima and the wall time.
+its two parts, the per-drone maxima, the wall time, and the cost of one controller
+``update`` and of one runtime step with reference sampling (update_us, runtime_step_us).
 Targets: smc_sat.max_error_m <= 0.05; smc_sat.chattering well below smc_sgn's.
 """
 
@@ -102,6 +103,38 @@ def run_method(make: Callable[[], Controller], refs: Sequence[Trajectory], field
     return out
 
 
+def update_cost_us(make: Callable[[], Controller], ref: Trajectory, n: int = 20000) -> dict[str, float]:
+    """Median wall cost of one ``update`` and of one runtime step (reference sampling included) (us)."""
+    from agri_common.types import DroneStateCore
+
+    k = ref.n // 2
+    state = DroneStateCore(ref.position_m[k] + 0.01, ref.velocity_mps[k].copy(), np.zeros(3), np.zeros(3), 35.0,
+                           tank_l=11.0)
+    point = ref.sample(float(ref.t_s[k]))
+    ctrl = make()
+    rt = ControllerRuntime(0, make())
+    rt.set_reference(ref, stamp_s=1e-9)
+    t_k = float(ref.t_s[k])
+
+    def update(i: int) -> object:
+        return ctrl.update(0.01 * i, state, point)
+
+    def runtime_step(i: int) -> object:  # the reference time cycles over one second of the mission
+        return rt.on_state(i, t_k + 0.01 * (i % 100), state)
+
+    calls: tuple[tuple[str, Callable[[int], object]], ...] = (("update_us", update), ("runtime_step_us", runtime_step))
+    out: dict[str, float] = {}
+    for name, call in calls:
+        samples = []
+        for rep in range(5):
+            t0 = time.perf_counter()
+            for i in range(n // 5):
+                call(rep * n + i + 1)
+            samples.append((time.perf_counter() - t0) / (n // 5) * 1e6)
+        out[name] = round(float(np.median(samples)), 2)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and write the JSON."""
     ap = argparse.ArgumentParser(prog="agri bench tracking", description=__doc__.splitlines()[0])
@@ -119,13 +152,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     result: dict[str, Any] = {}
     for name, make in methods.items():
         result[name] = run_method(make, refs, field, args.seed, vehicle)
+        result[name].update(update_cost_us(make, refs[0]))
         r = result[name]
         print(f"{name:8s} max {r['max_error_m']:.4f} m  rms {r['rms_error_m']:.4f} m  "
-              f"detour {r['max_error_detour_m']:.4f} m  chattering {r['chattering']:.0f}/s  ({r['wall_s']} s)")
+              f"detour {r['max_error_detour_m']:.4f} m  chattering {r['chattering']:.0f}/s  "
+              f"update {r['update_us']} us  ({r['wall_s']} s)")
     sat, sgn = result["smc_sat"], result["smc_sgn"]
     result["reference_source"] = source
     result["mission_s"] = round(max(r.duration_s for r in refs), 2)
     result["n_drones"] = len(refs)
+    # Feasibility of the references themselves: the 35 deg tilt gives about 6.9 m/s^2 horizontally.
+    result["reference_max_accel_mps2"] = [round(float(np.linalg.norm(r.acceleration_mps2, axis=1).max()), 2)
+                                          for r in refs]
     result["seed"] = args.seed
     result["targets"] = {
         "smc_sat_max_error_m": TARGET_MAX_ERROR_M,

@@ -162,17 +162,22 @@ class SmcConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     control_rate_hz: float = 100.0
     feedforward: FeedForward = FeedForward.MODEL
-    reference_filter_s: float = 0.05
+    reference_filter_s: float = 0.2
     """Time constant of the first-order filter on the reference acceleration feed-forward (0 = none).
 
     Sampled references whose acceleration comes from finite differences carry
-    sample-to-sample noise that the jerk feed-forward would amplify."""
+    sample-to-sample noise that the jerk feed-forward would amplify (the formation's
+    references of 2026-12-14 jump by up to 5 m/s^2 between 10 ms samples). The lag
+    costs jerk * tau of feed-forward, about 3 mm of tracking for 2 m/s^3."""
+    disturbance_filter_s: float = 0.3
+    """Time constant of the estimate of the unmodelled acceleration (drag, wind) that the model
+    feed-forward adds to its prediction (0 = no estimate)."""
     setpoint_filter_s: float = 0.0
     """Time constant of the first-order filter on the differenced set-points (DIFFERENCE only; 0 = none)."""
 
     def __post_init__(self) -> None:
         _check_positive(self, ("control_rate_hz",), True, "smc")
-        _check_positive(self, ("setpoint_filter_s", "reference_filter_s"), False, "smc")
+        _check_positive(self, ("setpoint_filter_s", "reference_filter_s", "disturbance_filter_s"), False, "smc")
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,7 @@ def pack_smc_params(config: SmcConfig) -> FloatArray:
     prm[laws.P_FILTER] = config.setpoint_filter_s
     prm[laws.P_VMAX] = config.gains.approach_speed_mps
     prm[laws.P_REF_FILTER] = config.reference_filter_s
+    prm[laws.P_DIST_FILTER] = config.disturbance_filter_s
     prm[laws.P_MODEL_FF] = 1.0 if config.feedforward is FeedForward.MODEL else 0.0
     prm.setflags(write=False)
     return prm
@@ -65,6 +66,8 @@ class SmcController:
         self._mem = np.zeros(laws.MEM_SIZE)
         self._out = np.zeros(laws.N_OUT)
         self._vehicle = self.config.vehicle
+        self._tank_l = self._vehicle.initial_tank_l
+        self._inertia = self._vehicle.inertia_kgm2(self._tank_l)
 
     def reset(self) -> None:
         """Forget the previous attitude set-points (their derivatives restart at zero)."""
@@ -78,9 +81,12 @@ class SmcController:
     def update(self, t_s: float, state: DroneStateCore, reference: ReferencePoint) -> ControlCommand:
         """Command for the state at ``t_s`` (s) tracking ``reference``."""
         out = np.empty(laws.N_OUT)
+        if state.tank_l != self._tank_l:  # J follows the liquid left (payload depletion)
+            self._tank_l = state.tank_l
+            self._inertia = self._vehicle.inertia_kgm2(state.tank_l)
         laws.smc_update(
             float(t_s), state.position_m, state.velocity_mps, state.attitude_rad, state.body_rate_radps,
-            float(state.mass_kg), self._vehicle.inertia_kgm2(state.tank_l), reference.position_m,
+            float(state.mass_kg), self._inertia, reference.position_m,
             reference.velocity_mps, reference.acceleration_mps2, float(reference.yaw_rad),
             float(reference.yaw_rate_radps), self._prm, self._mem, out,
         )

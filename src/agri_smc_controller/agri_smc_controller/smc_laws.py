@@ -52,8 +52,8 @@ P_C2, P_K3, P_K4, P_ETA2, P_DW = 5, 6, 7, 8, 9
 P_PHI1, P_PHI2, P_USE_SAT, P_EPS = 10, 11, 12, 13
 P_MAX_THRUST, P_MIN_THRUST, P_MAX_TILT, P_MIN_COS, P_MIN_AZ = 14, 15, 16, 17, 18
 P_MAX_MOMENT = 19  # 19, 20, 21
-P_DT, P_FILTER, P_VMAX, P_MODEL_FF, P_REF_FILTER = 22, 23, 24, 25, 26
-N_PARAMS = 27
+P_DT, P_FILTER, P_VMAX, P_MODEL_FF, P_REF_FILTER, P_DIST_FILTER = 22, 23, 24, 25, 26, 27
+N_PARAMS = 28
 
 # Layout of the output vector of smc_update.
 O_THRUST, O_COLLECTIVE, O_ATT_SP, O_MOMENT, O_V1, O_V2 = 0, 3, 4, 7, 10, 11
@@ -61,8 +61,10 @@ N_OUT = 12
 
 # Layout of the memory vector: [0:8] set-point differencing (kernels.differentiate_setpoint),
 # then the last two collective thrusts, the filtered reference acceleration, time, call count.
+# then the last velocity (3), the last model acceleration (3) and the disturbance estimate (3).
 M_THRUST, M_THRUST_PREV, M_ACC, M_T, M_COUNT = 8, 9, 10, 13, 14
-MEM_SIZE = 15
+M_VEL, M_AMODEL, M_DHAT = 15, 18, 21
+MEM_SIZE = 24
 
 
 @jit
@@ -281,7 +283,17 @@ def smc_update(t_s: float, pos: FloatArray, vel: FloatArray, att: FloatArray, ra
         acc = np.empty(3)
         jerk = np.empty(3)
         model_accel_jerk(att, rate, thrust_now, thrust_rate, mass_kg, acc, jerk)
-        e1_ddot = acc - acc_ref
+        # Unmodelled acceleration (drag, wind): low-passed (measured dv/dt - model acceleration) of the
+        # last period, so that a steady disturbance does not bias the predicted set-point rates.
+        if prm[P_DIST_FILTER] > 0.0 and not first:
+            beta = dt / (prm[P_DIST_FILTER] + dt)
+            for i in range(3):
+                seen = (vel[i] - mem[M_VEL + i]) / dt - mem[M_AMODEL + i]
+                mem[M_DHAT + i] += beta * (seen - mem[M_DHAT + i])
+        for i in range(3):
+            mem[M_VEL + i] = vel[i]
+            mem[M_AMODEL + i] = acc[i]
+        e1_ddot = acc + mem[M_DHAT:M_DHAT + 3] - acc_ref
         e1_dddot = jerk - jerk_ref
         model_setpoint_derivatives(a_d, yaw_d, yaw_rate_d, e1_dot, e1_ddot, e1_dddot, jerk_ref, prm[P_K2],
                                    prm[P_K1] + prm[P_C1], sig_info, mass_kg, prm, att_d_dot, att_d_ddot)
