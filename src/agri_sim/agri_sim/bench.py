@@ -142,12 +142,61 @@ def run() -> dict[str, Any]:
     return result
 
 
+def plot_mission(path: Path, n: int = 5, seed: int = 1) -> None:
+    """PNG of one untimed run: tracks against the references, wind at drone 0, tank levels."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    vehicle = VehicleParams()
+    trajs = mission_trajectories(n)
+    sim = FleetSim(vehicle, DisturbanceConfig(seed=seed), n, default_homes_m(n))
+    dt = sim.config.control_dt_s
+    k_total = round((max(tr.duration_s for tr in trajs) + 5.0) / dt)
+    t_grid: FloatArray = np.arange(k_total, dtype=np.float64) * dt
+    ref, spray = sample_references(trajs, t_grid)
+    gains, P = sim.config.hold_gains.vector(), np.ascontiguousarray(sim.params.vector)
+    cmd, att, no_hold = np.zeros((n, NC)), np.zeros((n, 3)), np.zeros(n, dtype=np.bool_)
+    pos, wind, tank = [], [], []
+    for k in range(k_total):
+        x = sim.state_array(copy=False)
+        if k % ERROR_EVERY == 0:
+            pos.append(x[:, 0:3].copy())
+            wind.append(float(np.linalg.norm(sim.wind_mps()[0])))
+            tank.append(sim.tank_l())
+        kernels.hover_track(x, sim.landed, ref[k], gains, P, cmd, att)
+        cmd[:, 4] = spray[k]
+        sim.step_array(cmd, no_hold)
+    p, t_s = np.array(pos), t_grid[::ERROR_EVERY]
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5))
+    for i in range(n):
+        axes[0].plot(trajs[i].position_m[:, 0], trajs[i].position_m[:, 1], "k--", lw=0.6)
+        axes[0].plot(p[:, i, 0], p[:, i, 1], lw=1.2, label=f"drone {i}")
+    axes[0].add_patch(plt.Rectangle((0, 0), 150, 90, fill=False, color="g"))
+    axes[0].set(xlabel="x east (m)", ylabel="y north (m)", title="tracks (dashed: reference)", aspect="equal")
+    axes[0].legend(fontsize=7)
+    axes[1].plot(t_s, wind)
+    axes[1].axhline(3.0, color="k", lw=0.5)
+    axes[1].axhline(5.0, color="r", lw=0.5)
+    axes[1].set(xlabel="t (s)", ylabel="wind speed at drone 0 (m/s)", title="steady 3 m/s + 1-cos gusts to 5 m/s")
+    axes[2].plot(t_s, np.array(tank))
+    axes[2].set(xlabel="t (s)", ylabel="tank (L)", title="tank levels (valve open on the passes)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     """CLI entry: ``python -m agri_sim.bench --json OUT``."""
     parser = argparse.ArgumentParser(prog="agri bench sim", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, required=True, help="where to write the results")
+    parser.add_argument("--plot", type=Path, default=None, help="also draw one run of the mission (PNG)")
     args = parser.parse_args(argv)
     result = run()
+    if args.plot is not None:
+        plot_mission(args.plot)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(
