@@ -4,13 +4,14 @@ Plans the leader on the paper's simulation field with the planner's core
 (:func:`agri_planner.planner.plan_leader`, improved APF), fans it out ``--runs``
 times (after one warm-up) and writes::
 
-    {"fanout_median_ms", "fanout_max_ms", "runs", "n_samples", "duration_s",
+    {"fanout_median_ms", "fanout_max_ms", "fanout_cpu_median_ms", "runs", "n_samples", "duration_s",
      "min_clearance_m", "min_separation_m", "path_length_m": [per drone],
      "planned_over_spray_pct", "planned_under_spray_pct", "planned_over_spray_m2",
      "planned_under_spray_m2", "outside_spray_m2", "coverage_ms", "deformed": [per drone],
      "max_speed_mps": [per drone], "max_accel_mps2": [per drone], "targets": {...}}
 
-``fanout_*`` is the core fan-out (detours, time law, mission wrap, spray flags and
+``fanout_*`` (wall clock; ``fanout_cpu_median_ms`` the thread's CPU time, less
+sensitive to a loaded machine) is the core fan-out (detours, time law, mission wrap, spray flags and
 section control, checks), not the message conversion. Coverage uses
 :mod:`agri_common.coverage` with the 0.1 m raster, the report's spray model.
 """
@@ -55,11 +56,12 @@ def run(runs: int, field_path: Path) -> dict[str, Any]:
     leader = plan_leader(fld).trajectory
     cfg = FormationConfig()
     plan = fan_out(leader, fld, cfg)  # warm-up
-    times_ms = []
+    times_ms, cpu_ms = [], []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         plan = fan_out(leader, fld, cfg)
         times_ms.append(1e3 * (time.perf_counter() - t0))
+        cpu_ms.append(1e3 * (time.thread_time() - c0))
     t0 = time.perf_counter()
     grid = make_grid(fld)
     counts = coverage_counts(grid, [SprayTrack(t.drone_id, t.position_m, t.spray, cfg.spray_radius_m)
@@ -70,6 +72,7 @@ def run(runs: int, field_path: Path) -> dict[str, Any]:
         "field": str(field_path),
         "fanout_median_ms": statistics.median(times_ms),
         "fanout_max_ms": max(times_ms),
+        "fanout_cpu_median_ms": statistics.median(cpu_ms),
         "runs": runs,
         "leader_samples": leader.n,
         "n_samples": plan.trajectories[0].n,
@@ -109,7 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(
-        f"formation: fan-out median {result['fanout_median_ms']:.1f} ms over {args.runs} runs; "
+        f"formation: fan-out median {result['fanout_median_ms']:.1f} ms (CPU {result['fanout_cpu_median_ms']:.1f} ms) "
+        f"over {args.runs} runs; "
         f"min clearance {result['min_clearance_m']:.3f} m, min separation {result['min_separation_m']:.3f} m; "
         f"planned over-spray {result['planned_over_spray_pct']:.3f} %, under-spray "
         f"{result['planned_under_spray_pct']:.3f} %; wrote {args.json}"
