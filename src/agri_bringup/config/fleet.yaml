@@ -54,7 +54,7 @@ controller_container:
     lockstep: true
     require_reference: true
     status_rate_hz: 2.0
-controller:
+/**/controller:   # per-drone controller_node, namespace /drone_<i>
   ros__parameters:
     use_sim_time: true
     method: smc

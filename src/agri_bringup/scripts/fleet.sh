@@ -10,7 +10,8 @@
 # process in the log dir (default log/fleet/<UTC time>), and NAME.pid beside it.
 #
 # The run ends when mission_node exits (every drone landed: exit 0), on Ctrl-C or
-# SIGTERM, or when any node dies. Then every other process gets SIGINT (then
+# SIGTERM, or when a fleet-wide node dies (a dead per-drone controller or bridge
+# loses its drone only: it holds, the others fly on, and the exit status is 1). Then every other process gets SIGINT (then
 # SIGTERM, then SIGKILL), the recorder last so it closes its bag. CPU seconds per
 # process are written to cpu.tsv. Exit status: 0 when the mission completed and no
 # node died; 2 when the options or the field file are bad (nothing started);
@@ -110,28 +111,38 @@ wait_others() {
 on_signal() { echo "fleet: interrupted, stopping every process" >&2; DIED=1; shutdown_all; exit 130; }
 trap on_signal INT TERM
 
+# A per-drone process (controller_<i>, bridge_<i>) that dies loses one drone: the
+# sim drops it from the lockstep and it holds, mission_node reports it, the others
+# fly on. Any other node that dies ends the run.
+declare -A REPORTED=()
 RC=1
 while :; do
   for i in "${!PIDS[@]}"; do
     pid="${PIDS[$i]}"
+    [[ -n "${REPORTED[$pid]:-}" ]] && continue
     alive "$pid" && continue
     wait "$pid"; code=$?
+    REPORTED[$pid]=1
     if [[ "$pid" == "$MISSION_PID" ]]; then
       if [[ $code -eq 0 ]]; then
         echo "fleet: mission complete" >&2; RC=0
       else
         echo "fleet: mission_node exited with $code (see $LOG_DIR/mission.log)" >&2
       fi
-    else
-      echo "fleet: ${NAMES[$i]} died with exit code $code (see $LOG_DIR/${NAMES[$i]}.log)" >&2
-      DIED=1
+      break 2
     fi
-    break 2
+    echo "fleet: ${NAMES[$i]} died with exit code $code (see $LOG_DIR/${NAMES[$i]}.log)" >&2
+    DIED=1
+    case "${NAMES[$i]}" in
+      controller_*|bridge_*) echo "fleet: continuing without ${NAMES[$i]}; its drone holds" >&2 ;;
+      *) break 2 ;;
+    esac
   done
   sleep 0.2
 done
 shutdown_all
 for i in "${!PIDS[@]}"; do
+  [[ -n "${REPORTED[${PIDS[$i]}]:-}" ]] && continue
   wait "${PIDS[$i]}" 2>/dev/null; code=$?
   # 0, or the SIGINT/SIGTERM we sent (130/143/-2), is a clean stop
   case "$code" in 0|130|143|127) ;; *) echo "fleet: ${NAMES[$i]} ended with $code" >&2 ;; esac

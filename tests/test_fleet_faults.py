@@ -1,0 +1,110 @@
+"""Fault tests of the fleet (fleet.sh, separate processes, lockstep):
+
+- a broken field file: the fleet refuses to take off and says why;
+- a controller killed mid-mission: its drone holds at once in sim time (the sim
+  drops it from the lockstep after lockstep_drone_timeout_s = 0.5 s wall), the
+  others finish, mission_node and the bag record the event.
+
+The kill test flies a small field (60 x 30 m, one pass) to stay short.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+from rclpy.serialization import deserialize_message
+
+from agri_analysis.bag_io import BagReader
+from agri_msgs.msg import DroneCommand, FleetState
+
+pytestmark = pytest.mark.graph
+
+SMALL_FIELD = """\
+name: small-test-field
+keepout_margin_m: 1.0
+boundary: [[0, 0], [60, 0], [60, 30], [0, 30]]
+obstacles: []
+"""
+VICTIM = 4
+CONTROL_RATE_HZ = 100.0
+
+
+def _helpers() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("fleet_run", Path(__file__).with_name("fleet_run.py"))
+    assert spec is not None
+    assert spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["fleet_run"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+H = _helpers()
+
+
+def test_broken_field_file_refuses_take_off(tmp_path: Path) -> None:
+    bad = tmp_path / "field.yaml"
+    bad.write_text("boundary: [[0, 0], [10, 0]]\nobstacles: []\n")
+    run = H.run_fleet(tmp_path / "run", "--field", str(bad), timeout_s=60.0)
+    assert run.returncode == 2
+    assert "refusing to take off" in run.output
+    assert str(bad) in run.output
+    assert not list(run.logs.glob("*.log")), "no node may start with a broken field"
+    assert not run.bag.exists()
+
+
+def _wait_for(predicate: object, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():  # type: ignore[operator]
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def test_killed_controller_holds_its_drone_and_the_others_finish(tmp_path: Path) -> None:
+    field = tmp_path / "small.yaml"
+    field.write_text(SMALL_FIELD)
+    out = tmp_path / "run"
+    proc = H.start_fleet(out, "--field", str(field), "--solo-controllers", str(VICTIM))
+    run = H.FleetRun(out, 0, "")
+    try:
+        # mid-mission: the victim's controller is up and the fleet is spraying
+        assert _wait_for(lambda: "SPRAYx5" in run.log("mission"), 240.0), run.log("mission")[-2000:]
+        os.kill(int((out / "logs" / f"controller_{VICTIM}.pid").read_text()), signal.SIGKILL)
+        text, _ = proc.communicate(timeout=240.0)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            proc.communicate(timeout=60.0)
+    assert proc.returncode == 1, text  # a node died: non-zero, after the others landed
+    assert f"controller_{VICTIM} died" in text
+    mission_log = run.log("mission")
+    assert f"drone {VICTIM}: controller dead" in mission_log
+    summary = run.summary()
+    assert summary["outcome"] == "complete_with_losses"
+    assert summary["dead_drones"] == [VICTIM]
+    assert summary["phases"][:VICTIM] == ["LANDED"] * VICTIM
+
+    last_cmd_step = -1
+    first_hold_step: int | None = None
+    with BagReader(run.bag) as bag:
+        for topic, _, _, data in bag.raw_messages([f"/drone_{VICTIM}/command", "/fleet/state"]):
+            if topic == "/fleet/state":
+                st = deserialize_message(data, FleetState).drones[VICTIM]
+                if st.holding and first_hold_step is None and last_cmd_step >= 0:
+                    first_hold_step = int(st.step)
+            else:
+                cmd = deserialize_message(data, DroneCommand)
+                if not cmd.hold:
+                    last_cmd_step = max(last_cmd_step, int(cmd.step))
+    assert last_cmd_step > 0, "the victim flew before it was killed"
+    assert first_hold_step is not None, "the bag records the victim holding"
+    assert (first_hold_step - last_cmd_step) / CONTROL_RATE_HZ <= 0.5
