@@ -92,8 +92,8 @@ class SimNode(Node):
         self._fleet_pub = self.create_publisher(FleetState, "/fleet/state", STATE_QOS) if self._pub_fleet else None
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         for i in range(self.n):
-            self.create_subscription(DroneCommand, f"/drone_{i}/command", self._on_drone_command, STATE_QOS,
-                                     raw=True)
+            self.create_subscription(DroneCommand, f"/drone_{i}/command",
+                                     lambda data, i=i: self._on_drone_command(i, data), STATE_QOS, raw=True)
         self.create_subscription(FleetCommand, "/fleet/command", self._on_fleet_command, STATE_QOS, raw=True)
         self._clock_msg = ClockMsg()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -142,9 +142,16 @@ class SimNode(Node):
         elif result is Offer.REJOINED:
             self.get_logger().info(f"drone {m.drone_id}: commands are back at step {self.gate.step}, it rejoins")
 
-    def _on_drone_command(self, data: bytes) -> None:
+    def _on_drone_command(self, topic_id: int, data: bytes) -> None:
         now = time.monotonic()
-        self._offer(decode_drone_command(data), now)
+        rec = decode_drone_command(data)
+        if rec.drone_id != topic_id:
+            self.refused_unknown += 1
+            self.get_logger().warning(
+                f"refused a command for drone {rec.drone_id} on /drone_{topic_id}/command "
+                f"({self.refused_unknown} refused ids so far)", throttle_duration_sec=LOG_THROTTLE_S)
+            return
+        self._offer(rec, now)
         if self.cfg.lockstep:
             self._maybe_step(now)
 

@@ -225,6 +225,7 @@ def test_bad_commands_are_refused_counted_and_the_sim_keeps_running(tmp_path: Pa
     out = proc.output()
     assert "refused a command with NaN/inf for drone 0" in out
     assert "refused a command for unknown drone id 7" in out
+    assert "refused a command for drone 7 on /drone_0/command" in out
 
 
 @pytest.mark.parametrize(
