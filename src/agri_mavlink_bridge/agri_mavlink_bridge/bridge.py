@@ -74,9 +74,12 @@ class Bridge:
     """One drone's bridge over a :class:`MavLink`."""
 
     def __init__(self, config: BridgeConfig, key: SigningKey | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
+        """``clock`` and ``sleep`` default to the wall clock; a co-simulation passes its own pair."""
         self.config = config
         self.clock = clock
+        self.sleep = sleep
         self.link = MavLink(config, key)
         self.failsafe = Failsafe(config.command_timeout_s, config.heartbeat_timeout_s)
         self.telemetry = TelemetryTracker(config.autopilot, config.target_system)
@@ -292,7 +295,7 @@ class Bridge:
             if self.clock() >= next_tick:
                 self.tick()
                 next_tick += self.config.setpoint_period_s
-            time.sleep(0.002)
+            self.sleep(0.002)
         self.counters.ack_timeouts += 1
         LOG.warning("%s: no COMMAND_ACK within %.1f s", what, timeout)
         return CommandResult(False, f"{what}: no COMMAND_ACK within {timeout:.1f} s")

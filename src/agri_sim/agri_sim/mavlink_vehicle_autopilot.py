@@ -291,6 +291,14 @@ class CopterAutopilot:
             return self._braking_target(now_s)
         if timed_out and self.submode is Submode.POSVELACCEL:
             return GuidedTarget(TargetKind.POSITION, position_m=t.position_m, yaw_rad=t.yaw_rad)
+        if self.submode is Submode.POSVELACCEL:
+            # ArduPilot's position controller moves the target along the velocity/acceleration between
+            # updates (input_pos_vel_accel), so a 10-20 Hz stream does not make a staircase
+            dt = max(now_s - self._target_s, 0.0)
+            return GuidedTarget(TargetKind.POSITION, position_m=t.position_m + t.velocity_mps * dt
+                                + 0.5 * t.acceleration_mps2 * dt * dt, velocity_mps=t.velocity_mps
+                                + t.acceleration_mps2 * dt, acceleration_mps2=t.acceleration_mps2, yaw_rad=t.yaw_rad,
+                                max_climb_mps=t.max_climb_mps, max_descent_mps=t.max_descent_mps)
         if timed_out and self.submode is Submode.ANGLE:
             return GuidedTarget(TargetKind.ATTITUDE, attitude_rad=np.array([0.0, 0.0, t.attitude_rad[2]]))
         return t
