@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore, Phase, ReferencePoint
@@ -148,3 +150,19 @@ def test_mission_layout() -> None:
     np.testing.assert_allclose(spray_time, 3 * 150.0 / 4.0, rtol=1e-9)
     with pytest.raises(SimConfigError):
         MissionSpec(cruise_mps=0.0)
+
+
+@settings(max_examples=12, deadline=None)
+@given(v=st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), att=st.lists(st.floats(-0.3, 0.3), min_size=3,
+       max_size=3), rates=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3))
+def test_hold_law_returns_to_where_the_hold_began(v: list[float], att: list[float], rates: list[float]) -> None:
+    sim = FleetSim(VehicleParams(), DisturbanceConfig.calm(), 1, [[0.0, 0.0, 20.0]])
+    sim._x[0, 3:6] = v
+    sim._x[0, 6:9] = att
+    sim._x[0, 9:12] = rates
+    for _ in range(2000):  # 20 s of hold
+        sim.step([None])
+    s = sim.states()[0]
+    np.testing.assert_allclose(s.position_m, [0.0, 0.0, 20.0], atol=0.05)
+    np.testing.assert_allclose(s.velocity_mps, 0.0, atol=0.02)
+    assert s.attitude_rad[2] == pytest.approx(att[2], abs=0.01)  # the yaw it had

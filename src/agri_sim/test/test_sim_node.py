@@ -213,7 +213,10 @@ def test_bad_commands_are_refused_counted_and_the_sim_keeps_running(tmp_path: Pa
     drivers.append(driver)
     nan_cmd = DroneCommand(drone_id=0, step=0, collective_thrust=float("nan"))
     unknown = DroneCommand(drone_id=7, step=0, collective_thrust=300.0)
-    with _sim(tmp_path, "sim", n_drones=1, lockstep_drone_timeout_s=0.0) as proc:
+    vehicle = tmp_path / "vehicle.yaml"
+    vehicle.write_text("vehicle:\n  dry_mass_kg: 22.0\n  tank_volume_l: 10.0\n", encoding="utf-8")
+    with _sim(tmp_path, "sim", n_drones=1, lockstep_drone_timeout_s=0.0, vehicle_file=str(vehicle),
+              **{"vehicle.tank_volume_l": 12.0}) as proc:
         assert driver.spin_until(lambda: driver.last_step >= 0, 20.0), proc.output()
         for _ in range(3):
             driver.drone_pubs[0].publish(nan_cmd)
@@ -221,7 +224,9 @@ def test_bad_commands_are_refused_counted_and_the_sim_keeps_running(tmp_path: Pa
             driver.fleet_pub.publish(FleetCommand(step=0, commands=[unknown, nan_cmd]))
         assert driver.spin_until(lambda: driver.last_step >= 50, 20.0), proc.output()
         assert proc.poll() is None
-        assert np.isfinite(driver.fleet_states[driver.last_step].drones[0].position.z)
+        state = driver.fleet_states[driver.last_step].drones[0]
+        assert np.isfinite(state.position.z)
+        assert (state.mass_kg, state.tank_l) == (34.0, 12.0)  # the file, then the parameter over it
     out = proc.output()
     assert "refused a command with NaN/inf for drone 0" in out
     assert "refused a command for unknown drone id 7" in out
