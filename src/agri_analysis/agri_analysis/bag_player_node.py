@@ -1,8 +1,9 @@
 """Replay a bag like ``ros2 bag play``: serialized messages republished with their
 recorded log-time spacing (divided by ``rate``), ``/clock`` included when it was
 recorded. Each topic's publisher offers the recorded QoS (its first offered
-profile: reliability, durability, depth at least 10), so latched topics stay
-latched. Message types must be importable (the workspace sourced).
+profile: reliability and durability; latched topics keep their depth, volatile ones
+get a deep history so that a lagging subscriber loses nothing), so latched topics
+stay latched. Message types must be importable (the workspace sourced).
 """
 
 from __future__ import annotations
@@ -21,12 +22,13 @@ from rosbags.interfaces import QosDurability, QosReliability
 from agri_analysis.bag_io import NS_PER_S, BagReader
 from agri_analysis.errors import BagError
 
-MIN_DEPTH = 10
+MIN_DEPTH = 1000
+"""History depth of volatile publishers: a subscriber that lags (a loaded machine) loses nothing."""
 _SLEEP_SLICE_S = 0.05
 
 
 def qos_from_offered(offered: Sequence[Any]) -> QoSProfile:
-    """rclpy QoS from the first recorded offered profile (reliable volatile depth 10 if none)."""
+    """rclpy QoS from the first recorded offered profile (reliable volatile if none)."""
     if not offered:
         return QoSProfile(depth=MIN_DEPTH)
     q = offered[0]

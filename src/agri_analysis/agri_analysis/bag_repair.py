@@ -20,9 +20,8 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.rosbag2.metadata import parse_qos
 
-from agri_analysis.errors import BagError
-from agri_bringup.recorder_bag import BagWriter, TopicInfo
-from agri_bringup.recorder_errors import RecorderError
+from agri_analysis.bag_writer import BagWriter, TopicInfo
+from agri_analysis.errors import BagError, RecorderError
 
 
 @dataclass(frozen=True)

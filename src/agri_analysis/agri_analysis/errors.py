@@ -13,3 +13,11 @@ class MissingTopicError(BagError):
 
 class ReportError(AgriError, OSError):
     """The report cannot be written (output directory not writable)."""
+
+
+class RecorderError(AgriError, RuntimeError):
+    """A bag cannot be created or written (existing path, unknown topic, closed bag)."""
+
+
+class MessageDefinitionError(AgriError, LookupError):
+    """No message definition was found for a type; the message names the type and where it looked."""

@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 from rclpy.serialization import serialize_message
 
-from agri_bringup.recorder_bag import BagWriter, TopicInfo, make_qos
-from agri_bringup.recorder_msgdefs import MessageDefinitions
+from agri_analysis.bag_writer import BagWriter, TopicInfo, make_qos
+from agri_analysis.msgdefs import MessageDefinitions
 from agri_common.msg_convert import seconds_to_time
 from agri_msgs.msg import DroneState
 

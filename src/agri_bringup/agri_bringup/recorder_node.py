@@ -32,9 +32,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from agri_bringup.recorder_bag import DEFAULT_FLUSH_PERIOD_S, BagWriter, TopicInfo, make_qos
-from agri_bringup.recorder_errors import MessageDefinitionError, RecorderError
-from agri_bringup.recorder_msgdefs import MessageDefinitions
+from agri_analysis.bag_writer import DEFAULT_FLUSH_PERIOD_S, BagWriter, TopicInfo, make_qos
+from agri_analysis.errors import MessageDefinitionError, RecorderError
+from agri_analysis.msgdefs import MessageDefinitions
 
 SUBSCRIPTION_DEPTH = 1000
 """Queue depth of volatile subscriptions: bursts at 100 Hz x 5 drones never drop."""

@@ -1,4 +1,5 @@
-"""Write rosbag2 bags in MCAP storage, crash-tolerantly (ROS-free core of the recorder).
+"""Write rosbag2 bags in MCAP storage, crash-tolerantly: the core of
+agri_bringup's recorder_node and of ``./agri bag repair``.
 
 Layout (the rosbag2 MCAP conventions, as ``ros2 bag record -s mcap`` writes them):
 
@@ -35,7 +36,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2.metadata import dump_qos_v9
 from ruamel.yaml import YAML
 
-from agri_bringup.recorder_errors import RecorderError
+from agri_analysis.errors import RecorderError
 
 BAG_VERSION = 9
 """rosbag2 metadata version written (Jazzy and later)."""
@@ -43,7 +44,7 @@ DEFAULT_CHUNK_SIZE_B = 256 * 1024
 """Chunk size limit (bytes); chunks close earlier on the flush period."""
 DEFAULT_FLUSH_PERIOD_S = 0.25
 """Longest wall time data waits in memory before it reaches the file (s)."""
-LIBRARY = "agri_bringup.recorder"
+LIBRARY = "agri_analysis.bag_writer"
 
 _ZERO = QosTime(0, 0)
 _INFINITE = QosTime(0x7FFFFFFF, 0xFFFFFFFF)  # rmw's "infinite" duration as rosbag2 writes it

@@ -13,9 +13,9 @@ from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
-from agri_bringup.recorder_bag import BagWriter, TopicInfo, make_qos
-from agri_bringup.recorder_errors import MessageDefinitionError, RecorderError
-from agri_bringup.recorder_msgdefs import MessageDefinitions
+from agri_analysis.bag_writer import BagWriter, TopicInfo, make_qos
+from agri_analysis.errors import MessageDefinitionError, RecorderError
+from agri_analysis.msgdefs import MessageDefinitions
 
 DEFS = MessageDefinitions()
 

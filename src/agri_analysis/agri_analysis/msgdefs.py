@@ -17,7 +17,7 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from agri_bringup.recorder_errors import MessageDefinitionError
+from agri_analysis.errors import MessageDefinitionError
 
 
 def ament_share_dirs(env: dict[str, str] | None = None) -> list[Path]:
