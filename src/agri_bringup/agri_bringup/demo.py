@@ -11,6 +11,7 @@ mission_node's progress on one line while flying, then builds the report
 from __future__ import annotations
 
 import argparse
+import signal
 import subprocess
 import sys
 import time
@@ -31,7 +32,23 @@ def fly(out: Path, seed: int, extra: list[str], show: bool = True) -> int:
     argv = [str(FLEET_SH), "--log-dir", str(out / "logs"), "--bag", str(out / "bag"),
             "--summary", str(out / "summary.json"), "--seed", str(seed), *extra]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
-    assert proc.stdout is not None
+    try:
+        _follow(proc, show)
+    except KeyboardInterrupt:
+        sys.stdout.write("\nagri demo: interrupted; stopping the fleet ...\n")
+        proc.send_signal(signal.SIGINT)  # fleet.sh stops every node, the recorder last
+        proc.wait()
+        raise
+    rc = proc.wait()
+    if show:
+        sys.stdout.write("\n")
+    return rc
+
+
+def _follow(proc: subprocess.Popen[str], show: bool) -> None:
+    """Show fleet.sh's output: mission_node's progress on one line, events on their own."""
+    if proc.stdout is None:
+        return
     t0 = time.monotonic()
     for line in proc.stdout:
         text = line.rstrip()
@@ -42,10 +59,6 @@ def fly(out: Path, seed: int, extra: list[str], show: bool = True) -> int:
                 sys.stdout.flush()
         elif show and ("fleet:" in text or "ERROR" in text or "mission " in text):
             sys.stdout.write(("\n" if "mission " in text else "") + f"  {text}\n")
-    rc = proc.wait()
-    if show:
-        sys.stdout.write("\n")
-    return rc
 
 
 def table2(r: MissionReport) -> str:
@@ -79,7 +92,10 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"agri demo: 5 drones, paper simulation field, lockstep, recording to {out / 'bag'}")
     t0 = time.monotonic()
-    rc = fly(out, args.seed, extra)
+    try:
+        rc = fly(out, args.seed, extra)
+    except KeyboardInterrupt:
+        return 130
     t_fly = time.monotonic() - t0
     if rc != 0:
         print(f"agri demo: the fleet ended with status {rc}; logs in {out / 'logs'}", file=sys.stderr)

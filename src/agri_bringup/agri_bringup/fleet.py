@@ -47,6 +47,19 @@ class Backend(enum.Enum):
     MAVLINK = "mavlink"
 
 
+class Group(enum.Enum):
+    """Which host a process belongs to when the fleet is split across hosts."""
+
+    ALL = "all"
+    GROUND = "ground"
+    """ground station: recorder, mission, formation, planner"""
+    AIR = "air"
+    """vehicle side: the sim (or MAVLink vehicles and bridges) and the controllers"""
+
+
+GROUND_EXES = frozenset({"recorder_node", "mission_node", "formation_node", "planner_node"})
+
+
 @dataclass(frozen=True)
 class ProcessSpec:
     """One node process: ``ros2 run <pkg> <exe> --ros-args <ros_args>``; ``name`` names its log."""
@@ -64,6 +77,8 @@ class FleetOptions:
     ``solo_controllers``: drones flown by their own ``controller_node`` process
     (namespace ``/drone_<i>``) instead of the shared ``controller_container``
     (the fault test kills one of them). ``bag_path`` empty: no recorder.
+    ``group``: only the ground-station or only the vehicle-side processes (the
+    fleet split across hosts; see README "Several hosts").
     """
 
     backend: Backend = Backend.SIM
@@ -78,6 +93,7 @@ class FleetOptions:
     measure_roundtrip: bool = False
     exit_on_complete: bool = True
     max_sim_time_s: float = 0.0
+    group: Group = Group.ALL
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_drones <= 64:
@@ -182,4 +198,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
     out.append(_spec("planner", "agri_planner", "planner_node", opts, {
         "field_file": str(opts.field_file), "n_drones": n,
     }))
-    return out
+    if opts.group is Group.ALL:
+        return out
+    ground = opts.group is Group.GROUND
+    return [p for p in out if (p.exe in GROUND_EXES) == ground]

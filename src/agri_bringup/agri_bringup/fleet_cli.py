@@ -3,6 +3,7 @@
     python -m agri_bringup.fleet_cli [--backend sim|mavlink-sim|mavlink] [--drones N]
         [--field FILE] [--params FILE] [--fleet-file FILE] [--bag DIR] [--seed S]
         [--solo-controllers 0,3] [--summary FILE] [--measure-roundtrip] [--no-exit]
+        [--max-sim-time S] [--group all|ground|air]
 
 Each line is ``NAME PKG EXE ROS_ARGS...`` (shlex-quoted). The field file is loaded
 first: a broken field prints one line naming the file and the problem and exits 2,
@@ -23,6 +24,7 @@ from agri_bringup.fleet import (
     DEFAULT_PARAMS_FILE,
     Backend,
     FleetOptions,
+    Group,
     build_processes,
     check_field,
 )
@@ -49,6 +51,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", default="", help="mission_node writes its JSON summary here")
     p.add_argument("--measure-roundtrip", action="store_true", help="mission_node times the control step")
     p.add_argument("--no-exit", action="store_true", help="keep running after every drone landed")
+    p.add_argument("--group", choices=[g.value for g in Group], default=Group.ALL.value,
+                   help="only the ground-station or the vehicle-side processes (several hosts)")
     p.add_argument("--max-sim-time", type=float, default=0.0, help="end the run at this sim time (s; 0: none)")
     return p
 
@@ -60,6 +64,7 @@ def options_from_args(ns: argparse.Namespace) -> FleetOptions:
         params_file=ns.params.resolve(), fleet_file=ns.fleet_file.resolve(), bag_path=ns.bag, seed=ns.seed,
         solo_controllers=ns.solo_controllers, summary_file=ns.summary, measure_roundtrip=ns.measure_roundtrip,
         exit_on_complete=not ns.no_exit, max_sim_time_s=ns.max_sim_time,
+        group=Group(ns.group),
     )
 
 

@@ -17,6 +17,9 @@
 # node died; 2 when the options or the field file are bad (nothing started);
 # 1 otherwise.
 set -uo pipefail
+# A reader of our output that goes away (the demo on Ctrl-C) must not kill us
+# before every node is stopped: writes then fail instead of raising SIGPIPE.
+trap '' PIPE
 
 ROOT="${AGRI_ROOT:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)}"
 LOG_DIR=""
@@ -55,7 +58,7 @@ while IFS= read -r line; do
   launch_argv "${row[1]}" "${row[2]}" --ros-args "${row[@]:3}"
   if [[ "$name" == mission ]]; then
     # mission_node's progress lines also go to our stdout (the demo shows them).
-    setsid "${CMD[@]}" > >(tee "$LOG_DIR/$name.log") 2>&1 < /dev/null &
+    setsid "${CMD[@]}" > >(tee -p "$LOG_DIR/$name.log") 2>&1 < /dev/null &
   else
     setsid "${CMD[@]}" >"$LOG_DIR/$name.log" 2>&1 < /dev/null &
   fi
@@ -108,8 +111,8 @@ wait_others() {
     while alive "${PIDS[$i]}"; do sleep 0.05; done
   done
 }
-on_signal() { echo "fleet: interrupted, stopping every process" >&2; DIED=1; shutdown_all; exit 130; }
-trap on_signal INT TERM
+on_signal() { [[ $STOPPING -eq 1 ]] && return; echo "fleet: interrupted, stopping every process" >&2; DIED=1; shutdown_all; exit 130; }
+trap on_signal INT TERM HUP
 
 # A per-drone process (controller_<i>, bridge_<i>) that dies loses one drone: the
 # sim drops it from the lockstep and it holds, mission_node reports it, the others

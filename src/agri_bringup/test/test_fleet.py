@@ -127,3 +127,19 @@ def test_bad_options_are_refused() -> None:
         FleetOptions(n_drones=0)
     with pytest.raises(FleetConfigError, match="solo_controllers"):
         FleetOptions(n_drones=2, solo_controllers=(5,))
+
+
+@given(st.sampled_from(list(Backend)), st.integers(1, 5))
+def test_ground_and_air_groups_partition_the_fleet(backend: Backend, n: int) -> None:
+    from agri_bringup.fleet import Group
+
+    def names(group: Group) -> list[str]:
+        return [p.name for p in build_processes(FleetOptions(backend=backend, n_drones=n, bag_path="/b",
+                                                             group=group, fleet_file=_FLEET_FILE))]
+
+    ground, air, every = names(Group.GROUND), names(Group.AIR), names(Group.ALL)
+    assert sorted(ground + air) == sorted(every)
+    assert set(ground) == {"recorder", "mission", "formation", "planner"}
+
+
+_FLEET_FILE = Path(__file__).resolve().parents[1] / "config" / "fleet_mavlink.yaml"
