@@ -7,6 +7,8 @@ Writes a JSON object with:
   1, 5 and 20 drones flying the stand-in of the paper's mission
   (:mod:`agri_sim.mission`) under the sim's hover-and-track law, with the
   default disturbances (3 m/s wind, gusts to 5 m/s, drag, random d_v, d_omega);
+- ``rtf_5_cpu``, ``rtf_20_cpu``: the same against this process's CPU time, which a
+  loaded machine (see ``loadavg_1min``, at start and end) disturbs much less;
 - ``mission_s``, ``sprayed_fraction_5`` (liquid used / tank),
   ``max_track_error_m_5`` (horizontal, passes only, sampled at 10 Hz; the PD
   law, not the SMC),
@@ -68,6 +70,7 @@ def fly_mission(n: int, seed: int = 1) -> dict[str, float]:
                        for tr in trajs], axis=1)
     passes = phases == int(Phase.SPRAY)
     start = time.perf_counter()
+    cpu_start = time.process_time()
     for k in range(k_total):
         x = sim.state_array(copy=False)
         kernels.hover_track(x, sim.landed, ref[k], gains, P, cmd, att)
@@ -77,9 +80,11 @@ def fly_mission(n: int, seed: int = 1) -> dict[str, float]:
             np.maximum(err, np.where(passes[k], e, 0.0), out=err)
         sim.step_array(cmd, no_hold)
     wall = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
     used = float(np.mean(vehicle.initial_tank_l - sim.tank_l()))
     return {
-        "rtf": k_total * dt / wall, "wall_s": wall, "mission_s": k_total * dt, "construct_s": construct_s,
+        "rtf": k_total * dt / wall, "rtf_cpu": k_total * dt / cpu,
+        "wall_s": wall, "mission_s": k_total * dt, "construct_s": construct_s,
         "sprayed_fraction": used / vehicle.tank_volume_l, "max_track_error_m": float(err.max()),
         "all_landed": float(np.all(sim.landed)),
     }
@@ -124,12 +129,14 @@ def node_step_us(n: int, transport: str) -> float | None:
 
 def run() -> dict[str, Any]:
     """All measurements as one JSON-ready dict."""
+    load_start = os.getloadavg()[0]
     fly_mission(1)  # warm caches and the allocator
     r1, r5, r20 = fly_mission(1), fly_mission(5), fly_mission(20)
     result: dict[str, Any] = {
         "steps_per_s": kernel_steps_per_s(5),
         "steps_per_s_20": kernel_steps_per_s(20),
         "rtf_1": r1["rtf"], "rtf_5": r5["rtf"], "rtf_20": r20["rtf"],
+        "rtf_5_cpu": r5["rtf_cpu"], "rtf_20_cpu": r20["rtf_cpu"],
         "mission_s": r5["mission_s"], "sprayed_fraction_5": r5["sprayed_fraction"],
         "max_track_error_m_5": r5["max_track_error_m"], "all_landed_5": bool(r5["all_landed"]),
         "cold_start_s": cold_start_s(),
@@ -137,6 +144,7 @@ def run() -> dict[str, Any]:
         "node_step_us_20_fleet": node_step_us(20, "fleet"), "control_rate_hz": 100.0, "integration_rate_hz": 1000.0,
         "target_rtf_5": TARGET_RTF_5, "target_rtf_20": TARGET_RTF_20,
         "python": platform.python_version(), "machine": platform.machine(),
+        "loadavg_1min": [load_start, os.getloadavg()[0]], "cpu_count": os.cpu_count(),
     }
     result["meets_targets"] = bool(result["rtf_5"] >= TARGET_RTF_5 and result["rtf_20"] >= TARGET_RTF_20)
     return result
