@@ -161,7 +161,10 @@ def _filter_targets(
     else:
         d = np.full(len(tg), np.inf)
     if d[0] <= 0:
-        raise PlannerError(f"{fld.source}: the start ({tg[0, 0]:.2f}, {tg[0, 1]:.2f}) is inside a keep-out")
+        raise PlannerError(
+            f"{fld.source}: the start ({tg[0, 0]:.2f}, {tg[0, 1]:.2f}) is inside a keep-out "
+            "(try another pass angle)"
+        )
     if d[-1] <= 0:
         raise PlannerError(
             f"{fld.source}: the last target ({tg[-1, 0]:.2f}, {tg[-1, 1]:.2f}) is inside a keep-out: unreachable"
