@@ -15,6 +15,7 @@ MAVLink quaternions are ordered (w, x, y, z); scipy's are (x, y, z, w).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -105,19 +106,20 @@ def quaternion_wxyz_to_euler(q_wxyz: FloatArray) -> FloatArray:
     return np.array([roll, pitch, yaw])
 
 
-def quaternion_enu_to_ned(q_enu_flu_wxyz: FloatArray) -> FloatArray:
-    """Attitude quaternion of FLU w.r.t. ENU to that of FRD w.r.t. NED (w, x, y, z)."""
-    w, x, y, z = (float(a) for a in q_enu_flu_wxyz)
+def _map_quaternion(q_wxyz: FloatArray, change: Callable[[FloatArray], FloatArray]) -> FloatArray:
+    """Apply a frame change given on rotation matrices to a (w, x, y, z) quaternion (w >= 0 out)."""
+    w, x, y, z = (float(a) for a in q_wxyz)
     r = Rotation.from_quat([x, y, z, w]).as_matrix()
-    xq, yq, zq, wq = Rotation.from_matrix(rotation_enu_to_ned(r)).as_quat()
+    xq, yq, zq, wq = Rotation.from_matrix(change(r)).as_quat()
     q = np.array([wq, xq, yq, zq])
     return q if q[0] >= 0.0 else -q
+
+
+def quaternion_enu_to_ned(q_enu_flu_wxyz: FloatArray) -> FloatArray:
+    """Attitude quaternion of FLU w.r.t. ENU to that of FRD w.r.t. NED (w, x, y, z)."""
+    return _map_quaternion(q_enu_flu_wxyz, rotation_enu_to_ned)
 
 
 def quaternion_ned_to_enu(q_ned_frd_wxyz: FloatArray) -> FloatArray:
     """Attitude quaternion of FRD w.r.t. NED to that of FLU w.r.t. ENU (w, x, y, z)."""
-    w, x, y, z = (float(a) for a in q_ned_frd_wxyz)
-    r = Rotation.from_quat([x, y, z, w]).as_matrix()
-    xq, yq, zq, wq = Rotation.from_matrix(rotation_ned_to_enu(r)).as_quat()
-    q = np.array([wq, xq, yq, zq])
-    return q if q[0] >= 0.0 else -q
+    return _map_quaternion(q_ned_frd_wxyz, rotation_ned_to_enu)

@@ -44,3 +44,18 @@ def test_mode_tables() -> None:
     assert mode_name(Autopilot.ARDUPILOT, 0x59, 4) == "GUIDED"
     with pytest.raises(BridgeConfigError, match="unknown ArduCopter mode"):
         custom_mode_of(Autopilot.ARDUPILOT, "WARP")
+
+
+def test_shipped_parameter_file_is_valid_and_complete() -> None:
+    from pathlib import Path
+
+    import yaml
+
+    from agri_mavlink_bridge.bridge_node import _DESCRIPTIONS
+
+    path = Path(__file__).resolve().parents[1] / "config" / "bridge.yaml"
+    params = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
+    assert set(params) == set(_DESCRIPTIONS)
+    config = BridgeConfig(**{k: v for k, v in params.items() if k != "drone_id"})
+    assert config.setpoint_rate_hz >= 10.0
+    assert config.key_file == ""

@@ -1,0 +1,29 @@
+# bridge_node parameters for one drone (start it under /drone_<i>, e.g.
+#   ./agri run agri_mavlink_bridge bridge_node --ros-args -r __ns:=/drone_0 --params-file <this file>).
+# The wildcard applies to every namespace. Values are the defaults unless said.
+/**:
+  ros__parameters:
+    drone_id: 0
+    connection_url: "udpout:127.0.0.1:14560"   # mavlink_vehicle drone 0; a real aircraft: udpin:0.0.0.0:14550, tcp:, /dev/ttyUSB0
+    target_system: 1
+    target_component: 1
+    source_system: 255                           # ground station, as QGroundControl / MAVProxy
+    source_component: 190
+    autopilot: "ardupilot"                       # or "px4" (OFFBOARD)
+    setpoint_mode: "position"                    # or "attitude" (SMC attitude + normalised thrust)
+    setpoint_rate_hz: 20.0                       # >= 10
+    hover_thrust: 0.5                            # normalised thrust at hover (MOT_THST_HOVER)
+    mass_kg: 40.0                                # take-off mass (16 L tank full)
+    spray_actuator: "servo"                      # or "relay"
+    spray_channel: 9
+    spray_pwm_on_us: 1900
+    spray_pwm_off_us: 1100
+    key_file: ""                                 # path of a 32-byte signing key; the key itself never goes here
+    link_id: 0
+    command_timeout_s: 0.5
+    heartbeat_timeout_s: 1.5
+    ack_timeout_s: 1.5
+    connect_timeout_s: 5.0
+    retry_min_s: 0.5
+    retry_max_s: 8.0
+    telemetry_rate_hz: 50.0
