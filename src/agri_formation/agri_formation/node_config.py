@@ -40,6 +40,10 @@ PARAMS: tuple[ParamSpec, ...] = (
               "distance a spraying drone may fly outside the boundary (m); < 0: the keep-out margin"),
     ParamSpec("turn_margin_m", _F.turn_margin_m, "distance a turning drone may fly outside the boundary (m)"),
     ParamSpec("spray_radius_m", _F.spray_radius_m, "radius of a drone's spray disc (m)"),
+    ParamSpec("detour_max_curvature_per_m", _F.detour_max_curvature_per_m,
+              "largest curvature of a detour's blend (1/m): tighter leaves less unsprayed, flies slower"),
+    ParamSpec("section_min_new_fraction", _F.section_min_new_fraction,
+              "section control: a detouring sample sprays when this share of its disc is still unsprayed"),
     ParamSpec("field_file", "", "field file (YAML/GeoJSON); empty: use /fleet/field"),
     ParamSpec("homes_x_m", [0.0], "home x per drone (m); [] or one value: default home line"),
     ParamSpec("homes_y_m", [0.0], "home y per drone (m); [] or one value: default home line"),
@@ -73,6 +77,8 @@ def build_configs(values: Mapping[str, object]) -> tuple[FormationConfig, Missio
         field_margin_m=None if margin < 0 else margin,
         turn_margin_m=float(values["turn_margin_m"]),  # type: ignore[arg-type]
         spray_radius_m=float(values["spray_radius_m"]),  # type: ignore[arg-type]
+        detour_max_curvature_per_m=float(values["detour_max_curvature_per_m"]),  # type: ignore[arg-type]
+        section_min_new_fraction=float(values["section_min_new_fraction"]),  # type: ignore[arg-type]
     )
     mcfg = MissionConfig(
         homes_xy_m=homes, home_y_m=float(values["home_y_m"]),  # type: ignore[arg-type]

@@ -11,6 +11,8 @@ formation:
     field_margin_m: -1.0     # < 0: the field's keep-out margin (1 m) while spraying
     turn_margin_m: 20.0      # the planner's route turns up to 20 m outside the field
     spray_radius_m: 3.0
+    detour_max_curvature_per_m: 1.0   # 0.125: mission 239 s but 520/188 m^2 over/under on the paper field
+    section_min_new_fraction: 0.8
     field_file: ""           # empty: take the field from /fleet/field
     homes_x_m: [0.0]         # one value: the default home line
     homes_y_m: [0.0]

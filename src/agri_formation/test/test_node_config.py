@@ -43,6 +43,8 @@ def test_homes_given_per_drone() -> None:
     ({"homes_x_m": [0.0, 1.0], "homes_y_m": [0.0, 1.0]}, "5 values"),
     ({"home_spacing_m": 2.0}, "home_spacing_m"),
     ({"min_separation_m": float("nan")}, "min_separation_m"),
+    ({"section_min_new_fraction": 1.5}, "section_min_new_fraction"),
+    ({"detour_max_curvature_per_m": 0.0}, "detour_max_curvature_per_m"),
 ])
 def test_bad_parameters_are_refused_with_the_reason(over: dict[str, Any], match: str) -> None:
     with pytest.raises(FormationConfigError, match=match):
