@@ -3,7 +3,9 @@ fleet's progress, the end of the mission and dead controllers out.
 
 A drone's controller publishes ``/drone_<i>/mission_status`` (phase from the
 reference, progress %) at a steady rate. A controller that has been heard and
-then stays silent for ``status_timeout_s`` (wall clock) is *dead*: its drone is
+then stays silent for ``status_timeout_s`` of wall time *and* of sim time is
+*dead* (both: a slow, overloaded run advances sim time slowly, and a
+stalled sim advances none, so neither alone proves a death): its drone is
 reported once and excluded from the completion rule (in lockstep the simulator
 drops it after ``lockstep_drone_timeout_s`` and the drone holds). The mission is
 *complete* when every live drone is LANDED and at least one drone landed.
@@ -34,6 +36,7 @@ class MonitorConfig:
 
     n_drones: int = 5
     status_timeout_s: float = 3.0
+    """silence (wall s and sim s) after which a heard controller is dead"""
 
     def __post_init__(self) -> None:
         if self.n_drones < 1:
@@ -51,6 +54,7 @@ class DroneView:
     progress_pct: float = 0.0
     detail: str = ""
     last_seen_s: float | None = None
+    last_seen_sim_s: float = 0.0
     dead: bool = False
 
 
@@ -93,24 +97,29 @@ class FleetMonitor:
     def __post_init__(self) -> None:
         self._views = [DroneView(i) for i in range(self.config.n_drones)]
 
-    def on_status(self, drone_id: int, phase: int, progress_pct: float, detail: str, wall_s: float) -> bool:
-        """Record one status; False (ignored) for an unknown drone or phase."""
+    def on_status(self, drone_id: int, phase: int, progress_pct: float, detail: str, wall_s: float,
+                  *, sim_s: float = 0.0) -> bool:
+        """Record one status received at ``wall_s`` / ``sim_s``; False (ignored) for an unknown drone or phase."""
         if not 0 <= drone_id < self.config.n_drones:
             return False
         try:
             ph = Phase(phase)
         except ValueError:
             return False
-        self._views[drone_id] = DroneView(drone_id, ph, float(progress_pct), detail, wall_s, dead=False)
+        self._views[drone_id] = DroneView(drone_id, ph, float(progress_pct), detail, wall_s, sim_s, dead=False)
         return True
 
-    def report(self, wall_s: float) -> FleetReport:
-        """Mark silent controllers dead and classify the run."""
+    def report(self, wall_s: float, sim_s: float | None = None) -> FleetReport:
+        """Mark silent controllers dead and classify the run (``sim_s`` None: wall time only)."""
         newly: list[int] = []
+        limit = self.config.status_timeout_s
         for i, v in enumerate(self._views):
-            silent = v.last_seen_s is not None and wall_s - v.last_seen_s > self.config.status_timeout_s
+            silent = v.last_seen_s is not None and wall_s - v.last_seen_s > limit
+            if sim_s is not None:
+                silent = silent and sim_s - v.last_seen_sim_s > limit
             if silent and not v.dead:
-                self._views[i] = DroneView(i, v.phase, v.progress_pct, "no mission status", v.last_seen_s, True)
+                self._views[i] = DroneView(i, v.phase, v.progress_pct, "no mission status", v.last_seen_s,
+                                           v.last_seen_sim_s, dead=True)
                 newly.append(i)
         views = tuple(self._views)
         live = [v for v in views if not v.dead]

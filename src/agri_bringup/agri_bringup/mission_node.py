@@ -33,7 +33,7 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durab
 EXIT_COMPLETE, EXIT_LOSSES = 0, 3
 _PARAMS: dict[str, tuple[Any, str]] = {
     "n_drones": (5, "number of drones watched (/drone_0 .. /drone_<n-1>)"),
-    "status_timeout_s": (3.0, "a controller silent this long (wall s) after being heard is dead"),
+    "status_timeout_s": (3.0, "a controller silent this long (wall s and sim s) after being heard is dead"),
     "report_period_s": (1.0, "period of the progress line (wall s)"),
     "summary_file": ("", "write a JSON summary here at the end ('' = none)"),
     "measure_roundtrip": (False, "time /fleet/state step k -> /fleet/command step k (bench only)"),
@@ -87,7 +87,7 @@ class MissionNode(Node):
 
     def _on_status(self, drone_id: int, msg: MissionStatus) -> None:
         if not self.monitor.on_status(drone_id, int(msg.phase), float(msg.progress_pct), str(msg.detail),
-                                      time.monotonic()):
+                                      time.monotonic(), sim_s=self._sim_s()):
             self.get_logger().warning(f"drone {drone_id}: status with unknown phase {msg.phase}",
                                       throttle_duration_sec=5.0)
 
@@ -108,7 +108,7 @@ class MissionNode(Node):
             self._last_sim_s = sim
             if self._first is None:
                 self._first = (sim, wall)
-        rep = self.monitor.report(wall)
+        rep = self.monitor.report(wall, sim)
         for i in rep.newly_dead:
             v = rep.drones[i]
             self.get_logger().error(

@@ -75,3 +75,13 @@ def test_progress_is_the_mean_and_bounded(progress: list[float]) -> None:
 def test_bad_config_is_refused(n: int, timeout: float) -> None:
     with pytest.raises(MissionConfigError):
         MonitorConfig(n, timeout)
+
+
+def test_a_slow_run_is_not_a_dead_controller() -> None:
+    """Overloaded: 10 s of wall time but only 1 s of sim time since the last status."""
+    m = _mon(n=2, timeout_s=2.0)
+    m.on_status(0, int(Phase.SPRAY), 10.0, "", 0.0, sim_s=50.0)
+    m.on_status(1, int(Phase.SPRAY), 10.0, "", 0.0, sim_s=50.0)
+    assert m.report(10.0, 51.0).dead == ()
+    m.on_status(0, int(Phase.SPRAY), 12.0, "", 10.0, sim_s=51.0)
+    assert m.report(11.5, 52.6).dead == (1,), "silent in wall and sim time while drone 0 flies on"
