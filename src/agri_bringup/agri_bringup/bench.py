@@ -6,7 +6,8 @@ recorder) with ``measure_roundtrip``: mission_node times /fleet/state step k ->
 /fleet/command step k on raw subscriptions. ``rtf`` is sim time / wall time from
 the first sim time mission_node saw to the end (so it excludes the start-up:
 planning, reference fan-out and discovery). The 5-drone run flies the whole
-mission; the 20-drone run stops at ``--sim-time-20`` s of sim time. CPU seconds
+mission (or ``--sim-time-5`` s of it); the 20-drone run stops at
+``--sim-time-20`` s of sim time. CPU seconds
 per process come from fleet.sh's ``cpu.tsv`` (read just before it stops them) and
 include each node's start-up.
 """
@@ -17,6 +18,7 @@ import argparse
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -34,10 +36,12 @@ def run_size(out: Path, n: int, max_sim_s: float, timeout_s: float) -> dict[str,
     argv = [str(FLEET_SH), "--log-dir", str(logs), "--drones", str(n), "--summary", str(summary_path),
             "--measure-roundtrip", "--max-sim-time", str(max_sim_s)]
     t0 = time.monotonic()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        rc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout_s,
-                            check=False).returncode
-    except subprocess.TimeoutExpired:
+        rc = proc.wait(timeout=timeout_s)
+    except (subprocess.TimeoutExpired, KeyboardInterrupt):
+        proc.send_signal(signal.SIGINT)  # fleet.sh stops every node it started
+        proc.wait()
         rc = -1
     summary: dict[str, object] = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     cpu: dict[str, float] = {}
@@ -56,12 +60,13 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     p = argparse.ArgumentParser(prog="agri bench fleet", description=__doc__.splitlines()[0])
     p.add_argument("--json", type=Path, required=True, help="write the results here")
+    p.add_argument("--sim-time-5", type=float, default=0.0, help="sim seconds flown by the 5-drone run (0: all)")
     p.add_argument("--sim-time-20", type=float, default=60.0, help="sim seconds flown by the 20-drone run")
     p.add_argument("--timeout", type=float, default=900.0, help="wall limit per run (s)")
     args = p.parse_args(argv)
     out = args.json.resolve().parent / (args.json.stem + "_runs")
     out.mkdir(parents=True, exist_ok=True)
-    runs = {5: run_size(out, 5, 0.0, args.timeout), 20: run_size(out, 20, args.sim_time_20, args.timeout)}
+    runs = {5: run_size(out, 5, args.sim_time_5, args.timeout), 20: run_size(out, 20, args.sim_time_20, args.timeout)}
     s5, s20 = _summary(runs[5]), _summary(runs[20])
     result = {
         "rtf_5": s5.get("rtf"), "rtf_20": s20.get("rtf"),
