@@ -23,18 +23,17 @@ loops what to track (:meth:`target`). Outgoing messages are queued on
 from __future__ import annotations
 
 import math
-from enum import Enum
 from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from agri_common.types import DroneStateCore, FloatArray
-from agri_mavlink_bridge.frames import euler_ned_to_enu, ned_to_enu, quaternion_wxyz_to_euler, yaw_ned_to_enu
 from agri_mavlink_bridge.modes import COPTER_MODES
 from agri_sim.mavlink_vehicle_command import CommandHandler
 from agri_sim.mavlink_vehicle_config import COPTER_PARAM_COUNT, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_control import GuidedTarget, TargetKind
+from agri_sim.mavlink_vehicle_guided import Submode, attitude_target_from_msg, braking_target, position_target_from_msg
 from agri_sim.mavlink_vehicle_streams import (
     MSG_ATTITUDE,
     MSG_BATTERY_STATUS,
@@ -62,17 +61,6 @@ SEV_CRITICAL, SEV_WARNING, SEV_INFO = 2, 4, 6
 AIRBORNE_ALT_M = 1.0
 """Height above home at which land_complete clears after a takeoff (m)."""
 TOUCHDOWN_DISARM_S = 2.0
-
-
-class Submode(Enum):
-    """ArduCopter ModeGuided sub-modes (plus takeoff), and what LAND/RTL do."""
-
-    NONE = "none"
-    TAKEOFF = "takeoff"
-    POS = "pos"
-    VELACCEL = "velaccel"
-    POSVELACCEL = "posvelaccel"
-    ANGLE = "angle"
 
 
 class CopterAutopilot:
@@ -235,40 +223,18 @@ class CopterAutopilot:
         """SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED only) while in GUIDED."""
         if self.mode != GUIDED or not self.armed or self.land_complete or int(msg.coordinate_frame) != 1:
             return  # on the ground ArduCopter only runs ground handling; a takeoff is not interrupted
-        mask = int(msg.type_mask)
-        use_pos, use_vel, use_acc = not mask & 0x7, not mask & 0x38, not mask & 0x1C0
-        yaw = math.nan if mask & 0x400 else yaw_ned_to_enu(float(msg.yaw))
-        pos = ned_to_enu(np.array([msg.x, msg.y, msg.z])) if use_pos else self.position_enu()
-        vel = ned_to_enu(np.array([msg.vx, msg.vy, msg.vz])) if use_vel else np.zeros(3)
-        acc = ned_to_enu(np.array([msg.afx, msg.afy, msg.afz])) if use_acc else np.zeros(3)
-        if use_pos and not (use_vel or use_acc):
-            self.submode, kind = Submode.POS, TargetKind.POSITION
-        elif use_pos:
-            self.submode, kind = Submode.POSVELACCEL, TargetKind.POSITION
-        else:
-            self.submode, kind = Submode.VELACCEL, TargetKind.VELOCITY
-        self._target = GuidedTarget(kind, position_m=pos, velocity_mps=vel, acceleration_mps2=acc, yaw_rad=yaw,
-                                    max_climb_mps=self.params["PILOT_SPEED_UP"] / 100.0,
-                                    max_descent_mps=self.params["PILOT_SPEED_DN"] / 100.0)
+        self.submode, self._target = position_target_from_msg(
+            msg, self.position_enu(), self.params["PILOT_SPEED_UP"] / 100.0, self.params["PILOT_SPEED_DN"] / 100.0)
         self._target_s = now_s
         self._brake = None
 
     def on_attitude_target(self, msg: Any, now_s: float) -> None:
-        """SET_ATTITUDE_TARGET while in GUIDED or GUIDED_NOGPS (attitude ignored if mask bit 7)."""
+        """SET_ATTITUDE_TARGET while in GUIDED or GUIDED_NOGPS."""
         if self.mode not in (GUIDED, GUIDED_NOGPS) or not self.armed or self.land_complete:
             return
-        mask = int(msg.type_mask)
-        att = np.array([0.0, 0.0, self.yaw_enu()])
-        if not mask & 0x80:
-            att = euler_ned_to_enu(quaternion_wxyz_to_euler(np.array(msg.q, dtype=np.float64)))
-        thrust = float(np.clip(msg.thrust, 0.0, 1.0))
-        up, dn = self.params["PILOT_SPEED_UP"] / 100.0, self.params["PILOT_SPEED_DN"] / 100.0
-        if self.copter_params().thrust_as_thrust:
-            self._target = GuidedTarget(TargetKind.ATTITUDE, attitude_rad=att, thrust_norm=thrust)
-        else:
-            climb = (thrust - 0.5) * 2.0 * (up if thrust >= 0.5 else dn)
-            self._target = GuidedTarget(TargetKind.ATTITUDE, attitude_rad=att, climb_rate_mps=climb,
-                                        max_climb_mps=up, max_descent_mps=dn)
+        self._target = attitude_target_from_msg(msg, self.yaw_enu(), self.params["PILOT_SPEED_UP"] / 100.0,
+                                                self.params["PILOT_SPEED_DN"] / 100.0,
+                                                self.copter_params().thrust_as_thrust)
         self.submode = Submode.ANGLE
         self._target_s = now_s
         self._brake = None
@@ -312,30 +278,9 @@ class CopterAutopilot:
         return np.zeros(3) if self._state is None else self._state.velocity_mps.copy()
 
     def _braking_target(self, now_s: float) -> GuidedTarget:
-        """Decelerate along the velocity at the timeout, then hold where it stops (ENU).
-
-        ArduPilot shapes the stop with jerk and acceleration limits; here a raised-cosine speed profile
-        v0 (1 + cos(pi tau / T)) / 2 with peak deceleration a = 0.75 WPNAV_ACCEL (T = pi v0 / (2 a)): no
-        jerk step at either end. From 2 m/s it stops 1.68 m further in 1.7 s (the recording: about 1.5 m,
-        at rest 4.7 s after the last setpoint, i.e. 1.7 s after the timeout).
-        """
         assert self._brake is not None
         t0, p0, v0 = self._brake
-        v0 = v0.copy()
-        v0[2] = 0.0
-        speed = float(np.linalg.norm(v0))
-        a = 0.75 * self.params["WPNAV_ACCEL"] / 100.0
-        yaw = self._target.yaw_rad
-        if speed < 1e-6 or a <= 0.0:
-            return GuidedTarget(TargetKind.POSITION, position_m=p0, yaw_rad=yaw)
-        u = v0 / speed
-        T = math.pi * speed / (2.0 * a)
-        tau = min(now_s - t0, T)
-        w = math.pi * tau / T
-        p = p0 + u * speed * (tau / 2.0 + T / (2.0 * math.pi) * math.sin(w))
-        v = u * speed * 0.5 * (1.0 + math.cos(w))
-        acc = -u * speed * math.pi / (2.0 * T) * math.sin(w)
-        return GuidedTarget(TargetKind.POSITION, position_m=p, velocity_mps=v, acceleration_mps2=acc, yaw_rad=yaw)
+        return braking_target(now_s - t0, p0, v0, 0.75 * self.params["WPNAV_ACCEL"] / 100.0, self._target.yaw_rad)
 
     def _rtl_descending(self) -> bool:
         d = self.position_enu()[0:2] - self.home_enu_m[0:2]

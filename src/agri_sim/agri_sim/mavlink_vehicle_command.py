@@ -134,7 +134,8 @@ class CommandHandler:
 
     def position_target_echo(self, now_s: float) -> Any:
         """POSITION_TARGET_LOCAL_NED while the GUIDED position controller runs (else None)."""
-        from agri_sim.mavlink_vehicle_autopilot import GUIDED, Submode
+        from agri_sim.mavlink_vehicle_autopilot import GUIDED
+        from agri_sim.mavlink_vehicle_guided import Submode
 
         ap = self.ap
         if ap.mode != GUIDED or ap.submode in (Submode.ANGLE, Submode.NONE):

@@ -1,10 +1,11 @@
 """Conformance of ``mavlink_vehicle`` with the recorded ArduCopter SITL session.
 
 The ground-station side of ``shared/reference/arducopter-guided.tlog`` (every
-packet from system 255, raw bytes, at its recorded time) is replayed over UDP
-against a :class:`VehicleServer` with the reference boot timeline, at
-``SPEEDUP`` x real time (vehicle clocks, stream rates and GUID_TIMEOUT all run
-on the vehicle clock, as SITL --speedup). The replies are summarised by the
+packet from system 255, raw bytes, at its recorded time) is replayed over
+loopback UDP against a :class:`VehicleServer` with the reference boot
+timeline, on one fake clock (a co-simulation, as SITL's lock-step: vehicle
+clocks, stream rates and GUID_TIMEOUT all run on it; timings are exact to
+STEP_S whatever the machine's load). The replies are summarised by the
 same functions as the recording and compared:
 
 - COMMAND_ACK (command, result) sequence: identical;
@@ -23,8 +24,6 @@ same functions as the recording and compared:
 from __future__ import annotations
 
 import socket
-import threading
-import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +40,7 @@ from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
 
 REF = Path(__file__).resolve().parents[4] / "shared" / "reference"
 TLOG = REF / "arducopter-guided.tlog"
-SPEEDUP = 5.0
+STEP_S = 0.002
 MODE_HB_TOL_S = 0.15
 RATE_TOL = 0.06
 TIMEOUT_TOL_S = 0.3
@@ -72,42 +71,39 @@ def _tlog() -> list[Rec]:
 
 
 def _replay(gcs: list[Rec], port: int) -> list[Rec]:
-    """Send the GCS packets on their schedule; return the vehicle's replies on the vehicle clock."""
+    """Send the GCS packets on their schedule; return the vehicle's replies on the vehicle clock.
+
+    A co-simulation on one fake clock (STEP_S resolution): packets due are sent, the server is
+    serviced at that instant, and its replies (delivered into our socket during its ``sendto`` on
+    loopback) are read and stamped with the same instant. Independent of the machine's load.
+    """
     server = VehicleServer(ServerConfig(
         endpoints=(EndpointConfig(url=f"udpin:127.0.0.1:{port}", boot=BootTimeline()),),
-        homes_enu_m=((0.0, 0.0, 0.0),), speedup=SPEEDUP, disturbance=DisturbanceConfig.calm()))
-    stop = threading.Event()
-
-    def serve() -> None:
-        while not stop.is_set():
-            time.sleep(min(server.service(), 0.001))
-
+        homes_enu_m=((0.0, 0.0, 0.0),), disturbance=DisturbanceConfig.calm()))
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.setblocking(False)
     parser = mavlink2.MAVLink(None)
     parser.robust_parsing = True
     replies: list[Rec] = []
-    server.start()
-    thread = threading.Thread(target=serve, daemon=True)
-    thread.start()
+    server.start(0.0)
     try:
         end = gcs[-1].t + 0.5
         k = 0
-        while (now := server.vehicle_time_s(time.monotonic())) < end:
+        now = 0.0
+        while now < end:
+            now += STEP_S
             while k < len(gcs) and gcs[k].t <= now:
                 sock.sendto(bytes(gcs[k].msg.get_msgbuf()), ("127.0.0.1", port))
                 k += 1
+            server.service(now)
             while True:
                 try:
                     data = sock.recv(65535)
                 except BlockingIOError:
                     break
                 for m in parser.parse_buffer(data) or []:
-                    replies.append(Rec(server.vehicle_time_s(time.monotonic()), m))
-            time.sleep(0.0005)
+                    replies.append(Rec(now, m))
     finally:
-        stop.set()
-        thread.join(timeout=5)
         server.close()
         sock.close()
     return replies
