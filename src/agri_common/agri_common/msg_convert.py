@@ -77,17 +77,21 @@ def trajectory_to_msg(traj: Trajectory, stamp: Time | None = None, frame_id: str
     v, a = traj.velocity_mps.tolist(), traj.acceleration_mps2.tolist()
     yaw, yr = traj.yaw_rad.tolist(), traj.yaw_rate_radps.tolist()
     spray, phase = traj.spray.tolist(), traj.phase.tolist()
+    # Filling the default sub-messages in place is about twice as fast as building
+    # new Point/Vector3/Duration objects (the generated setters type-check each one).
     for i in range(traj.n):
         ns = round(t[i] * NS_PER_S)
         pt = TrajectoryPoint()
-        pt.time_from_start = Duration(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
-        pt.position = Point(x=p[i][0], y=p[i][1], z=p[i][2])
-        pt.velocity = Vector3(x=v[i][0], y=v[i][1], z=v[i][2])
-        pt.acceleration = Vector3(x=a[i][0], y=a[i][1], z=a[i][2])
+        tfs = pt.time_from_start
+        tfs.sec, tfs.nanosec = ns // NS_PER_S, ns % NS_PER_S
+        pp, pv, pa = pt.position, pt.velocity, pt.acceleration
+        pp.x, pp.y, pp.z = p[i]
+        pv.x, pv.y, pv.z = v[i]
+        pa.x, pa.y, pa.z = a[i]
         pt.yaw = yaw[i]
         pt.yaw_rate = yr[i]
-        pt.spray = bool(spray[i])
-        pt.phase = int(phase[i])
+        pt.spray = spray[i]
+        pt.phase = phase[i]
         pts.append(pt)
     msg.points = pts
     return msg
