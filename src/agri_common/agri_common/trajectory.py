@@ -7,13 +7,17 @@ set-point and the mission phase. It is immutable and validated on construction.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import bisect
+import math
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from agri_common.errors import TrajectoryError
 from agri_common.types import BoolArray, FloatArray, Phase, ReferencePoint, UInt8Array
+
+_PHASES = {int(p): p for p in Phase}
 
 LEADER_ID = 0xFFFFFFFF
 """drone_id of the formation leader's trajectory (agri_msgs/Trajectory.LEADER_ID)."""
@@ -46,6 +50,12 @@ class Trajectory:
     phase: UInt8Array
     drone_id: int = LEADER_ID
     plan_id: int = 0
+    _pva: FloatArray = field(init=False, repr=False, compare=False)
+    _t_list: list[float] = field(init=False, repr=False, compare=False)
+    _yaw_list: list[float] = field(init=False, repr=False, compare=False)
+    _yaw_rate_list: list[float] = field(init=False, repr=False, compare=False)
+    _spray_list: list[bool] = field(init=False, repr=False, compare=False)
+    _phase_list: list[Phase] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t = np.ascontiguousarray(self.t_s, dtype=np.float64).reshape(-1)
@@ -77,6 +87,17 @@ class Trajectory:
         for name, a in arrays.items():
             a.setflags(write=False)
             object.__setattr__(self, name, a)
+        # Lookup tables for sample(), the controllers' per-step hot path: bisect on a
+        # list and one interpolation of a stacked (N, 9) row cost a fraction of
+        # numpy's scalar searchsorted and three separate interpolations.
+        pva = np.concatenate([arrays["position_m"], arrays["velocity_mps"], arrays["acceleration_mps2"]], axis=1)
+        pva.setflags(write=False)
+        object.__setattr__(self, "_pva", pva)
+        object.__setattr__(self, "_t_list", t.tolist())
+        object.__setattr__(self, "_yaw_list", arrays["yaw_rad"].tolist())
+        object.__setattr__(self, "_yaw_rate_list", arrays["yaw_rate_radps"].tolist())
+        object.__setattr__(self, "_spray_list", spray.tolist())
+        object.__setattr__(self, "_phase_list", [_PHASES.get(int(v), Phase.IDLE) for v in phase.tolist()])
 
     @property
     def n(self) -> int:
@@ -94,7 +115,7 @@ class Trajectory:
 
     def index_at(self, t_s: float) -> int:
         """Index of the last sample at or before ``t_s`` (clamped to the ends)."""
-        i = int(np.searchsorted(self.t_s, t_s, side="right")) - 1
+        i = bisect.bisect_right(self._t_list, t_s) - 1
         return min(max(i, 0), self.n - 1)
 
     def sample(self, t_s: float) -> ReferencePoint:
@@ -102,31 +123,37 @@ class Trajectory:
 
         Past the end the last position is held with zero velocity and
         acceleration and the spray off; before the start the first point is held.
+        Yaw is interpolated the short way round. Spray and phase are those of the
+        sample at or before ``t_s``.
         """
-        if t_s >= self.t_s[-1]:
+        t = self._t_list
+        n = len(t)
+        if t_s >= t[-1]:
             return ReferencePoint(
                 position_m=self.position_m[-1].copy(),
-                yaw_rad=float(self.yaw_rad[-1]),
+                yaw_rad=self._yaw_list[-1],
                 spray=False,
-                phase=Phase(int(self.phase[-1])),
+                phase=self._phase_list[-1],
             )
-        if t_s <= self.t_s[0]:
-            i = 0
-            w = 0.0
+        if t_s <= t[0]:
+            i, w = 0, 0.0
         else:
-            i = self.index_at(t_s)
-            w = (t_s - self.t_s[i]) / (self.t_s[i + 1] - self.t_s[i])
-        j = min(i + 1, self.n - 1)
-        yaw0 = float(self.yaw_rad[i])
-        dyaw = float(np.angle(np.exp(1j * (self.yaw_rad[j] - yaw0))))
+            i = bisect.bisect_right(t, t_s) - 1
+            w = (t_s - t[i]) / (t[i + 1] - t[i])
+        j = min(i + 1, n - 1)
+        a = self._pva[i]
+        row = a + w * (self._pva[j] - a)
+        yaw0 = self._yaw_list[i]
+        dyaw = (self._yaw_list[j] - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
+        yr0 = self._yaw_rate_list[i]
         return ReferencePoint(
-            position_m=(1 - w) * self.position_m[i] + w * self.position_m[j],
-            velocity_mps=(1 - w) * self.velocity_mps[i] + w * self.velocity_mps[j],
-            acceleration_mps2=(1 - w) * self.acceleration_mps2[i] + w * self.acceleration_mps2[j],
+            position_m=row[0:3],
+            velocity_mps=row[3:6],
+            acceleration_mps2=row[6:9],
             yaw_rad=yaw0 + w * dyaw,
-            yaw_rate_radps=float((1 - w) * self.yaw_rate_radps[i] + w * self.yaw_rate_radps[j]),
-            spray=bool(self.spray[i]),
-            phase=Phase(int(self.phase[i])),
+            yaw_rate_radps=yr0 + w * (self._yaw_rate_list[j] - yr0),
+            spray=self._spray_list[i],
+            phase=self._phase_list[i],
         )
 
     def with_ids(self, drone_id: int, plan_id: int | None = None) -> Trajectory:
