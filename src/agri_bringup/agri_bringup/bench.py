@@ -7,7 +7,8 @@ recorder) with ``measure_roundtrip``: mission_node times /fleet/state step k ->
 the first sim time mission_node saw to the end (so it excludes the start-up:
 planning, reference fan-out and discovery). The 5-drone run flies the whole
 mission (or ``--sim-time-5`` s of it); the 20-drone run stops at
-``--sim-time-20`` s of sim time. CPU seconds
+``--sim-time-20`` s of sim time, on a 150 x 130 m field (the paper's is 90 m
+wide: 20 lanes of 6 m do not fit). CPU seconds
 per process come from fleet.sh's ``cpu.tsv`` (read just before it stops them) and
 include each node's start-up.
 """
@@ -27,6 +28,15 @@ from pathlib import Path
 from agri_common.launch import WORKSPACE_ROOT
 
 FLEET_SH = WORKSPACE_ROOT / "src" / "agri_bringup" / "scripts" / "fleet.sh"
+WIDE_FIELD = """\
+# bench field for 20 drones: 20 lanes x 6 m = 120 m swath need a field wider than 90 m
+name: bench-wide
+keepout_margin_m: 1.0
+boundary: [[0, 0], [150, 0], [150, 130], [0, 130]]
+obstacles:
+  - {name: tree, center: [20, 3], radius_m: 3.0}
+  - {name: water_tower, center: [60, 57], radius_m: 7.5}
+"""
 
 
 def run_size(out: Path, n: int, max_sim_s: float, timeout_s: float) -> dict[str, object]:
@@ -35,6 +45,10 @@ def run_size(out: Path, n: int, max_sim_s: float, timeout_s: float) -> dict[str,
     summary_path = out / f"summary_{n}.json"
     argv = [str(FLEET_SH), "--log-dir", str(logs), "--drones", str(n), "--summary", str(summary_path),
             "--measure-roundtrip", "--max-sim-time", str(max_sim_s)]
+    if n > 15:  # the paper's field is 90 m wide: 15 lanes of 6 m at most
+        wide = out / "bench_wide_field.yaml"
+        wide.write_text(WIDE_FIELD, encoding="utf-8")
+        argv += ["--field", str(wide)]
     t0 = time.monotonic()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
