@@ -276,6 +276,11 @@ def main(args: list[str] | None = None) -> None:
     except (AgriError, ParameterException) as exc:
         rclpy.logging.get_logger("sim").error(f"sim_node does not start: {exc}")
         code = 2
+    except Exception:
+        # A SIGINT shuts the context down while a callback may still be publishing
+        # ("publisher's context is invalid"): that is a normal stop, not a crash.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

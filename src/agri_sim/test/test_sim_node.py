@@ -141,6 +141,7 @@ def test_lockstep_step_count_matches_and_a_missing_command_stalls(tmp_path: Path
         # thrust = weight does not lift a landed drone
         np.testing.assert_allclose([s.position_m for s in states], default_homes_m(3), atol=1e-9)
         assert proc.poll() is None
+    assert "Traceback" not in proc.output()  # SIGINT is a clean stop (the exit code depends on the load: not checked)
 
 
 def test_lockstep_silent_drone_is_lost_holds_and_the_rest_go_on(tmp_path: Path, drivers: list[Driver]) -> None:
