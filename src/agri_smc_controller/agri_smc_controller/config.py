@@ -119,12 +119,13 @@ class PidGains:
 
 @dataclass(frozen=True)
 class ControllerLimits:
-    """Actuator and attitude limits, from the vehicle parameters by default."""
+    """Actuator and attitude limits; the defaults are the default vehicle's
+    (:class:`agri_common.vehicle.VehicleParams`), so the two never drift apart."""
 
-    max_thrust_n: float = 800.0
-    min_thrust_n: float = 0.0
-    max_tilt_rad: float = math.radians(35.0)
-    max_moment_nm: tuple[float, float, float] = (100.0, 100.0, 30.0)
+    max_thrust_n: float = VehicleParams.max_thrust_n
+    min_thrust_n: float = VehicleParams.min_thrust_n
+    max_tilt_rad: float = VehicleParams.max_tilt_rad
+    max_moment_nm: tuple[float, float, float] = VehicleParams.max_moment_nm
     min_cos_pitch: float = math.cos(math.radians(85.0))
     """Guard of the Euler-rate matrix W, singular at pitch = +-90 deg."""
     min_vertical_accel_mps2: float = 0.5
