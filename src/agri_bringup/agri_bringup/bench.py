@@ -25,9 +25,13 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
+from agri_bringup.fleet import DEFAULT_PARAMS_FILE
 from agri_common.launch import WORKSPACE_ROOT
 
 FLEET_SH = WORKSPACE_ROOT / "src" / "agri_bringup" / "scripts" / "fleet.sh"
+WIDE_TURN_MARGIN_M = 70.0
 WIDE_FIELD = """\
 # bench field for 20 drones: 20 lanes x 6 m = 120 m swath need a field wider than 90 m
 name: bench-wide
@@ -39,6 +43,16 @@ obstacles:
 """
 
 
+def _wide_params(out: Path) -> Path:
+    """fleet.yaml with turn margins for a 120 m swath (a turn needs runout + swath / 2 = 63 m)."""
+    doc = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text(encoding="utf-8"))
+    for node in ("planner", "formation"):
+        doc[node]["ros__parameters"]["turn_margin_m"] = WIDE_TURN_MARGIN_M
+    path = out / "bench_wide_params.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    return path
+
+
 def run_size(out: Path, n: int, max_sim_s: float, timeout_s: float) -> dict[str, object]:
     """One fleet.sh run of ``n`` drones; its summary plus the CPU seconds per node."""
     logs = out / f"logs_{n}"
@@ -48,7 +62,7 @@ def run_size(out: Path, n: int, max_sim_s: float, timeout_s: float) -> dict[str,
     if n > 15:  # the paper's field is 90 m wide: 15 lanes of 6 m at most
         wide = out / "bench_wide_field.yaml"
         wide.write_text(WIDE_FIELD, encoding="utf-8")
-        argv += ["--field", str(wide)]
+        argv += ["--field", str(wide), "--params", str(_wide_params(out))]
     t0 = time.monotonic()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
