@@ -61,18 +61,23 @@ def max_field_excess_m(region: Polygon, positions_m: FloatArray) -> float:
 
 
 def violation(
-    field: Field, positions_m: FloatArray, min_separation: float, region: Polygon | None = None
+    field: Field, positions_m: FloatArray, min_separation: float, region: Polygon | None = None,
+    clearance_min_m: float = 0.0,
 ) -> str | None:
-    """None when the samples meet the guarantees, else the first reason they do not."""
+    """None when the samples meet the guarantees, else the first reason they do not.
+
+    ``clearance_min_m`` is the distance every sample keeps from every keep-out surface
+    (R0 + margin): the tracking buffer.
+    """
     n = positions_m.shape[0]
     if positions_m.shape[1] == 0:
         return None
     if field.obstacles:
         clr = field.clearance_m(positions_m[..., :2])
-        if np.min(clr) < -TOLERANCE_M:
+        if np.min(clr) < clearance_min_m - TOLERANCE_M:
             i, k = np.unravel_index(int(np.argmin(clr)), clr.shape)
-            return (f"drone {i} comes {-float(clr[i, k]):.3f} m inside a keep-out at "
-                    f"({positions_m[i, k, 0]:.2f}, {positions_m[i, k, 1]:.2f})")
+            return (f"drone {i} comes within {float(clr[i, k]):.3f} m of a keep-out (tracking buffer "
+                    f"{clearance_min_m} m) at ({positions_m[i, k, 0]:.2f}, {positions_m[i, k, 1]:.2f})")
     if n > 1:
         d = pairwise_min_distance_m(positions_m)
         if np.min(d) < min_separation - TOLERANCE_M:

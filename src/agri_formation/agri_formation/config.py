@@ -69,7 +69,11 @@ class FormationConfig:
             sprayed 520 m^2 twice on the paper's field, 1.0 45 and 60 m^2).
         warp_width_s: smallest half-width of the blend of the formation's slow-down (s).
         warp_rate_per_s: largest rate of change of the slow-down factor (1/s).
-        clearance_buffer_m: extra distance beyond R0 + margin a detour keeps (m).
+        tracking_buffer_m: distance beyond the keep-out surface (R0 + margin) that every
+            planned sample keeps (m): detours are planned around R0 + margin + buffer and
+            every guarantee check demands clearance >= buffer. The default 0.25 m is about
+            six times the SMC controller's largest closed-loop tracking error (~0.04 m in
+            the Table-2 bench), so flown paths do not enter a keep-out.
         field_margin_m: how far outside the boundary a drone may fly while spraying (m);
             None takes the field's keep-out margin.
         turn_margin_m: how far outside the boundary a drone may fly in the other phases
@@ -91,7 +95,7 @@ class FormationConfig:
     detour_max_curvature_per_m: float = 1.0
     warp_width_s: float = 2.0
     warp_rate_per_s: float = 0.4
-    clearance_buffer_m: float = 0.0
+    tracking_buffer_m: float = 0.25
     field_margin_m: float | None = None
     turn_margin_m: float = 20.0
     dt_s: float = 0.01
@@ -110,8 +114,8 @@ class FormationConfig:
             raise FormationConfigError(
                 f"spacing_m {self.spacing_m} is below min_separation_m {self.min_separation_m}"
             )
-        if not (math.isfinite(self.clearance_buffer_m) and self.clearance_buffer_m >= 0.0):
-            raise FormationConfigError(f"clearance_buffer_m must be >= 0, got {self.clearance_buffer_m}")
+        if not (math.isfinite(self.tracking_buffer_m) and self.tracking_buffer_m >= 0.0):
+            raise FormationConfigError(f"tracking_buffer_m must be >= 0, got {self.tracking_buffer_m}")
         if self.field_margin_m is not None and not (
             math.isfinite(self.field_margin_m) and self.field_margin_m >= 0.0
         ):

@@ -86,7 +86,7 @@ def lateral_bounds(
     n, N = offsets.shape[0], origin_m.shape[0]
     lower = np.full((n, N), -np.inf)
     upper = np.full((n, N), np.inf)
-    centers, radii = keepout_discs(field, cfg.clearance_buffer_m)
+    centers, radii = keepout_discs(field, cfg.tracking_buffer_m)
     if radii.size == 0:
         return lower, upper
     c, h, w = keepout_chords(origin_m, axis, centers, radii)

@@ -151,7 +151,7 @@ def fan_out(
     regions = (field_region(field, cfg.field_margin_m), field_region(field, cfg.turn_margin_m))
     part = formation_part(leader, field, cfg, regions)
     spraying = part.leader.phase == int(Phase.SPRAY)
-    why = violation(field, part.positions_m, cfg.min_separation_m)
+    why = violation(field, part.positions_m, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)
     if why is not None:
         raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
     for region, sel, what in ((regions[0], spraying, "spraying"), (regions[1], ~spraying, "turning")):
@@ -163,7 +163,7 @@ def fan_out(
             )
 
     def ok(p: FloatArray) -> str | None:
-        return violation(field, p, cfg.min_separation_m)
+        return violation(field, p, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)
 
     if wrap:
         before, after = wrap_mission(part.positions_m, axis_first=part.axis[0], axis_last=part.axis[-1],

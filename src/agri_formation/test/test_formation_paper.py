@@ -7,7 +7,7 @@ import pytest
 
 from agri_common.field import Field, field_from_dict
 from agri_common.types import Phase
-from agri_formation.checks import TOLERANCE_M, field_region, max_field_excess_m, min_separation_m
+from agri_formation.checks import TOLERANCE_M, field_region, max_field_excess_m, min_separation_m, violation
 from agri_formation.config import FormationConfig
 from agri_formation.demo_leader import boustrophedon_leader
 from agri_formation.fanout import FormationPlan, fan_out
@@ -44,9 +44,15 @@ def _lane_blocked(field: Field, lane_y: float) -> bool:
     return any(abs(lane_y - ob.center_m[1]) < field.keepout_radius_m(ob) for ob in field.obstacles)
 
 
+def _lane_far(field: Field, lane_y: float) -> bool:
+    """No keep-out (with the tracking buffer) within one lane spacing plus the separation."""
+    reach = FormationConfig().tracking_buffer_m + 6.0 + 4.0
+    return all(abs(lane_y - ob.center_m[1]) > field.keepout_radius_m(ob) + reach for ob in field.obstacles)
+
+
 def test_guarantees_hold_at_every_sample(field: Field, plan: FormationPlan) -> None:
     pos = _positions(plan)
-    assert np.min(field.clearance_m(pos[..., :2])) >= -TOLERANCE_M
+    assert np.min(field.clearance_m(pos[..., :2])) >= FormationConfig().tracking_buffer_m - TOLERANCE_M
     assert min_separation_m(pos) >= 4.0 - TOLERANCE_M
     mid = plan.formation_slice
     spraying = plan.trajectories[0].phase[mid] == Phase.SPRAY
@@ -60,7 +66,8 @@ def test_blocked_lanes_deform_and_clear_lanes_stay_within_1_mm(field: Field, pla
     checked_blocked = 0
     for lane_index, y_leader in enumerate(PASSES_Y):
         # Samples of this pass: spraying with the leader on this lane.
-        on_pass = (phase == Phase.SPRAY) & (np.abs(pos[2, :, 1] - y_leader) < 1e-6)
+        # (the formation's mean lateral position is within 8 m of the pass; passes are 30 m apart)
+        on_pass = (phase == Phase.SPRAY) & (np.abs(pos[:, :, 1].mean(axis=0) - y_leader) < 8.0)
         assert np.any(on_pass), f"pass {lane_index} not found"
         for i, off in enumerate(OFFSETS):
             lane_y = y_leader + off
@@ -68,10 +75,15 @@ def test_blocked_lanes_deform_and_clear_lanes_stay_within_1_mm(field: Field, pla
             if _lane_blocked(field, lane_y):
                 assert dev.max() > 1.0, f"drone {i} on lane y={lane_y} should detour"
                 checked_blocked += 1
-            else:
+            elif _lane_far(field, lane_y):
                 assert dev.max() <= 1e-3, f"drone {i} on clear lane y={lane_y} left it by {dev.max():.4f} m"
     assert checked_blocked == 6  # tree: 1 lane, water tower: 3 lanes, pylon: 2 lanes
-    assert plan.deformed == (True, False, False, True, True)
+    # The tracking buffer leaves no room for a detour between a keep-out and the field edge
+    # (tree, pylon), so those detours go inwards and push the next lanes by up to 4.25 m:
+    # only drones 0, 3 and 4 meet a keep-out, but all move.
+    assert plan.deformed[0]
+    assert plan.deformed[3]
+    assert plan.deformed[4]
 
 
 def test_swaths_abut_on_straight_passes(plan: FormationPlan) -> None:
@@ -135,3 +147,21 @@ def test_section_control_halves_the_double_spraying_of_the_detours(field: Field,
     # Without detours there is nothing to switch off: an open field is covered exactly once.
     open_field = field_from_dict({**PAPER_FIELD, "obstacles": []})
     assert _planned(open_field, fan_out(leader, open_field)) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("buffer_m", [0.0, 0.6])
+def test_detours_keep_the_tracking_buffer(field: Field, buffer_m: float) -> None:
+    plan = fan_out(boustrophedon_leader((0.0, 150.0), PASSES_Y), field, FormationConfig(tracking_buffer_m=buffer_m))
+    clr = float(np.min(field.clearance_m(_positions(plan)[..., :2])))
+    assert clr >= buffer_m - TOLERANCE_M
+    assert clr < buffer_m + 0.05  # the detours hug the buffered keep-out, not a wider one
+
+
+def test_a_path_inside_the_tracking_buffer_is_a_violation(field: Field) -> None:
+    tree = field.obstacles[0]
+    r = field.keepout_radius_m(tree)
+    at = np.array([[[tree.center_m[0], tree.center_m[1] + r + 0.1, 5.0]]])  # 0.1 m outside R0 + margin
+    assert violation(field, at, 4.0) is None
+    why = violation(field, at, 4.0, clearance_min_m=0.25)
+    assert why is not None
+    assert "tracking buffer" in why

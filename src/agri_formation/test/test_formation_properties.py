@@ -52,7 +52,7 @@ def test_every_sample_is_clear_separated_and_in_the_field(field: Field, frame: O
         return
     pos = np.stack([t.position_m for t in plan.trajectories])
     if field.obstacles:
-        assert np.min(field.clearance_m(pos[..., :2])) >= -TOLERANCE_M
+        assert np.min(field.clearance_m(pos[..., :2])) >= cfg.tracking_buffer_m - TOLERANCE_M
     assert min_separation_m(pos) >= cfg.min_separation_m - TOLERANCE_M
     mid = pos[:, plan.formation_slice]
     spraying = plan.trajectories[0].phase[plan.formation_slice] == Phase.SPRAY
