@@ -53,7 +53,7 @@ import math
 
 import numpy as np
 
-from agri_common.types import BoolArray, FloatArray
+from agri_common.types import FloatArray, IntArray
 from agri_planner.apf_fields import (
     ApfConfig,
     ApfMethod,
@@ -68,9 +68,11 @@ from agri_planner.apf_fields import (
     repulsive_force,
     repulsive_potential,
 )
+from agri_planner.apf_legs import ApfChain, segments_clear_of_bands, straight_legs
 from agri_planner.errors import PlannerError
 
 __all__ = [
+    "ApfChain",
     "ApfConfig",
     "ApfMethod",
     "ApfResult",
@@ -81,6 +83,7 @@ __all__ = [
     "attractive_potential",
     "loop_force",
     "plan_apf",
+    "plan_apf_chain",
     "plan_apf_through",
     "repulsive_force",
     "repulsive_potential",
@@ -157,34 +160,16 @@ def plan_apf(
     return _step_loop(start, goal, obs, cfg, method is ApfMethod.IMPROVED)
 
 
-def segments_clear_of_bands(
-    starts_xy_m: FloatArray, ends_xy_m: FloatArray, obs: FloatArray, rho0_m: float
-) -> BoolArray:
-    """(L,) True where segment start -> end stays outside every barrier band (vectorised)."""
-    a = np.asarray(starts_xy_m, dtype=np.float64)
-    b = np.asarray(ends_xy_m, dtype=np.float64)
-    if obs.shape[0] == 0:
-        return np.ones(len(a), dtype=bool)
-    ab = b - a
-    len2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
-    ac = obs[None, :, :2] - a[:, None, :]
-    t = np.clip(np.einsum("lkj,lj->lk", ac, ab) / len2[:, None], 0.0, 1.0)
-    closest = a[:, None, :] + t[..., None] * ab[:, None, :]
-    d = np.hypot(closest[..., 0] - obs[None, :, 0], closest[..., 1] - obs[None, :, 1]) - obs[None, :, 2]
-    return np.asarray(np.all(d >= rho0_m, axis=1), dtype=bool)
+def _chain_inputs(targets_xy_m: object, obstacles_xy_r: object) -> tuple[FloatArray, FloatArray]:
+    tg = np.asarray(targets_xy_m, dtype=np.float64)
+    if tg.ndim != 2 or tg.shape[1] != 2 or len(tg) < 2 or not np.all(np.isfinite(tg)):
+        raise PlannerError(f"targets must be a finite (M >= 2, 2) array, got shape {tg.shape}")
+    return tg, as_obstacle_array(obstacles_xy_r)
 
 
-def _straight(start: FloatArray, goal: FloatArray, cfg: ApfConfig) -> ApfResult:
-    """The fixed-step path of a leg that meets no band: the pure attraction, exactly."""
-    dist = math.hypot(goal[0] - start[0], goal[1] - start[1])
-    if dist <= cfg.goal_tolerance_m:
-        n = 0
-    else:
-        n = min(math.ceil((dist - cfg.goal_tolerance_m) / cfg.delta_m), math.floor(dist / cfg.delta_m))
-    steps = start + np.arange(0, n + 1)[:, None] * (cfg.delta_m / max(dist, 1e-300) * (goal - start))
-    if dist - n * cfg.delta_m > 0:
-        steps = np.vstack([steps, goal])
-    return ApfResult(steps, True, n, ExitReason.REACHED)
+def _split(pts: FloatArray, counts: IntArray) -> list[FloatArray]:
+    """The per-leg pieces of :func:`straight_legs` points."""
+    return np.split(pts, np.cumsum(counts)[:-1]) if len(counts) else []
 
 
 def plan_apf_through(
@@ -196,19 +181,62 @@ def plan_apf_through(
     """:func:`plan_apf` for each leg of a target sequence (M, 2) -> M - 1 results.
 
     Legs that stay outside every barrier band are generated directly (one vectorised
-    test over legs and obstacles); the others are stepped. Each leg starts at its own
-    target, whatever the previous leg reached.
+    test over legs and obstacles, one vectorised generation of their points); the
+    others are stepped. Each leg starts at its own target, whatever the previous leg
+    reached.
     """
     cfg = config or ApfConfig()
-    tg = np.asarray(targets_xy_m, dtype=np.float64)
-    if tg.ndim != 2 or tg.shape[1] != 2 or len(tg) < 2 or not np.all(np.isfinite(tg)):
-        raise PlannerError(f"targets must be a finite (M >= 2, 2) array, got shape {tg.shape}")
-    obs = as_obstacle_array(obstacles_xy_r)
+    tg, obs = _chain_inputs(targets_xy_m, obstacles_xy_r)
     clear = segments_clear_of_bands(tg[:-1], tg[1:], obs, cfg.rho0_m)
-    return [
-        _straight(tg[k], tg[k + 1], cfg) if clear[k] else plan_apf(tg[k], tg[k + 1], obs, cfg, method)
-        for k in range(len(tg) - 1)
-    ]
+    pts, counts, steps = straight_legs(tg[:-1][clear], tg[1:][clear], cfg)
+    straight = iter(zip(_split(pts, counts), steps.tolist(), strict=True))
+    out: list[ApfResult] = []
+    for k in range(len(tg) - 1):
+        if clear[k]:
+            piece, n = next(straight)
+            out.append(ApfResult(np.vstack([tg[k], piece]), True, n, ExitReason.REACHED))
+        else:
+            out.append(plan_apf(tg[k], tg[k + 1], obs, cfg, method))
+    return out
+
+
+def plan_apf_chain(
+    targets_xy_m: object,
+    obstacles_xy_r: object,
+    config: ApfConfig | None = None,
+    method: ApfMethod = ApfMethod.IMPROVED,
+) -> ApfChain:
+    """The APF path through a target sequence (M, 2) as one polyline.
+
+    The same legs as :func:`plan_apf_through`, joined (each reached leg ends at its
+    target, where the next starts), with the leg of each segment; it stops at the first
+    leg that does not reach its target. When every leg is straight (outside every band)
+    the whole polyline is generated in one vectorised pass.
+    """
+    cfg = config or ApfConfig()
+    tg, obs = _chain_inputs(targets_xy_m, obstacles_xy_r)
+    n_legs = len(tg) - 1
+    clear = segments_clear_of_bands(tg[:-1], tg[1:], obs, cfg.rho0_m)
+    pts, counts, _ = straight_legs(tg[:-1][clear], tg[1:][clear], cfg)
+    if clear.all():
+        return ApfChain(np.concatenate([tg[:1], pts]), np.repeat(np.arange(n_legs), counts))
+    straight = iter(_split(pts, counts))
+    pieces: list[FloatArray] = [tg[:1]]
+    lengths: list[int] = []
+    failed, failure = -1, None
+    for k in range(n_legs):
+        if clear[k]:
+            piece = next(straight)
+        else:
+            res = plan_apf(tg[k], tg[k + 1], obs, cfg, method)
+            if not res.reached:
+                failed, failure = k, res
+                break
+            piece = res.path_xy_m[1:]
+        pieces.append(piece)
+        lengths.append(len(piece))
+    leg_index = np.repeat(np.arange(len(lengths)), lengths)
+    return ApfChain(np.concatenate(pieces), leg_index, failed, failure)
 
 
 _CANDIDATE_REFRESH = 16

@@ -31,8 +31,8 @@ import numpy as np
 
 from agri_common.field import Field
 from agri_common.trajectory import LEADER_ID, Trajectory
-from agri_common.types import FloatArray, UInt8Array
-from agri_planner.apf import ApfConfig, ApfMethod, ApfResult, plan_apf_through
+from agri_common.types import FloatArray, IntArray
+from agri_planner.apf import ApfConfig, ApfMethod, plan_apf_chain
 from agri_planner.astar import build_grid, plan_astar
 from agri_planner.errors import PlannerConfigError, PlannerError
 from agri_planner.route import Route, RouteConfig, build_route, path_within, route_excursion_m
@@ -136,12 +136,26 @@ def keepout_entries(fld: Field, xy_m: FloatArray) -> tuple[int, float]:
     if not fld.obstacles:
         return 0, math.inf
     pts = np.asarray(xy_m, dtype=np.float64)
+    x, y = pts[:, 0], pts[:, 1]
     entries = 0
     best = math.inf
     for ob in fld.obstacles:
-        d = np.hypot(pts[:, 0] - ob.center_m[0], pts[:, 1] - ob.center_m[1]) - fld.keepout_radius_m(ob)
+        (cx, cy), r = ob.center_m, fld.keepout_radius_m(ob)
+        if math.isfinite(best):
+            # Points outside the square of half-side r + max(best, 0) are neither inside
+            # this keep-out nor nearer to its surface than ``best``: skip them.
+            reach = r + max(best, 0.0)
+            idx = np.flatnonzero((np.abs(x - cx) <= reach) & (np.abs(y - cy) <= reach))
+            if len(idx) == 0:
+                continue
+        else:
+            idx = np.arange(len(x))
+        d = np.hypot(x[idx] - cx, y[idx] - cy) - r
         inside = d < 0
-        entries += int(inside[0]) + int(np.count_nonzero(inside[1:] & ~inside[:-1]))
+        # An entry is a point inside whose predecessor in the sequence is not.
+        prev_inside = np.zeros(len(idx), dtype=bool)
+        prev_inside[1:] = inside[:-1] & (np.diff(idx) == 1)
+        entries += int(np.count_nonzero(inside & ~prev_inside))
         best = min(best, float(np.min(d)))
     return entries, best
 
@@ -193,26 +207,22 @@ def plan_leader(fld: Field, config: PlannerConfig | None = None, plan_id: int = 
         region = fld.boundary.buffer(cfg.route.turn_margin_m + cfg.astar_cell_m)
         grid = build_grid(region, obs, cfg.astar_cell_m)
     apf_method = ApfMethod.CLASSIC if cfg.method is Method.APF_CLASSIC else ApfMethod.IMPROVED
-    legs: list[FloatArray]
+    leg_index: IntArray
     if grid is not None:
         legs = [plan_astar(targets[k], targets[k + 1], grid) for k in range(len(targets) - 1)]
+        path = np.concatenate([targets[:1], *(seg[1:] for seg in legs)])
+        leg_index = np.repeat(np.arange(len(legs)), [len(seg) - 1 for seg in legs])
     else:
-        results: list[ApfResult] = plan_apf_through(targets, obs, cfg.apf, apf_method)
-        for k, res in enumerate(results):
-            if not res.reached:
-                b = targets[k + 1]
-                raise PlannerError(
-                    f"{fld.source}: target ({b[0]:.2f}, {b[1]:.2f}) is unreachable with {cfg.method.value} "
-                    f"({res.exit_reason.value} after {res.iterations} steps)"
-                )
-        legs = [res.path_xy_m for res in results]
-    pieces: list[FloatArray] = [targets[:1]]
-    phases: list[UInt8Array] = []
-    for k, seg in enumerate(legs):
-        pieces.append(seg[1:])
-        phases.append(np.full(len(seg) - 1, int(route.leg_kinds[kind_idx[k]]), dtype=np.uint8))
-    path = np.concatenate(pieces)
-    phase = np.concatenate(phases)
+        chain = plan_apf_chain(targets, obs, cfg.apf, apf_method)
+        if chain.failure is not None:
+            b = targets[chain.failed_leg + 1]
+            raise PlannerError(
+                f"{fld.source}: target ({b[0]:.2f}, {b[1]:.2f}) is unreachable with {cfg.method.value} "
+                f"({chain.failure.exit_reason.value} after {chain.failure.iterations} steps)"
+            )
+        path, leg_index = chain.path_xy_m, chain.leg_index
+    kinds = np.array([int(route.leg_kinds[j]) for j in kind_idx], dtype=np.uint8)
+    phase = kinds[leg_index]
     if not path_within(fld, path, cfg.route.turn_margin_m):
         excursion = route_excursion_m(fld, path)
         raise PlannerError(

@@ -27,11 +27,10 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from shapely import affinity
-from shapely.geometry import Polygon, box
+from shapely.geometry import Polygon
 
 from agri_common.field import Field
-from agri_common.types import FloatArray, Phase
+from agri_common.types import BoolArray, FloatArray, Phase
 from agri_planner.errors import PlannerConfigError, PlannerError
 
 
@@ -114,15 +113,68 @@ def _n_passes(width_m: float, swath_m: float) -> int:
     return max(1, math.ceil((width_m - WIDTH_SLACK_M) / swath_m))
 
 
-def _rotated(poly: Polygon, angle_rad: float) -> Polygon:
-    """The polygon in the pass frame (along-track s = x', across c = y')."""
-    return affinity.rotate(poly, -angle_rad, origin=(0.0, 0.0), use_radians=True)
+@dataclass(frozen=True)
+class _PassFrame:
+    """The field's rings in the pass frame (along-track s, across-track c) (m).
+
+    Attributes:
+        a_s, a_c, b_s, b_c: (E,) start and end of every ring edge (every vertex starts one).
+        bounds: (s_min, c_min, s_max, c_max).
+    """
+
+    a_s: FloatArray
+    a_c: FloatArray
+    b_s: FloatArray
+    b_c: FloatArray
+    bounds: tuple[float, float, float, float]
+
+
+def _pass_frame(poly: Polygon, angle_rad: float) -> _PassFrame:
+    """Rotate ``poly`` by ``-angle_rad`` about the origin (the arithmetic of shapely's
+    ``affinity.rotate``, on the coordinate arrays)."""
+    cosp, sinp = math.cos(-angle_rad), math.sin(-angle_rad)
+    cosp = 0.0 if abs(cosp) < 2.5e-16 else cosp
+    sinp = 0.0 if abs(sinp) < 2.5e-16 else sinp
+    rings = [np.asarray(poly.exterior.coords)] + [np.asarray(r.coords) for r in poly.interiors]
+    xy = np.concatenate(rings)[:, :2]
+    s = cosp * xy[:, 0] + -sinp * xy[:, 1]
+    c = sinp * xy[:, 0] + cosp * xy[:, 1]
+    ends = np.cumsum([len(r) for r in rings])
+    last = np.zeros(len(xy), dtype=bool)
+    last[ends - 1] = True  # the closing vertex of each ring starts no edge
+    start, nxt = ~last, np.roll(~last, 1)
+    bounds = (float(s.min()), float(c.min()), float(s.max()), float(c.max()))
+    return _PassFrame(s[start], c[start], s[nxt], c[nxt], bounds)
 
 
 def count_passes(field: Field, angle_rad: float, swath_m: float) -> int:
     """Number of passes at ``angle_rad``: ceil(across-track extent / swath)."""
-    _, c0, _, c1 = _rotated(field.boundary, angle_rad).bounds
-    return _n_passes(float(c1) - float(c0), swath_m)
+    _, c0, _, c1 = _pass_frame(field.boundary, angle_rad).bounds
+    return _n_passes(c1 - c0, swath_m)
+
+
+def pass_strips(boundary: Polygon, angle_rad: float, swath_m: float) -> list[tuple[float, float, float]]:
+    """(across c, s_min, s_max) of each pass's swath strip clipped to ``boundary``, in the
+    pass frame rotated by ``-angle_rad`` (m); strips that meet it in zero area are left out."""
+    return _strip_extents(_pass_frame(boundary, angle_rad), swath_m)
+
+
+def _best_angle(field: Field, swath_m: float) -> tuple[float, list[tuple[float, float, float]]]:
+    """:func:`auto_pass_angle` and the strips of its passes."""
+    hull = np.asarray(field.boundary.convex_hull.exterior.coords)
+    edges = np.diff(hull, axis=0)
+    angles = sorted({round(math.atan2(e[1], e[0]) % math.pi, 12) for e in edges if np.hypot(e[0], e[1]) > 0})
+    best: tuple[int, float, float] | None = None
+    best_strips: list[tuple[float, float, float]] = []
+    for a in angles:
+        frame = _pass_frame(field.boundary, a)
+        strips = _strip_extents(frame, swath_m)
+        key = (_n_passes(frame.bounds[3] - frame.bounds[1], swath_m), sum(b - s for _, s, b in strips), a)
+        if best is None or key < best:
+            best, best_strips = key, strips
+    if best is None:
+        return 0.0, _strip_extents(_pass_frame(field.boundary, 0.0), swath_m)
+    return best[2], best_strips
 
 
 def auto_pass_angle(field: Field, swath_m: float) -> float:
@@ -131,39 +183,42 @@ def auto_pass_angle(field: Field, swath_m: float) -> float:
     Ties go to the angle with the shortest total pass length, then to the smallest angle
     in [0, pi).
     """
-    hull = np.asarray(field.boundary.convex_hull.exterior.coords)
-    edges = np.diff(hull, axis=0)
-    angles = sorted({round(math.atan2(e[1], e[0]) % math.pi, 12) for e in edges if np.hypot(e[0], e[1]) > 0})
-    best: tuple[int, float, float] | None = None
-    for a in angles:
-        key = (count_passes(field, a, swath_m), _total_pass_length(field, a, swath_m), a)
-        if best is None or key < best:
-            best = key
-    return 0.0 if best is None else best[2]
+    return _best_angle(field, swath_m)[0]
 
 
-def _pass_offsets(rot: Polygon, swath_m: float) -> list[float]:
-    _, c0, _, c1 = rot.bounds
+def _pass_offsets(c0: float, c1: float, swath_m: float) -> FloatArray:
     n = _n_passes(c1 - c0, swath_m)
     first = c0 + 0.5 * ((c1 - c0) - n * swath_m) + 0.5 * swath_m
-    return [first + k * swath_m for k in range(n)]
+    return np.array([first + k * swath_m for k in range(n)])
 
 
-def _strip_extents(rot: Polygon, swath_m: float) -> list[tuple[float, float, float]]:
-    """(across c, s_min, s_max) of each pass's swath strip clipped to the field."""
-    s0, _, s1, _ = rot.bounds
-    out = []
-    for c in _pass_offsets(rot, swath_m):
-        strip = box(s0 - 1.0, c - 0.5 * swath_m, s1 + 1.0, c + 0.5 * swath_m).intersection(rot)
-        if strip.is_empty or strip.area <= 0:
-            continue
-        a, _, b, _ = strip.bounds
-        out.append((c, float(a), float(b)))
-    return out
+def _strip_extents(frame: _PassFrame, swath_m: float) -> list[tuple[float, float, float]]:
+    """(across c, s_min, s_max) of each pass's swath strip clipped to the field.
 
-
-def _total_pass_length(field: Field, angle_rad: float, swath_m: float) -> float:
-    return sum(b - a for _, a, b in _strip_extents(_rotated(field.boundary, angle_rad), swath_m))
+    The along-track extent of the field within the strip ``|c - c_k| <= swath / 2`` is
+    reached at a vertex inside the strip or where an edge crosses one of its two lines,
+    so it is computed from those points for every pass at once. A strip that meets the
+    field in zero area (only along a line or at a point) gives no pass.
+    """
+    _, c_min, _, c_max = frame.bounds
+    c = _pass_offsets(c_min, c_max, swath_m)
+    lo, hi = c - 0.5 * swath_m, c + 0.5 * swath_m
+    has_area = (lo < c_max) & (hi > c_min)
+    c, lo, hi = c[has_area], lo[has_area], hi[has_area]
+    vs, vc = frame.a_s[None, :], frame.a_c[None, :]
+    in_strip = (vc >= lo[:, None]) & (vc <= hi[:, None])
+    s_min = np.where(in_strip, vs, np.inf).min(axis=1, initial=np.inf)
+    s_max = np.where(in_strip, vs, -np.inf).max(axis=1, initial=-np.inf)
+    ds = (frame.b_s - frame.a_s)[None, :]
+    for line in (lo, hi):
+        da = frame.a_c[None, :] - line[:, None]
+        db = frame.b_c[None, :] - line[:, None]
+        crosses = da * db < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_x = vs + da / (da - db) * ds
+        s_min = np.minimum(s_min, np.where(crosses, s_x, np.inf).min(axis=1, initial=np.inf))
+        s_max = np.maximum(s_max, np.where(crosses, s_x, -np.inf).max(axis=1, initial=-np.inf))
+    return [(float(ck), float(a), float(b)) for ck, a, b in zip(c, s_min, s_max, strict=True)]
 
 
 def build_route(field: Field, config: RouteConfig) -> Route:
@@ -173,9 +228,11 @@ def build_route(field: Field, config: RouteConfig) -> Route:
         PlannerError: the turns do not fit within ``turn_margin_m`` of the field.
     """
     w = config.swath_m
-    angle = config.pass_angle_rad if config.pass_angle_rad is not None else auto_pass_angle(field, w)
-    rot = _rotated(field.boundary, angle)
-    strips = _strip_extents(rot, w)
+    if config.pass_angle_rad is None:
+        angle, strips = _best_angle(field, w)
+    else:
+        angle = config.pass_angle_rad
+        strips = _strip_extents(_pass_frame(field.boundary, angle), w)
     if not strips:
         raise PlannerError(f"{field.source}: no pass of the route intersects the field")
     pts: list[tuple[float, float]] = []
@@ -230,10 +287,50 @@ def route_excursion_m(field: Field, xy_m: FloatArray) -> float:
     return float(np.max(d)) if len(d) else 0.0
 
 
+def _inside_convex(poly: Polygon, x: FloatArray, y: FloatArray) -> BoolArray | None:
+    """Points strictly inside ``poly`` by half-plane tests, or None when it is not convex
+    (or has holes, or more than ``_CONVEX_TEST_MAX_EDGES`` edges)."""
+    if len(poly.interiors):
+        return None
+    ring = np.asarray(poly.exterior.coords)[:, :2]
+    e = np.diff(ring, axis=0)
+    nonzero = np.any(e != 0, axis=1)
+    starts, e = ring[:-1][nonzero], e[nonzero]
+    if len(e) > _CONVEX_TEST_MAX_EDGES:
+        return None
+    turn = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
+    if not (np.all(turn >= 0) or np.all(turn <= 0)):
+        return None
+    left = bool(np.sum(turn) > 0)  # counter-clockwise: the inside is left of every edge
+    inside = np.ones(len(x), dtype=bool)
+    for (ax, ay), (ex, ey) in zip(starts.tolist(), e.tolist(), strict=True):
+        if ey == 0.0:  # horizontal edge: a comparison of y
+            inside &= (y > ay) if (ex > 0) == left else (y < ay)
+        elif ex == 0.0:
+            inside &= (x < ax) if (ey > 0) == left else (x > ax)
+        else:
+            cross = ex * (y - ay) - ey * (x - ax)
+            inside &= (cross > 0) if left else (cross < 0)
+    return inside
+
+
+_CONVEX_TEST_MAX_EDGES = 16
+"""Beyond this many edges the half-plane prefilter of :func:`path_within` costs more than it saves."""
+
+
 def path_within(field: Field, xy_m: FloatArray, margin_m: float) -> bool:
-    """All points (N, 2) lie within ``margin_m`` of the field (vectorised point test)."""
+    """All points (N, 2) lie within ``margin_m`` of the field (vectorised point test).
+
+    The test is ``shapely.contains_xy`` on the field buffered by ``margin_m``; on a convex
+    field the points strictly inside the field itself (half-plane tests) are inside the
+    buffer, so only the others go to shapely.
+    """
     import shapely
 
     pts = np.asarray(xy_m, dtype=np.float64)
+    x, y = pts[:, 0], pts[:, 1]
+    inside = _inside_convex(field.boundary, x, y)
+    if inside is not None:
+        x, y = x[~inside], y[~inside]
     region = field.boundary.buffer(margin_m + 1e-6)
-    return bool(np.all(shapely.contains_xy(region, pts[:, 0], pts[:, 1])))
+    return bool(np.all(shapely.contains_xy(region, x, y)))
