@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -24,16 +25,31 @@ from agri_common.errors import AgriError
 from agri_common.field import load_field
 from agri_planner.planner import Method, PlannerConfig, plan_leader
 
-DEFAULT_FIELD = Path(__file__).resolve().parents[1] / "config" / "paper_sim_field.yaml"
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
+PAPER_FIELDS = {"paper_sim_field": "paper_sim_field.yaml", "paper_field_test": "paper_field_test.yaml"}
+"""The paper's fields benchmarked under ``"fields"`` (file names in the package's config/)."""
 
 
-def _share_field() -> Path:
-    """The installed copy of the simulation field when the source tree one is absent."""
-    if DEFAULT_FIELD.exists():
-        return DEFAULT_FIELD
+def _share_field(name: str = "paper_sim_field.yaml") -> Path:
+    """A config field file: the source tree copy, else the installed one."""
+    if (CONFIG_DIR / name).exists():
+        return CONFIG_DIR / name
     from ament_index_python.packages import get_package_share_directory
 
-    return Path(get_package_share_directory("agri_planner")) / "config" / "paper_sim_field.yaml"
+    return Path(get_package_share_directory("agri_planner")) / "config" / name
+
+
+def bench_field(field_path: Path, runs: int) -> dict[str, Any]:
+    """Every method on one field, and the A* / APF ratios (wall and CPU medians)."""
+    methods = {m.value: bench_method(field_path, m, runs) for m in Method}
+    apf, astar = methods["apf"], methods["astar"]
+    ok = apf["reached"] and astar["reached"]
+    return {
+        "field": str(field_path),
+        "methods": methods,
+        "astar_over_apf": astar["median_ms"] / apf["median_ms"] if ok else None,
+        "astar_over_apf_cpu": astar["cpu_median_ms"] / apf["cpu_median_ms"] if ok else None,
+    }
 
 
 def bench_method(field_path: Path, method: Method, runs: int) -> dict[str, Any]:
@@ -76,32 +92,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.runs < 1:
         print("agri bench planner: --runs must be >= 1", file=sys.stderr)
         return 2
-    field_path = args.field or _share_field()
-    methods = {m.value: bench_method(field_path, m, args.runs) for m in Method}
-    apf, astar = methods["apf"]["median_ms"], methods["astar"]["median_ms"]
+    load_before = os.getloadavg()[0]
+    main_path = args.field or _share_field()
+    fields = {name: bench_field(_share_field(file), args.runs) for name, file in PAPER_FIELDS.items()}
+    main_entry = fields["paper_sim_field"] if args.field is None else bench_field(main_path, args.runs)
+    methods = main_entry["methods"]
     out = {
         "benchmark": "planner",
-        "field": str(field_path),
+        "field": str(main_path),
         "runs": args.runs,
-        "machine": {"python": platform.python_version(), "processor": platform.machine()},
+        "machine": {"python": platform.python_version(), "processor": platform.machine(),
+                    "cpus": os.cpu_count()},
+        "load_average": {"before": load_before, "after": os.getloadavg()[0]},
         "methods": methods,
-        "astar_over_apf": (astar / apf) if apf and astar else None,
-        "astar_over_apf_cpu": (
-            methods["astar"]["cpu_median_ms"] / methods["apf"]["cpu_median_ms"] if apf and astar else None
-        ),
+        "astar_over_apf": main_entry["astar_over_apf"],
+        "astar_over_apf_cpu": main_entry["astar_over_apf_cpu"],
+        "fields": fields,
         "targets": {"apf_median_ms_max": 20.0, "astar_over_apf_min": 10.0, "keepout_entries": 0},
     }
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
-    for name, m in methods.items():
-        if m["reached"]:
-            print(f"{name:12s} median {m['median_ms']:7.2f} ms  max {m['max_ms']:7.2f} ms  "
-                  f"{m['path_length_m']:.1f} m  kappa_max {m['max_curvature_1pm']:.3f} 1/m  "
-                  f"keep-out entries {m['keepout_entries']}")
-        else:
-            print(f"{name:12s} failed: {m['error']}")
-    ratio = out["astar_over_apf"]
-    print(f"astar / apf = {ratio:.1f}" if ratio else "astar / apf: n/a", f"-> {args.json}")
+    for fname, entry in fields.items():
+        print(f"{fname}:")
+        for name, m in entry["methods"].items():
+            if m["reached"]:
+                print(f"  {name:12s} median {m['median_ms']:7.2f} ms (cpu {m['cpu_median_ms']:6.2f})  "
+                      f"max {m['max_ms']:7.2f} ms  {m['path_length_m']:.1f} m  "
+                      f"kappa_max {m['max_curvature_1pm']:.3f} 1/m  keep-out entries {m['keepout_entries']}")
+            else:
+                print(f"  {name:12s} failed: {m['error']}")
+        r, rc = entry["astar_over_apf"], entry["astar_over_apf_cpu"]
+        print(f"  astar / apf = {r:.1f} (cpu {rc:.1f})" if r and rc else "  astar / apf: n/a")
+    print(f"load average {out['load_average']['before']:.1f} -> {out['load_average']['after']:.1f}  -> {args.json}")
     return 0
 
 

@@ -75,3 +75,16 @@ def test_bench_writes_every_method(tmp_path: Path) -> None:
         assert entry["keepout_entries"] == 0
         assert {"median_ms", "max_ms", "path_length_m", "max_curvature_1pm"} <= set(entry)
         assert entry["max_ms"] >= entry["median_ms"] > 0
+
+
+def test_bench_reports_both_paper_fields(tmp_path: Path) -> None:
+    out = tmp_path / "planner.json"
+    assert bench_main(["--json", str(out), "--runs", "1"]) == 0
+    doc = json.loads(out.read_text())
+    assert set(doc["fields"]) == {"paper_sim_field", "paper_field_test"}
+    assert doc["fields"]["paper_sim_field"]["methods"]["apf"]["path_length_m"] == doc["methods"]["apf"]["path_length_m"]
+    for entry in doc["fields"].values():
+        assert set(entry["methods"]) == {"apf", "apf_classic", "astar"}
+        assert all(m["reached"] and m["keepout_entries"] == 0 for m in entry["methods"].values())
+        assert entry["astar_over_apf"] > 0
+    assert doc["load_average"]["before"] >= 0
