@@ -1,10 +1,13 @@
 """Formation and mission parameters (SI units, ENU world frame).
 
 Defaults: the paper's scenario (5 drones, 3 m spray radius so 6 m lane spacing,
-5 m altitude) and the project's (4 m minimum separation, 2 m/s^2 acceleration
-limit). The speed limit of 5 m/s gives a detouring drone 25 % headroom over the
-4 m/s cruise of the passes; a 20-40 kg spraying multirotor flies 7-10 m/s, so
-it is conservative.
+5 m altitude, 4 m/s cruise of the leader's passes) and the project's (4 m minimum
+separation). A detouring drone may fly faster than the cruise instead of slowing
+the whole formation: ``max_speed_mps`` 7 m/s and ``max_accel_mps2`` 4 m/s^2 are
+within a 20-40 kg spraying multirotor's ability (up to ~10 m/s; 35 deg tilt gives
+~6.9 m/s^2). A detour slope of 1.4 keeps a detouring drone at 4 m/s x sqrt(1 +
+1.4^2) = 6.9 m/s, and a curvature of 0.5 1/m slows the formation only briefly.
+Transit and return at 6 m/s, 2 m/s^2; take-off and landing at 2 m/s.
 """
 
 from __future__ import annotations
@@ -88,11 +91,11 @@ class FormationConfig:
     spacing_m: float = 6.0
     frame: OffsetFrame = OffsetFrame.WORLD
     min_separation_m: float = 4.0
-    max_speed_mps: float = 5.0
-    max_accel_mps2: float = 2.0
-    detour_slope: float = 2.5
+    max_speed_mps: float = 7.0
+    max_accel_mps2: float = 4.0
+    detour_slope: float = 1.4
     detour_min_width_m: float = 1.0
-    detour_max_curvature_per_m: float = 1.0
+    detour_max_curvature_per_m: float = 0.5
     warp_width_s: float = 2.0
     warp_rate_per_s: float = 0.4
     tracking_buffer_m: float = 0.25
@@ -151,9 +154,9 @@ class MissionConfig:
     home_y_m: float = -10.0
     home_spacing_m: float = 8.0
     altitude_m: float = 5.0
-    climb_speed_mps: float = 1.5
-    transit_speed_mps: float = 4.0
-    accel_mps2: float = 1.0
+    climb_speed_mps: float = 2.0
+    transit_speed_mps: float = 6.0
+    accel_mps2: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("home_spacing_m", "altitude_m", "climb_speed_mps", "transit_speed_mps", "accel_mps2"):

@@ -73,14 +73,22 @@ def leg(start_m: FloatArray, end_m: FloatArray, *, speed_mps: float, accel_mps2:
     return Segment(pos, phase)
 
 
-def default_homes(n: int, first_xy_m: FloatArray, cfg: MissionConfig) -> FloatArray:
-    """(n, 2) homes: the configured ones, or a line at ``home_y_m`` centred on x of the start."""
+def default_homes(
+    n: int, first_xy_m: FloatArray, cfg: MissionConfig, last_xy_m: FloatArray | None = None
+) -> FloatArray:
+    """(n, 2) homes: the configured ones, or a line at ``home_y_m`` centred on x midway
+    between the formation's start and its end (``last_xy_m``; the start when None).
+
+    Midway keeps the transit out plus the return home short when the leader's route
+    ends far from where it starts (the paper's fields: start at x = 0, end at x = 150).
+    """
     if cfg.homes_xy_m:
         homes = np.asarray(cfg.homes_xy_m, dtype=np.float64)
         if homes.shape != (n, 2):
             raise FormationConfigError(f"homes_xy_m has {homes.shape[0]} homes for {n} drones")
         return homes
-    cx = float(np.mean(first_xy_m[:, 0]))
+    last = first_xy_m if last_xy_m is None else last_xy_m
+    cx = 0.5 * (float(np.mean(first_xy_m[:, 0])) + float(np.mean(last[:, 0])))
     xs = cx + (np.arange(n) - (n - 1) / 2.0) * cfg.home_spacing_m
     return np.stack([xs, np.full(n, cfg.home_y_m)], axis=1)
 
@@ -161,7 +169,7 @@ def wrap_mission(
     """
     n = formation_m.shape[0]
     first, last = formation_m[:, 0, :], formation_m[:, -1, :]
-    homes = default_homes(n, first[:, :2], cfg)
+    homes = default_homes(n, first[:, :2], cfg, last[:, :2])
     ground = np.column_stack([homes, np.zeros(n)])
     up = np.column_stack([homes, np.full(n, cfg.altitude_m)])
     why = ok(np.stack([ground, up], axis=1))

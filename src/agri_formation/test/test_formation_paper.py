@@ -165,3 +165,15 @@ def test_a_path_inside_the_tracking_buffer_is_a_violation(field: Field) -> None:
     why = violation(field, at, 4.0, clearance_min_m=0.25)
     assert why is not None
     assert "tracking buffer" in why
+
+
+def test_detouring_drones_outrun_the_cruise_within_the_speed_limit(plan: FormationPlan) -> None:
+    cfg = FormationConfig()
+    mid = plan.formation_slice
+    fastest_detour = 0.0
+    for i, tr in enumerate(plan.trajectories):
+        speed = np.linalg.norm(tr.velocity_mps[mid], axis=1)
+        assert speed.max() <= cfg.max_speed_mps * 1.01
+        if np.any(plan.detour_samples[i, mid]):
+            fastest_detour = max(fastest_detour, float(speed[plan.detour_samples[i, mid]].max()))
+    assert fastest_detour > 4.5  # a detour is flown faster than the leader's 4 m/s cruise
