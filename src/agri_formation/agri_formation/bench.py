@@ -5,10 +5,12 @@ Plans the leader on the paper's simulation field with the planner's core
 times (after one warm-up) and writes::
 
     {"fanout_median_ms", "fanout_max_ms", "fanout_cpu_median_ms", "runs", "n_samples", "duration_s",
+     "mission_duration_s" (take-off to touchdown), "phase_duration_s": {phase: s},
      "min_clearance_m", "min_separation_m", "path_length_m": [per drone],
      "planned_over_spray_pct", "planned_under_spray_pct", "planned_over_spray_m2",
      "planned_under_spray_m2", "outside_spray_m2", "coverage_ms", "deformed": [per drone],
-     "max_speed_mps": [per drone], "max_accel_mps2": [per drone], "targets": {...}}
+     "max_speed_mps": [per drone], "max_accel_mps2": [per drone], "targets": {...},
+     "field_test": {the same keys on the paper's field-test field (three poles)}}
 
 ``fanout_*`` (wall clock; ``fanout_cpu_median_ms`` the thread's CPU time, less
 sensitive to a loaded machine) is the core fan-out (detours, time law, mission wrap, spray flags and
@@ -32,20 +34,21 @@ import numpy as np
 from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
 from agri_common.errors import AgriError
 from agri_common.field import load_field
+from agri_common.types import Phase
 from agri_formation.config import FormationConfig
 from agri_formation.fanout import fan_out
 
 TARGETS = {"fanout_median_ms": 10.0, "planned_over_spray_pct": 0.05, "planned_under_spray_pct": 0.05,
-           "min_separation_m": 4.0}
+           "min_separation_m": 4.0, "mission_duration_s": 239.0}
 
 
-def _field_path() -> Path:
-    src = Path(__file__).resolve().parents[2] / "agri_planner" / "config" / "paper_sim_field.yaml"
+def _field_path(name: str = "paper_sim_field.yaml") -> Path:
+    src = Path(__file__).resolve().parents[2] / "agri_planner" / "config" / name
     if src.exists():
         return src
     from ament_index_python.packages import get_package_share_directory
 
-    return Path(get_package_share_directory("agri_planner")) / "config" / "paper_sim_field.yaml"
+    return Path(get_package_share_directory("agri_planner")) / "config" / name
 
 
 def run(runs: int, field_path: Path) -> dict[str, Any]:
@@ -77,6 +80,9 @@ def run(runs: int, field_path: Path) -> dict[str, Any]:
         "leader_samples": leader.n,
         "n_samples": plan.trajectories[0].n,
         "duration_s": plan.trajectories[0].duration_s,
+        "mission_duration_s": plan.trajectories[0].duration_s,
+        "phase_duration_s": {ph.name.lower(): float(np.sum(plan.trajectories[0].phase == int(ph))) * cfg.dt_s
+                             for ph in Phase},
         "min_clearance_m": plan.min_clearance_m,
         "keepout_margin_m": fld.keepout_margin_m,
         "min_separation_m": plan.min_separation_m,
@@ -106,9 +112,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         result = run(args.runs, args.field or _field_path())
+        if args.field is None:
+            result["field_test"] = run(max(args.runs // 3, 1), _field_path("paper_field_test.yaml"))
     except AgriError as exc:
         print(f"agri bench formation: {exc}", file=sys.stderr)
         return 2
+    ft = result.get("field_test")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(
@@ -116,7 +125,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"over {args.runs} runs; "
         f"min clearance {result['min_clearance_m']:.3f} m, min separation {result['min_separation_m']:.3f} m; "
         f"planned over-spray {result['planned_over_spray_pct']:.3f} %, under-spray "
-        f"{result['planned_under_spray_pct']:.3f} %; wrote {args.json}"
+        f"{result['planned_under_spray_pct']:.3f} %; mission {result['mission_duration_s']:.1f} s"
+        + (f"; field test: mission {ft['mission_duration_s']:.1f} s, over/under "
+           f"{ft['planned_over_spray_pct']:.3f}/{ft['planned_under_spray_pct']:.3f} %" if ft else "")
+        + f"; wrote {args.json}"
     )
     return 0
 
