@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>agri_common</exec_depend>
+  <exec_depend>agri_mavlink_bridge</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>agri_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
