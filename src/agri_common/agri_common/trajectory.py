@@ -17,7 +17,19 @@ import numpy as np
 from agri_common.errors import TrajectoryError
 from agri_common.types import BoolArray, FloatArray, Phase, ReferencePoint, UInt8Array
 
-_PHASES = {int(p): p for p in Phase}
+_PHASE_TABLE = [Phase(v) if v in Phase._value2member_map_ else Phase.IDLE for v in range(256)]
+
+
+@dataclass(frozen=True)
+class _Lookup:
+    """Python-list copies of a trajectory's samples for fast scalar sampling."""
+
+    pva: FloatArray
+    t: list[float]
+    yaw: list[float]
+    yaw_rate: list[float]
+    spray: list[bool]
+    phase: list[Phase]
 
 LEADER_ID = 0xFFFFFFFF
 """drone_id of the formation leader's trajectory (agri_msgs/Trajectory.LEADER_ID)."""
@@ -50,12 +62,7 @@ class Trajectory:
     phase: UInt8Array
     drone_id: int = LEADER_ID
     plan_id: int = 0
-    _pva: FloatArray = field(init=False, repr=False, compare=False)
-    _t_list: list[float] = field(init=False, repr=False, compare=False)
-    _yaw_list: list[float] = field(init=False, repr=False, compare=False)
-    _yaw_rate_list: list[float] = field(init=False, repr=False, compare=False)
-    _spray_list: list[bool] = field(init=False, repr=False, compare=False)
-    _phase_list: list[Phase] = field(init=False, repr=False, compare=False)
+    _lookup: _Lookup | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t = np.ascontiguousarray(self.t_s, dtype=np.float64).reshape(-1)
@@ -87,17 +94,25 @@ class Trajectory:
         for name, a in arrays.items():
             a.setflags(write=False)
             object.__setattr__(self, name, a)
-        # Lookup tables for sample(), the controllers' per-step hot path: bisect on a
-        # list and one interpolation of a stacked (N, 9) row cost a fraction of
-        # numpy's scalar searchsorted and three separate interpolations.
-        pva = np.concatenate([arrays["position_m"], arrays["velocity_mps"], arrays["acceleration_mps2"]], axis=1)
-        pva.setflags(write=False)
-        object.__setattr__(self, "_pva", pva)
-        object.__setattr__(self, "_t_list", t.tolist())
-        object.__setattr__(self, "_yaw_list", arrays["yaw_rad"].tolist())
-        object.__setattr__(self, "_yaw_rate_list", arrays["yaw_rate_radps"].tolist())
-        object.__setattr__(self, "_spray_list", spray.tolist())
-        object.__setattr__(self, "_phase_list", [_PHASES.get(int(v), Phase.IDLE) for v in phase.tolist()])
+        object.__setattr__(self, "_lookup", None)
+
+    def _tables(self) -> _Lookup:
+        """Lookup tables for :meth:`sample`, built on first use.
+
+        ``sample`` is the controllers' per-step hot path: bisect on a list and one
+        interpolation of a stacked (N, 9) row cost a fraction of numpy's scalar
+        searchsorted and three separate interpolations. Planning never samples, so
+        the tables are built lazily and cost it nothing.
+        """
+        lookup = self._lookup
+        if lookup is None:
+            pva = np.concatenate([self.position_m, self.velocity_mps, self.acceleration_mps2], axis=1)
+            lookup = _Lookup(
+                pva=pva, t=self.t_s.tolist(), yaw=self.yaw_rad.tolist(), yaw_rate=self.yaw_rate_radps.tolist(),
+                spray=self.spray.tolist(), phase=[_PHASE_TABLE[v] for v in self.phase.tolist()],
+            )
+            object.__setattr__(self, "_lookup", lookup)
+        return lookup
 
     @property
     def n(self) -> int:
@@ -115,7 +130,7 @@ class Trajectory:
 
     def index_at(self, t_s: float) -> int:
         """Index of the last sample at or before ``t_s`` (clamped to the ends)."""
-        i = bisect.bisect_right(self._t_list, t_s) - 1
+        i = bisect.bisect_right(self._tables().t, t_s) - 1
         return min(max(i, 0), self.n - 1)
 
     def sample(self, t_s: float) -> ReferencePoint:
@@ -126,14 +141,15 @@ class Trajectory:
         Yaw is interpolated the short way round. Spray and phase are those of the
         sample at or before ``t_s``.
         """
-        t = self._t_list
+        lk = self._tables()
+        t = lk.t
         n = len(t)
         if t_s >= t[-1]:
             return ReferencePoint(
                 position_m=self.position_m[-1].copy(),
-                yaw_rad=self._yaw_list[-1],
+                yaw_rad=lk.yaw[-1],
                 spray=False,
-                phase=self._phase_list[-1],
+                phase=lk.phase[-1],
             )
         if t_s <= t[0]:
             i, w = 0, 0.0
@@ -141,19 +157,19 @@ class Trajectory:
             i = bisect.bisect_right(t, t_s) - 1
             w = (t_s - t[i]) / (t[i + 1] - t[i])
         j = min(i + 1, n - 1)
-        a = self._pva[i]
-        row = a + w * (self._pva[j] - a)
-        yaw0 = self._yaw_list[i]
-        dyaw = (self._yaw_list[j] - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
-        yr0 = self._yaw_rate_list[i]
+        a = lk.pva[i]
+        row = a + w * (lk.pva[j] - a)
+        yaw0 = lk.yaw[i]
+        dyaw = (lk.yaw[j] - yaw0 + math.pi) % (2.0 * math.pi) - math.pi
+        yr0 = lk.yaw_rate[i]
         return ReferencePoint(
             position_m=row[0:3],
             velocity_mps=row[3:6],
             acceleration_mps2=row[6:9],
             yaw_rad=yaw0 + w * dyaw,
-            yaw_rate_radps=yr0 + w * (self._yaw_rate_list[j] - yr0),
-            spray=self._spray_list[i],
-            phase=self._phase_list[i],
+            yaw_rate_radps=yr0 + w * (lk.yaw_rate[j] - yr0),
+            spray=lk.spray[i],
+            phase=lk.phase[i],
         )
 
     def with_ids(self, drone_id: int, plan_id: int | None = None) -> Trajectory:
