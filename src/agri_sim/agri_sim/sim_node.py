@@ -31,11 +31,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from agri_common.errors import AgriError
-from agri_common.msg_convert import NS_PER_S
-from agri_common.vehicle import VehicleParams, load_vehicle
-from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
-from agri_sim.cdr import (
+from agri_common.cdr import (
     CommandRecord,
     DroneStateRow,
     decode_drone_command,
@@ -43,6 +39,10 @@ from agri_sim.cdr import (
     encode_drone_state,
     encode_fleet_state,
 )
+from agri_common.errors import AgriError
+from agri_common.msg_convert import NS_PER_S
+from agri_common.vehicle import VehicleParams, load_vehicle
+from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
 from agri_sim.errors import SimCommandError, SimConfigError
 from agri_sim.fleet import FleetSim
 from agri_sim.lockstep import CommandRow, LockstepGate, Offer, RealtimeWatchdog
@@ -199,7 +199,7 @@ class SimNode(Node):
 
     # ------------------------------------------------------------- publishing
     def _publish_state(self) -> None:
-        """State k on the configured topics and /clock, CDR-encoded from the arrays (see agri_sim.cdr)."""
+        """State k on the configured topics and /clock, CDR-encoded from the arrays (see agri_common.cdr)."""
         sim = self.sim
         k = sim.step_index
         ns = round(k * NS_PER_S / self.cfg.sim.control_rate_hz)

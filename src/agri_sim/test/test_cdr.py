@@ -8,14 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 
-from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
-from agri_sim.cdr import (
+from agri_common.cdr import (
     DroneStateRow,
     decode_drone_command,
     decode_fleet_command,
     encode_drone_state,
     encode_fleet_state,
 )
+from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 modes = st.sampled_from(["SIM", "HOLD", "LANDED", "", "OFFBOARD"])

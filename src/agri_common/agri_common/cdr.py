@@ -1,7 +1,10 @@
-"""Fast CDR (XCDR1, little endian, the rmw_fastrtps encoding) of the sim's hot-path
-messages: agri_msgs/DroneState and agri_msgs/FleetState, written with cached
-``struct`` layouts straight from the state arrays, and agri_msgs/DroneCommand /
-FleetCommand read back the same way.
+"""Fast CDR (XCDR1, little endian, the rmw_fastrtps encoding) of the lockstep hot-path
+messages, shared by sim_node and controller_container: agri_msgs/DroneState and
+agri_msgs/FleetState, written with cached ``struct`` layouts straight from the
+state arrays, and agri_msgs/DroneCommand / FleetCommand read back the same way;
+for the controllers the inverse directions: a FleetState read into
+:class:`DroneStateCore` records and a FleetCommand written from
+:class:`ControlCommand` values.
 
 rclpy converts a FleetState of 5 drones in about 50 us and its field setters cost
 as much again; this encoder does both in a few microseconds. A published
@@ -22,6 +25,10 @@ import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+
+import numpy as np
+
+from agri_common.types import ControlCommand, DroneStateCore
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 FRAME_ID = b"map\x00"
@@ -168,3 +175,107 @@ def decode_fleet_command(data: bytes) -> tuple[int, list[CommandRecord]]:
         rec, offset = _unpack_command(data, offset)
         out.append(rec)
     return int(step), out
+
+
+# ----------------------------------------------------------------- controller side
+# The inverse directions, for the controller container's hot path: a FleetState read
+# straight into core states, and one FleetCommand written from core commands.
+
+
+@dataclass(frozen=True)
+class StateRecord:
+    """One DroneState of a FleetState as the controllers use it."""
+
+    drone_id: int
+    step: int
+    sec: int
+    nanosec: int
+    state: DroneStateCore
+
+    @property
+    def t_s(self) -> float:
+        """Header stamp in seconds (the same sum as ``msg_convert.duration_to_seconds``)."""
+        return float(self.sec) + float(self.nanosec) * 1e-9
+
+
+_STAMP_LEN = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length
+
+
+@lru_cache(maxsize=16)
+def _state_body(phase: int) -> struct.Struct:
+    """DroneState from drone_id to the mode length, starting at payload phase (mod 8), 4-aligned."""
+    off = phase + 4  # drone_id
+    pad_step = _pad(off, 8)
+    off += pad_step + 8 + 14 * 8 + 2
+    pad_mode = _pad(off, 4)
+    return struct.Struct(f"<I{pad_step}xQ14d??{pad_mode}xI")
+
+
+_FLAGS4 = struct.Struct("<????")
+
+
+def _unpack_state(data: bytes, offset: int) -> tuple[StateRecord, int]:
+    base = len(ENCAPSULATION)
+    offset += _pad(offset - base, 4)
+    sec, nanosec, n = _STAMP_LEN.unpack_from(data, offset)
+    offset += 12 + n
+    offset += _pad(offset - base, 4)
+    body = _state_body((offset - base) % 8)
+    f = body.unpack_from(data, offset)
+    offset += body.size
+    offset += f[-1]  # mode string with its NUL
+    _link_ok, _healthy, holding, landed = _FLAGS4.unpack_from(data, offset)
+    v = f[2:16]
+    state = DroneStateCore(position_m=np.array(v[0:3]), velocity_mps=np.array(v[3:6]),
+                           attitude_rad=np.array(v[6:9]), body_rate_radps=np.array(v[9:12]),
+                           mass_kg=v[12], tank_l=v[13], spraying=f[16], landed=landed, holding=holding)
+    return StateRecord(drone_id=f[0], step=f[1], sec=sec, nanosec=nanosec, state=state), offset + 4
+
+
+def decode_fleet_state(data: bytes) -> tuple[int, list[StateRecord]]:
+    """(step, per-drone records) of a serialized agri_msgs/FleetState."""
+    base = len(ENCAPSULATION)
+    offset = base + 8
+    (n,) = _U32.unpack_from(data, offset)
+    offset += 4 + n
+    offset += _pad(offset - base, 8)
+    (step,) = struct.unpack_from("<Q", data, offset)
+    offset += 8
+    (count,) = _U32.unpack_from(data, offset)
+    offset += 4
+    out = []
+    for _ in range(count):
+        rec, offset = _unpack_state(data, offset)
+        out.append(rec)
+    return int(step), out
+
+
+@lru_cache(maxsize=16)
+def _command_layout(phase: int) -> struct.Struct:
+    """A whole DroneCommand (header frame_id 'map') starting 4-aligned at payload phase (mod 8)."""
+    off = phase + 12 + len(FRAME_ID)  # stamp, frame_id length, frame_id
+    pad_id = _pad(off, 4)
+    off += pad_id + 4
+    pad_step = _pad(off, 8)
+    return struct.Struct(f"<iII{len(FRAME_ID)}s{pad_id}xI{pad_step}xQ3dd3d3d??")
+
+
+def encode_fleet_command(sec: int, nanosec: int, step: int,
+                         commands: Sequence[tuple[int, int, ControlCommand]]) -> bytes:
+    """Serialized agri_msgs/FleetCommand of (drone_id, step, command) triples, each stamped like the fleet."""
+    buf = bytearray(_FLEET_HEAD.size)
+    _FLEET_HEAD.pack_into(buf, 0, ENCAPSULATION, sec, nanosec, len(FRAME_ID), FRAME_ID, step, len(commands))
+    offset = _FLEET_HEAD.size
+    base = len(ENCAPSULATION)
+    for drone_id, drone_step, cmd in commands:
+        offset += _pad(offset - base, 4)
+        layout = _command_layout((offset - base) % 8)
+        end = offset + layout.size
+        buf.extend(bytes(end - len(buf)))
+        tw, mb, att = cmd.thrust_world_n, cmd.moment_body_nm, cmd.attitude_setpoint_rad
+        layout.pack_into(buf, offset, sec, nanosec, len(FRAME_ID), FRAME_ID, drone_id, drone_step,
+                         float(tw[0]), float(tw[1]), float(tw[2]), float(cmd.collective_thrust_n),
+                         float(mb[0]), float(mb[1]), float(mb[2]), float(att[0]), float(att[1]), float(att[2]),
+                         bool(cmd.spray), bool(cmd.hold))
+        offset = end
+    return bytes(buf[:offset])
