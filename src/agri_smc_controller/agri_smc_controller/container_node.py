@@ -8,19 +8,26 @@ holding the step-k command of every drone that answers (a drone without a refere
 under ``require_reference`` does not), and publishes ``/drone_<i>/mission_status``
 at ``status_rate_hz``. This is the lockstep transport that reaches the real-time
 factor target (one message each way per step).
+
+Hot path: /fleet/state is taken raw (serialized bytes), decoded with the cached
+struct codec of :mod:`agri_common.cdr` straight into core states, and the answer
+is encoded into one FleetCommand and published as bytes; no rclpy message object
+is built per step. The lockstep logic is ControllerRuntime's, unchanged.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import struct
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from agri_common.cdr import decode_fleet_state, encode_fleet_command
 from agri_common.errors import AgriError
-from agri_common.msg_convert import command_to_msg, duration_to_seconds, state_from_msg, trajectory_from_msg
+from agri_common.msg_convert import duration_to_seconds, trajectory_from_msg
+from agri_common.types import ControlCommand
 from agri_msgs.msg import FleetCommand, FleetState, MissionStatus
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 from agri_smc_controller.controller_node import LATCHED_1, RELIABLE_10, ControllerParameters, status_msg
@@ -43,7 +50,7 @@ class ControllerContainer(Node):
         if not settings.runtime.lockstep:
             raise ValueError("controller_container runs in lockstep only (lockstep:=true); use controller_node")
         self.runtimes = {i: ControllerRuntime(i, settings.make_controller(), settings.runtime) for i in ids}
-        self._pending: Any = None
+        self._pending: bytes | None = None
         self._cmd_pub = self.create_publisher(FleetCommand, "/fleet/command", RELIABLE_10)
         self._status_pubs = {
             i: self.create_publisher(MissionStatus, f"/drone_{i}/mission_status", RELIABLE_10) for i in ids
@@ -51,7 +58,7 @@ class ControllerContainer(Node):
         for i in ids:
             self.create_subscription(TrajectoryMsg, f"/drone_{i}/reference",
                                      lambda msg, i=i: self._on_reference(i, msg), LATCHED_1)
-        self.create_subscription(FleetState, "/fleet/state", self._on_fleet_state, RELIABLE_10)
+        self.create_subscription(FleetState, "/fleet/state", self._on_fleet_state, RELIABLE_10, raw=True)
         self.create_timer(1.0 / settings.status_rate_hz, self._publish_status)
         self.get_logger().info(f"drones {ids}: method={settings.method.value}")
 
@@ -71,32 +78,35 @@ class ControllerContainer(Node):
         if self._pending is not None:
             self._on_fleet_state(self._pending)
 
-    def _on_fleet_state(self, msg: FleetState) -> None:
-        out = FleetCommand()
-        out.header.stamp = msg.header.stamp
-        out.header.frame_id = "map"
-        out.step = msg.step
+    def _on_fleet_state(self, data: bytes) -> None:
+        answer = self.answer(data)
+        if answer is not None:
+            self._cmd_pub.publish(answer)
+
+    def answer(self, data: bytes) -> bytes | None:
+        """Serialized FleetCommand answering the serialized FleetState ``data`` (None: nobody answers)."""
+        try:
+            step, records = decode_fleet_state(data)
+        except (struct.error, ValueError) as exc:
+            self.get_logger().error(f"fleet state rejected: {exc}", throttle_duration_sec=5.0)
+            return None
+        (sec, nanosec) = struct.unpack_from("<iI", data, 4)
+        out: list[tuple[int, int, ControlCommand]] = []
         waiting = False
-        for st in msg.drones:
-            rt = self.runtimes.get(int(st.drone_id))
+        runtimes = self.runtimes
+        for rec in records:
+            rt = runtimes.get(rec.drone_id)
             if rt is None:
                 continue
-            step = int(st.step)
-            try:
-                state = state_from_msg(st)
-            except (AgriError, ValueError) as exc:
-                self.get_logger().error(f"drone {rt.drone_id}: state rejected: {exc}", throttle_duration_sec=5.0)
-                continue
-            cmd = rt.on_state(step, duration_to_seconds(st.header.stamp), state)
+            cmd = rt.on_state(rec.step, rec.t_s, rec.state)
             if cmd is None:
                 waiting = True
                 continue
-            c = command_to_msg(cmd, rt.drone_id, step)
-            c.header = out.header
-            out.commands.append(c)
-        self._pending = msg if waiting else None
-        if out.commands:
-            self._cmd_pub.publish(out)
+            out.append((rt.drone_id, rec.step, cmd))
+        self._pending = data if waiting else None
+        if not out:
+            return None
+        return encode_fleet_command(sec, nanosec, step, out)
 
     def _publish_status(self) -> None:
         stamp = self.get_clock().now().to_msg()
