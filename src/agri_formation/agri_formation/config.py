@@ -78,7 +78,7 @@ class FormationConfig:
             six times the SMC controller's largest closed-loop tracking error (~0.04 m in
             the Table-2 bench), so flown paths do not enter a keep-out.
         field_margin_m: how far outside the boundary a drone may fly while spraying (m);
-            None takes the field's keep-out margin.
+            None takes the field's keep-out margin plus ``tracking_buffer_m``.
         turn_margin_m: how far outside the boundary a drone may fly in the other phases
             of the leader plan (turns) (m); the planner's route turns up to 20 m out.
         dt_s: sample period of the references (s).
@@ -93,9 +93,9 @@ class FormationConfig:
     min_separation_m: float = 4.0
     max_speed_mps: float = 7.0
     max_accel_mps2: float = 4.0
-    detour_slope: float = 1.4
+    detour_slope: float = 2.5
     detour_min_width_m: float = 1.0
-    detour_max_curvature_per_m: float = 0.5
+    detour_max_curvature_per_m: float = 1.0
     warp_width_s: float = 2.0
     warp_rate_per_s: float = 0.4
     tracking_buffer_m: float = 0.25

@@ -148,7 +148,13 @@ def fan_out(
     mission = mission or MissionConfig()
     _validate(leader, field, cfg)
     n, dt = cfg.n_drones, cfg.dt_s
-    regions = (field_region(field, cfg.field_margin_m), field_region(field, cfg.turn_margin_m))
+    # While spraying a drone may overhang the boundary by the field's keep-out margin
+    # plus the tracking buffer: the same allowance for tracking error as at the keep-outs,
+    # which lets a detour pass on the boundary side of a keep-out that reaches the edge.
+    spray_margin_m = (
+        field.keepout_margin_m + cfg.tracking_buffer_m if cfg.field_margin_m is None else cfg.field_margin_m
+    )
+    regions = (field_region(field, spray_margin_m), field_region(field, cfg.turn_margin_m))
     part = formation_part(leader, field, cfg, regions)
     spraying = part.leader.phase == int(Phase.SPRAY)
     why = violation(field, part.positions_m, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)

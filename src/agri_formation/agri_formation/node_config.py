@@ -37,7 +37,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("max_speed_mps", _F.max_speed_mps, "speed limit of every drone (m/s)"),
     ParamSpec("max_accel_mps2", _F.max_accel_mps2, "acceleration budget of a detour (m/s^2)"),
     ParamSpec("field_margin_m", -1.0,
-              "distance a spraying drone may fly outside the boundary (m); < 0: the keep-out margin"),
+              "distance a spraying drone may fly outside the boundary (m); < 0: keep-out margin + tracking buffer"),
     ParamSpec("turn_margin_m", _F.turn_margin_m, "distance a turning drone may fly outside the boundary (m)"),
     ParamSpec("spray_radius_m", _F.spray_radius_m, "radius of a drone's spray disc (m)"),
     ParamSpec("detour_max_curvature_per_m", _F.detour_max_curvature_per_m,

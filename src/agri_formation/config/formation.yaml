@@ -8,10 +8,10 @@ formation:
     min_separation_m: 4.0
     max_speed_mps: 7.0       # a detouring drone may outrun the 4 m/s cruise (vehicle: ~10 m/s)
     max_accel_mps2: 4.0      # detour manoeuvres (vehicle: 35 deg tilt, ~6.9 m/s^2)
-    field_margin_m: -1.0     # < 0: the field's keep-out margin (1 m) while spraying
+    field_margin_m: -1.0     # < 0: the field's keep-out margin plus the tracking buffer (1.25 m) while spraying
     turn_margin_m: 20.0      # the planner's route turns up to 20 m outside the field
     spray_radius_m: 3.0
-    detour_max_curvature_per_m: 0.5   # tighter: less over/under-spray, longer mission
+    detour_max_curvature_per_m: 1.0   # tighter: less over/under-spray, longer mission
     section_min_new_fraction: 0.8
     field_file: ""           # empty: take the field from /fleet/field
     homes_x_m: [0.0]         # one value: the default home line

@@ -56,7 +56,8 @@ def test_guarantees_hold_at_every_sample(field: Field, plan: FormationPlan) -> N
     assert min_separation_m(pos) >= 4.0 - TOLERANCE_M
     mid = plan.formation_slice
     spraying = plan.trajectories[0].phase[mid] == Phase.SPRAY
-    assert max_field_excess_m(field_region(field, None), pos[:, mid][:, spraying]) <= TOLERANCE_M
+    spray_margin_m = field.keepout_margin_m + FormationConfig().tracking_buffer_m  # the default containment
+    assert max_field_excess_m(field_region(field, spray_margin_m), pos[:, mid][:, spraying]) <= TOLERANCE_M
 
 
 def test_blocked_lanes_deform_and_clear_lanes_stay_within_1_mm(field: Field, plan: FormationPlan) -> None:
@@ -96,13 +97,16 @@ def test_swaths_abut_on_straight_passes(plan: FormationPlan) -> None:
 
 
 def test_section_control_switches_detours_off(plan: FormationPlan) -> None:
+    # The water tower crosses three lanes: the drones that detour round it switch their
+    # spray off where a neighbour's swath already covers the ground. (A drone that is
+    # only pushed a little by a neighbour's detour may keep spraying all along.)
     mid = plan.formation_slice
-    for i, tr in enumerate(plan.trajectories):
-        det = plan.detour_samples[i, mid] & (tr.phase[mid] == Phase.SPRAY)
-        if det.any():
-            assert not np.all(tr.spray[mid][det]), f"drone {i} sprays all of its detour"
     tower_detours = [i for i in (3, 4) if np.any(plan.detour_samples[i])]
     assert tower_detours == [3, 4]
+    for i in tower_detours:
+        tr = plan.trajectories[i]
+        det = plan.detour_samples[i, mid] & (tr.phase[mid] == Phase.SPRAY)
+        assert not np.all(tr.spray[mid][det]), f"drone {i} sprays all of its detour round the tower"
 
 
 def test_mission_wrap_phases_and_time(plan: FormationPlan) -> None:

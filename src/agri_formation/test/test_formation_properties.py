@@ -56,7 +56,10 @@ def test_every_sample_is_clear_separated_and_in_the_field(field: Field, frame: O
     assert min_separation_m(pos) >= cfg.min_separation_m - TOLERANCE_M
     mid = pos[:, plan.formation_slice]
     spraying = plan.trajectories[0].phase[plan.formation_slice] == Phase.SPRAY
-    assert max_field_excess_m(field_region(field, None), mid[:, spraying]) <= TOLERANCE_M
+    spray_margin_m = (
+        field.keepout_margin_m + cfg.tracking_buffer_m if cfg.field_margin_m is None else cfg.field_margin_m
+    )
+    assert max_field_excess_m(field_region(field, spray_margin_m), mid[:, spraying]) <= TOLERANCE_M
     assert max_field_excess_m(field_region(field, cfg.turn_margin_m), mid) <= TOLERANCE_M
     for tr in plan.trajectories:
         np.testing.assert_array_equal(tr.t_s, plan.trajectories[0].t_s)
