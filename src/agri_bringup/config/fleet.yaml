@@ -26,7 +26,10 @@ formation:
     n_drones: 5
     spacing_m: 6.0
     frame: world
-    min_separation_m: 4.0
+    # Planned 0.1 m above the 4 m the mission must keep: beside the pylon the plan
+    # sits exactly on this limit, and a few cm of tracking error would otherwise
+    # bring the flown separation under 4 m (3.99988 m seen in the integration test).
+    min_separation_m: 4.1
     max_speed_mps: 5.0
     max_accel_mps2: 2.0
     spray_radius_m: 3.0
