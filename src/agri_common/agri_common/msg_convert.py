@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from geometry_msgs.msg import Point, Point32, Vector3
+from geometry_msgs.msg import Point, Point32, PoseStamped, Vector3
 from geometry_msgs.msg import Polygon as PolygonMsg
+from nav_msgs.msg import Path
 from shapely.geometry import Polygon
 
 from agri_common.field import Field, GeoOrigin, Obstacle
@@ -25,6 +26,8 @@ from agri_msgs.msg import Obstacle as ObstacleMsg
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 
 NS_PER_S = 1_000_000_000
+PATH_STRIDE = 10
+"""nav_msgs/Path keeps every PATH_STRIDE-th trajectory sample (0.1 s at 100 Hz) and the last."""
 
 
 def seconds_to_duration(t_s: float) -> Duration:
@@ -207,3 +210,23 @@ def field_from_msg(msg: Any, source: str = "agri_msgs/Field") -> Field:
         no_spray_zones=tuple(Polygon([(p.x, p.y) for p in z.points]) for z in msg.no_spray_zones),
         keepout_margin_m=max(margin, 0.0), origin=origin, source=source,
     )
+
+
+def path_msg(traj: Trajectory, frame_id: str = "map", stride: int = PATH_STRIDE) -> Path:
+    """nav_msgs/Path for viewers: every ``stride``-th sample and the last, yaw as a quaternion about z."""
+    msg = Path()
+    msg.header.frame_id = frame_id
+    idx = list(range(0, traj.n, stride))
+    if idx[-1] != traj.n - 1:
+        idx.append(traj.n - 1)
+    pos, yaw = traj.position_m.tolist(), traj.yaw_rad.tolist()
+    poses = []
+    for i in idx:
+        ps = PoseStamped()
+        ps.header.frame_id = frame_id
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = pos[i]
+        ps.pose.orientation.z = math.sin(0.5 * yaw[i])
+        ps.pose.orientation.w = math.cos(0.5 * yaw[i])
+        poses.append(ps)
+    msg.poses = poses
+    return msg

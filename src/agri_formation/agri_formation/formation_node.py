@@ -18,7 +18,6 @@ import time
 from typing import Any
 
 import rclpy
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
@@ -27,7 +26,7 @@ from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReli
 
 from agri_common.errors import AgriError
 from agri_common.field import Field, load_field
-from agri_common.msg_convert import field_from_msg, trajectory_from_msg, trajectory_to_msg
+from agri_common.msg_convert import field_from_msg, path_msg, trajectory_from_msg, trajectory_to_msg
 from agri_common.trajectory import Trajectory
 from agri_formation.fanout import fan_out
 from agri_formation.node_config import PARAMS, build_configs
@@ -36,30 +35,7 @@ from agri_msgs.msg import Trajectory as TrajectoryMsg
 
 LATCHED_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL,
                          history=QoSHistoryPolicy.KEEP_LAST, depth=1)
-PATH_STRIDE = 10  # one pose per 0.1 s of reference: enough for viewers, 10x lighter
 FRAME_ID = "map"
-
-
-def path_msg(traj: Trajectory) -> Path:
-    """nav_msgs/Path of every PATH_STRIDE-th sample (and the last), yaw as a quaternion about z."""
-    import math
-
-    msg = Path()
-    msg.header.frame_id = FRAME_ID
-    idx = list(range(0, traj.n, PATH_STRIDE))
-    if idx[-1] != traj.n - 1:
-        idx.append(traj.n - 1)
-    p, yaw = traj.position_m.tolist(), traj.yaw_rad.tolist()
-    poses = []
-    for i in idx:
-        ps = PoseStamped()
-        ps.header.frame_id = FRAME_ID
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = p[i]
-        ps.pose.orientation.z = math.sin(0.5 * yaw[i])
-        ps.pose.orientation.w = math.cos(0.5 * yaw[i])
-        poses.append(ps)
-    msg.poses = poses
-    return msg
 
 
 class FormationNode(Node):

@@ -8,15 +8,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from geometry_msgs.msg import Point, PoseStamped
-from nav_msgs.msg import Path
+from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
 from agri_common.field import Field
-from agri_common.trajectory import Trajectory
+from agri_common.msg_convert import PATH_STRIDE, path_msg
 
-PATH_STRIDE = 10
-"""One nav_msgs/Path pose every this many trajectory samples (10 Hz at 100 Hz)."""
+__all__ = ["PATH_STRIDE", "field_markers", "path_msg"]
+
 
 
 def _ring_points(xy: np.ndarray, z: float) -> list[Point]:
@@ -57,23 +56,3 @@ def field_markers(fld: Field, frame_id: str = "map") -> MarkerArray:
         ring.points = _circle(ob.center_m[0], ob.center_m[1], fld.keepout_radius_m(ob), 0.1)
         out.markers.extend([cyl, ring])
     return out
-
-
-def path_msg(traj: Trajectory, frame_id: str = "map") -> Path:
-    """The trajectory's positions and headings, every PATH_STRIDE-th sample and the last."""
-    msg = Path()
-    msg.header.frame_id = frame_id
-    idx = list(range(0, traj.n, PATH_STRIDE))
-    if idx[-1] != traj.n - 1:
-        idx.append(traj.n - 1)
-    pos, yaw = traj.position_m.tolist(), traj.yaw_rad.tolist()
-    poses = []
-    for i in idx:
-        ps = PoseStamped()
-        ps.header.frame_id = frame_id
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = pos[i]
-        ps.pose.orientation.z = math.sin(0.5 * yaw[i])
-        ps.pose.orientation.w = math.cos(0.5 * yaw[i])
-        poses.append(ps)
-    msg.poses = poses
-    return msg
