@@ -1,6 +1,7 @@
 # The default scenario of the fleet (docs/ARCHITECTURE.md, "Mission lifecycle"):
 # 5 drones on the paper's simulation field (agri_planner/config/paper_sim_field.yaml),
-# spray altitude 5 m, cruise 4 m/s along the passes, 2 m/s^2, spray radius 3 m
+# spray altitude 5 m, cruise 4 m/s along the passes (2 m/s^2), detours up to 7 m/s
+# and 4 m/s^2, transit 6 m/s (the formation's defaults), spray radius 3 m
 # (lanes at -12, -6, 0, 6, 12 m), keep-out margin 1 m (in the field file),
 # minimum separation 4 m, homes on a line 10 m south of the field, 6 m apart
 # (x = 3..27 m, the sim's default homes). Lockstep at 100 Hz control, RK4 at 1 kHz.
@@ -30,13 +31,12 @@ formation:
     # sits exactly on this limit, and a few cm of tracking error would otherwise
     # bring the flown separation under 4 m (3.99988 m seen in the integration test).
     min_separation_m: 4.1
-    max_speed_mps: 5.0
-    max_accel_mps2: 2.0
     spray_radius_m: 3.0
     homes_x_m: [3.0, 9.0, 15.0, 21.0, 27.0]
     homes_y_m: [-10.0, -10.0, -10.0, -10.0, -10.0]
     altitude_m: 5.0
-    transit_speed_mps: 4.0
+    # max_speed_mps, max_accel_mps2 and transit_speed_mps: the formation's defaults
+    # (detours up to 7 m/s and 4 m/s^2, transit 6 m/s; agri_formation/config.py).
 sim:
   ros__parameters:
     n_drones: 5
