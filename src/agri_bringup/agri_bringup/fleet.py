@@ -31,10 +31,14 @@ DEFAULT_FLEET_FILE = CONFIG_DIR / "fleet_mavlink.yaml"
 DEFAULT_FIELD_FILE = WORKSPACE_ROOT / "src" / "agri_planner" / "config" / "paper_sim_field.yaml"
 HOME_Y_M = -10.0
 """Homes on a line 10 m south of the field (ENU y, m)."""
-HOME_SPACING_M = 6.0
-"""Distance between neighbouring homes (m); >= the 4 m minimum separation."""
-HOME_CENTER_X_M = 15.0
-"""ENU x of the middle of the home line (m): homes x = 3..27 m for 5 drones."""
+HOME_SPACING_M = 8.0
+"""Distance between neighbouring homes (m): the formation's ``home_spacing_m``, >= the 4 m
+minimum separation."""
+HOME_CENTER_X_M = 75.0
+"""ENU x of the middle of the home line (m): homes x = 59..91 m for 5 drones. The middle
+of the paper's 150 m fields, where the formation's own default homes are (midway between
+the route's start at x = 0 and its end at x = 150), so the transit out and the return
+are equally short (mission 234 s instead of 248 s with homes at x = 3..27 m)."""
 MAVLINK_SIM_BASE_PORT = 14560
 MAVLINK_SIM_PORT_STEP = 10
 

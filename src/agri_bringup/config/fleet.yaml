@@ -3,8 +3,8 @@
 # spray altitude 5 m, cruise 4 m/s along the passes (2 m/s^2), detours up to 7 m/s
 # and 4 m/s^2, transit 6 m/s (the formation's defaults), spray radius 3 m
 # (lanes at -12, -6, 0, 6, 12 m), keep-out margin 1 m (in the field file),
-# minimum separation 4 m, homes on a line 10 m south of the field, 6 m apart
-# (x = 3..27 m, the sim's default homes). Lockstep at 100 Hz control, RK4 at 1 kHz.
+# minimum separation 4 m, homes on a line 10 m south of the field, 8 m apart
+# (x = 59..91 m, midway along the field as the formation's own defaults). Lockstep at 100 Hz control, RK4 at 1 kHz.
 #
 # ROS 2 params-file format: one section per node name. Every node of the fleet
 # gets this file (`--params-file`); `agri_bringup.fleet` adds what depends on the
@@ -32,7 +32,7 @@ formation:
     # bring the flown separation under 4 m (3.99988 m seen in the integration test).
     min_separation_m: 4.1
     spray_radius_m: 3.0
-    homes_x_m: [3.0, 9.0, 15.0, 21.0, 27.0]
+    homes_x_m: [59.0, 67.0, 75.0, 83.0, 91.0]
     homes_y_m: [-10.0, -10.0, -10.0, -10.0, -10.0]
     altitude_m: 5.0
     # max_speed_mps, max_accel_mps2 and transit_speed_mps: the formation's defaults
@@ -47,7 +47,7 @@ sim:
     lockstep_drone_timeout_s: 0.5   # a silent controller is dropped from the lockstep and its drone holds
     state_transport: fleet          # /fleet/state only: one message per step (see agri_bringup/README.md)
     seed: 0
-    initial_positions: [3.0, -10.0, 0.0, 9.0, -10.0, 0.0, 15.0, -10.0, 0.0, 21.0, -10.0, 0.0, 27.0, -10.0, 0.0]
+    initial_positions: [59.0, -10.0, 0.0, 67.0, -10.0, 0.0, 75.0, -10.0, 0.0, 83.0, -10.0, 0.0, 91.0, -10.0, 0.0]
 controller_container:
   ros__parameters:
     use_sim_time: true
