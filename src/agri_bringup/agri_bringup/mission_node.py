@@ -135,6 +135,11 @@ class MissionNode(Node):
         rtt_ms = np.asarray(self._rtt_s) * 1e3
         summary = {
             "outcome": outcome, "sim_time_s": sim_s, "wall_s": wall_s - self._wall0, "rtf": rtf,
+            # time.monotonic() (shared by the processes of one host) and sim time of the first
+            # tick that saw the sim advancing, and of the end: the bench splits start-up from flying
+            "flight_start_monotonic_s": self._first[1] if self._first else None,
+            "flight_start_sim_s": self._first[0] if self._first else None,
+            "end_monotonic_s": wall_s,
             "dead_drones": list(rep.dead),
             "phases": [d.phase.name if d.phase else None for d in rep.drones],
             "roundtrip_count": int(rtt_ms.size),

@@ -28,6 +28,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from agri_common.errors import TrajectoryError
+from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
@@ -279,3 +281,102 @@ def encode_fleet_command(sec: int, nanosec: int, step: int,
                          bool(cmd.spray), bool(cmd.hold))
         offset = end
     return bytes(buf[:offset])
+
+
+# ----------------------------------------------------------------- references
+# agri_msgs/Trajectory: tens of thousands of TrajectoryPoint per drone. A rclpy
+# message builds (and converts) one Python object per point; here the points are
+# one numpy structured array over the CDR bytes, in both directions.
+#
+# Layout: header (stamp, frame_id), drone_id (uint32), plan_id (uint64, so
+# 8-aligned), the point count (uint32): the points therefore always start at
+# payload offset 4 (mod 8), and every point is 104 bytes, starting 4 (mod 8):
+# time_from_start (int32 sec, uint32 nanosec), 4 bytes of padding, position,
+# velocity, acceleration (9 float64), yaw, yaw_rate (float64), spray (bool),
+# phase (uint8), 2 bytes of padding to the next point.
+
+TRAJECTORY_POINT_DTYPE = np.dtype({
+    "names": ["sec", "nanosec", "pva", "yaw", "yaw_rate", "spray", "phase"],
+    "formats": ["<i4", "<u4", ("<f8", (9,)), "<f8", "<f8", "u1", "u1"],
+    "offsets": [0, 4, 12, 84, 92, 100, 101],
+    "itemsize": 104,
+})
+_TRAJ_IDS = struct.Struct("<IQI")  # drone_id, (4 bytes padding before) plan_id, point count
+_NS_PER_S = 1_000_000_000
+
+
+def _header_end(data: bytes | bytearray | memoryview) -> tuple[int, int, int]:
+    """(sec, nanosec, absolute offset just after the header's frame_id) of a CDR message."""
+    sec, nanosec, n = _STAMP_LEN.unpack_from(data, len(ENCAPSULATION))
+    return sec, nanosec, len(ENCAPSULATION) + 12 + n
+
+
+def decode_header_stamp(data: bytes | bytearray | memoryview) -> tuple[int, int]:
+    """(sec, nanosec) of the std_msgs/Header that starts a serialized message."""
+    sec, nanosec = struct.unpack_from("<iI", data, len(ENCAPSULATION))
+    return int(sec), int(nanosec)
+
+
+_CLOCK = struct.Struct("<4siI")
+
+
+def encode_clock(sec: int, nanosec: int) -> bytes:
+    """Serialized rosgraph_msgs/Clock."""
+    return _CLOCK.pack(ENCAPSULATION, sec, nanosec)
+
+
+def decode_trajectory(data: bytes | bytearray | memoryview) -> Trajectory:
+    """Core trajectory of a serialized agri_msgs/Trajectory (the values of ``trajectory_from_msg``).
+
+    Raises TrajectoryError when the bytes are not a Trajectory (too short, bad
+    encapsulation) or the trajectory itself is malformed.
+    """
+    base = len(ENCAPSULATION)
+    if len(data) < base + 16 or bytes(data[:2]) != ENCAPSULATION[:2]:
+        raise TrajectoryError(f"not a little-endian CDR agri_msgs/Trajectory ({len(data)} bytes)")
+    try:
+        _sec, _nanosec, off = _header_end(data)
+        off += _pad(off - base, 4)
+        (drone_id,) = _U32.unpack_from(data, off)
+        off += 4
+        off += _pad(off - base, 8)
+        (plan_id,) = struct.unpack_from("<Q", data, off)
+        (count,) = _U32.unpack_from(data, off + 8)
+    except struct.error as exc:
+        raise TrajectoryError(f"truncated agri_msgs/Trajectory ({len(data)} bytes): {exc}") from exc
+    off += 12
+    if (off - base) % 8 != 4 or off + count * TRAJECTORY_POINT_DTYPE.itemsize - 2 > len(data):
+        raise TrajectoryError(f"agri_msgs/Trajectory of {count} points does not fit its {len(data)} bytes")
+    # The last point has no padding after it: view count - 1 whole points, then the last one.
+    buf = bytes(data[off:]) + b"\x00\x00"
+    pts = np.frombuffer(buf, dtype=TRAJECTORY_POINT_DTYPE, count=count)
+    t = pts["sec"].astype(np.float64) + pts["nanosec"].astype(np.float64) * 1e-9
+    pva = np.array(pts["pva"], dtype=np.float64)
+    return Trajectory(
+        t_s=t, position_m=pva[:, 0:3], velocity_mps=pva[:, 3:6], acceleration_mps2=pva[:, 6:9],
+        yaw_rad=np.array(pts["yaw"]), yaw_rate_radps=np.array(pts["yaw_rate"]),
+        spray=pts["spray"] != 0, phase=np.array(pts["phase"], dtype=np.uint8),
+        drone_id=int(drone_id), plan_id=int(plan_id),
+    )
+
+
+def encode_trajectory(traj: Trajectory, sec: int = 0, nanosec: int = 0, frame_id: str = "map") -> bytes:
+    """Serialized agri_msgs/Trajectory of ``traj`` (the bytes of ``serialize_message(trajectory_to_msg(...))``)."""
+    frame = frame_id.encode("utf-8") + b"\x00"
+    head = bytearray(ENCAPSULATION)
+    head += struct.pack("<iII", sec, nanosec, len(frame)) + frame
+    head += bytes(_pad(len(head) - len(ENCAPSULATION), 4))
+    head += _U32.pack(int(traj.drone_id))
+    head += bytes(_pad(len(head) - len(ENCAPSULATION), 8))
+    head += struct.pack("<QI", int(traj.plan_id), traj.n)
+    ns = np.rint(traj.t_s * _NS_PER_S).astype(np.int64)
+    pts = np.zeros(traj.n, dtype=TRAJECTORY_POINT_DTYPE)
+    pts["sec"] = ns // _NS_PER_S
+    pts["nanosec"] = ns % _NS_PER_S
+    pts["pva"] = np.hstack([traj.position_m, traj.velocity_mps, traj.acceleration_mps2])
+    pts["yaw"] = traj.yaw_rad
+    pts["yaw_rate"] = traj.yaw_rate_radps
+    pts["spray"] = traj.spray
+    pts["phase"] = traj.phase
+    body = pts.tobytes()
+    return bytes(head) + (body[:-2] if traj.n else body)
