@@ -26,7 +26,8 @@ from agri_planner.apf import ApfConfig, plan_apf_chain, plan_apf_through
 from agri_planner.apf_legs import straight_legs
 from agri_planner.planner import PlannerConfig, plan_leader
 from agri_planner.route import pass_strips, path_within
-from agri_planner.timelaw import TimeLawConfig, segment_index, smooth_path, speed_profile, time_law
+from agri_planner.timelaw import TimeLawConfig, smooth_path, speed_profile, time_law
+from agri_planner.timelaw_numpy import segment_index
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 PAPER_FIELDS = ["paper_sim_field.yaml", "paper_field_test.yaml", "paper_field_test.geojson"]

@@ -1,0 +1,326 @@
+"""numba kernels of the time law (:mod:`agri_planner.timelaw`): one compiled pass each.
+
+Each kernel is the arithmetic of the numpy formulation in :mod:`agri_planner.timelaw_numpy`
+(the reference; ``test_timelaw_kernels.py`` holds them together to 1e-9 on the paper
+fields and on random polylines), written as loops so that the whole time law costs a
+few tenths of a millisecond instead of some 150 numpy passes over 5-15 thousand points:
+
+- :func:`resample_kernel`, :func:`smooth_kernel`, :func:`geometry_kernel`: arc-length
+  resampling, Gaussian smoothing, arc length, tangents and curvature. The smoothing
+  skips the points whose whole window lies on one straight run of the input polyline
+  (a symmetric kernel maps equally spaced collinear points onto themselves, so those
+  points are unchanged up to rounding);
+- :func:`speed_profile_kernel`, :func:`node_times`: the capped forward / backward
+  acceleration passes and the node times;
+- :func:`sample_kernel`: the samples at ``dt``, walking the node times with one pointer.
+
+Signatures are given, so the kernels are compiled (or loaded from numba's on-disk cache
+in ``__pycache__``, ``cache=True``) when this module is imported, never in a plan: the
+planner_node pays that once at start-up, and ``./agri bench planner`` reports the first
+plan of each method separately (``first_plan_ms``). No fast-math: the results are the
+IEEE arithmetic of the reference, only the order of the smoothing sums differs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TypeVar, cast
+
+import numpy as np
+from numba import njit as _numba_njit
+
+from agri_common.types import FloatArray, IntArray, UInt8Array
+
+_F = TypeVar("_F", bound=Callable[..., object])
+
+COLLINEAR_SINE = 1e-10
+"""Consecutive input segments whose unit directions' cross product is below this (and
+whose dot product is positive) belong to one straight run. Rounding of points ~150 m
+from the origin spaced 0.1 m apart gives ~1e-13; any real bend is far above 1e-10."""
+
+
+def _jit(signature: str) -> Callable[[_F], _F]:
+    """``numba.njit(signature, cache=True)`` with numpy's error model, typed for mypy."""
+
+    def wrap(fn: _F) -> _F:
+        return cast(_F, _numba_njit(signature, cache=True, error_model="numpy", nogil=True)(fn))
+
+    return wrap
+
+
+@_jit("Tuple((float64[:, :], uint8[:], int64[:, :], float64))(float64[:, :], uint8[:], float64)")
+def resample_kernel(
+    p: FloatArray, ph: UInt8Array, resample_m: float
+) -> tuple[FloatArray, UInt8Array, IntArray, float]:  # pragma: no cover - numba
+    """``p`` (M >= 2, 2, no zero-length segment) resampled every ``resample_m`` or less of
+    arc length (n = ceil(length / resample_m) + 1 equal steps, both ends kept).
+
+    Returns ``(xy, phases, runs, length)``: the points (n, 2), the phase of each point's
+    input segment, (2, n) the first and last resampled index of each point's straight run
+    (consecutive input segments within :data:`COLLINEAR_SINE` of one direction), and the
+    polyline's length (m).
+    """
+    m = p.shape[0]
+    s_in = np.empty(m)
+    s_in[0] = 0.0
+    acc = 0.0
+    for k in range(m - 1):
+        acc += math.hypot(p[k + 1, 0] - p[k, 0], p[k + 1, 1] - p[k, 1])
+        s_in[k + 1] = acc
+    total = s_in[m - 1]
+    n = max(2, math.ceil(total / resample_m) + 1)
+    run = np.empty(m - 1, dtype=np.int64)
+    run[0] = 0
+    for k in range(1, m - 1):
+        l0 = s_in[k] - s_in[k - 1]
+        l1 = s_in[k + 1] - s_in[k]
+        ax, ay = (p[k, 0] - p[k - 1, 0]) / l0, (p[k, 1] - p[k - 1, 1]) / l0
+        bx, by = (p[k + 1, 0] - p[k, 0]) / l1, (p[k + 1, 1] - p[k, 1]) / l1
+        straight = abs(ax * by - ay * bx) < COLLINEAR_SINE and ax * bx + ay * by > 0.0
+        run[k] = run[k - 1] if straight else run[k - 1] + 1
+    xy = np.empty((n, 2))
+    phases = np.empty(n, dtype=np.uint8)
+    runs = np.empty(n, dtype=np.int64)
+    step = total / (n - 1)  # np.linspace(0, total, n)
+    j = 0
+    for i in range(n):
+        s = i * step if i < n - 1 else total
+        while j < m - 2 and s_in[j + 1] <= s:
+            j += 1
+        h = s_in[j + 1] - s_in[j]
+        xy[i, 0] = (p[j + 1, 0] - p[j, 0]) / h * (s - s_in[j]) + p[j, 0]
+        xy[i, 1] = (p[j + 1, 1] - p[j, 1]) / h * (s - s_in[j]) + p[j, 1]
+        phases[i] = ph[j]
+        runs[i] = run[j]
+    xy[n - 1, 0] = p[m - 1, 0]
+    xy[n - 1, 1] = p[m - 1, 1]
+    bounds = np.empty((2, n), dtype=np.int64)
+    first = 0
+    for i in range(n):
+        if runs[i] != runs[first]:
+            first = i
+        bounds[0, i] = first
+    last = n - 1
+    for i in range(n - 1, -1, -1):
+        if runs[i] != runs[last]:
+            last = i
+        bounds[1, i] = last
+    return xy, phases, bounds, total
+
+
+@_jit("void(float64[:, :], int64[:, :], float64, float64[:, :])")
+def smooth_kernel(xy: FloatArray, bounds: IntArray, sigma_samples: float, out: FloatArray) -> None:  # pragma: no cover
+    """Gaussian smoothing of ``xy`` (n, 2) into ``out``, ends padded by point reflection.
+
+    A point whose window ``i - half .. i + half`` (clamped to the ends, whose padding
+    reflects the same run) lies within one straight run is copied unchanged.
+    """
+    n = xy.shape[0]
+    if sigma_samples <= 0.0 or n < 3:
+        out[:, :] = xy
+        return
+    half = max(1, math.ceil(3.0 * sigma_samples))
+    half = min(half, n - 1)
+    w = np.empty(2 * half + 1)
+    wsum = 0.0
+    for k in range(-half, half + 1):
+        w[k + half] = math.exp(-0.5 * (k / sigma_samples) ** 2)
+    for k in range(2 * half + 1):
+        wsum += w[k]
+    for k in range(2 * half + 1):
+        w[k] /= wsum
+    for i in range(n):
+        lo, hi = max(i - half, 0), min(i + half, n - 1)
+        if bounds[0, i] <= lo and bounds[1, i] >= hi:
+            out[i, 0] = xy[i, 0]
+            out[i, 1] = xy[i, 1]
+            continue
+        sx = 0.0
+        sy = 0.0
+        for k in range(-half, half + 1):
+            q = i + k
+            if q < 0:  # point reflection about the first point
+                px, py = 2.0 * xy[0, 0] - xy[-q, 0], 2.0 * xy[0, 1] - xy[-q, 1]
+            elif q > n - 1:  # ... and about the last
+                r = 2 * (n - 1) - q
+                px, py = 2.0 * xy[n - 1, 0] - xy[r, 0], 2.0 * xy[n - 1, 1] - xy[r, 1]
+            else:
+                px, py = xy[q, 0], xy[q, 1]
+            sx += w[k + half] * px
+            sy += w[k + half] * py
+        out[i, 0] = sx
+        out[i, 1] = sy
+
+
+@_jit("void(float64[:], float64[:], boolean, float64[:])")
+def _gradient_into(f: FloatArray, s: FloatArray, uniform: bool, out: FloatArray) -> None:  # pragma: no cover
+    """``np.gradient(f, s)`` (edge order 1, numpy's arithmetic) into ``out``."""
+    n = f.shape[0]
+    if uniform:
+        h = s[1] - s[0]
+        for i in range(1, n - 1):
+            out[i] = (f[i + 1] - f[i - 1]) / (2.0 * h)
+    else:
+        for i in range(1, n - 1):
+            dx1 = s[i] - s[i - 1]
+            dx2 = s[i + 1] - s[i]
+            a = -(dx2) / (dx1 * (dx1 + dx2))
+            b = (dx2 - dx1) / (dx1 * dx2)
+            c = dx1 / (dx2 * (dx1 + dx2))
+            out[i] = a * f[i - 1] + b * f[i] + c * f[i + 1]
+    out[0] = (f[1] - f[0]) / (s[1] - s[0])
+    out[n - 1] = (f[n - 1] - f[n - 2]) / (s[n - 1] - s[n - 2])
+
+
+@_jit("void(float64[:, :], float64[:], float64[:, :], float64[:])")
+def geometry_kernel(xy: FloatArray, s: FloatArray, tangent: FloatArray, kappa: FloatArray) -> None:  # pragma: no cover
+    """Arc length (made strictly increasing), unit tangents and curvature of ``xy`` (n, 2).
+
+    ``np.gradient`` (edge order 1) on the arc length, as in the reference.
+    """
+    n = xy.shape[0]
+    acc = 0.0
+    s[0] = 0.0
+    for i in range(1, n):
+        acc += math.hypot(xy[i, 0] - xy[i - 1, 0], xy[i, 1] - xy[i - 1, 1])
+        s[i] = acc
+    run_max = -np.inf
+    for i in range(n):
+        v = s[i] + i * 1e-12
+        run_max = max(run_max, v)
+        s[i] = run_max
+    h0 = s[1] - s[0]
+    uniform = True
+    for i in range(1, n - 1):
+        if s[i + 1] - s[i] != h0:
+            uniform = False
+            break
+    d = np.empty((n, 2))
+    for c in range(2):
+        _gradient_into(xy[:, c], s, uniform, d[:, c])
+    for i in range(n):
+        norm = math.hypot(d[i, 0], d[i, 1])
+        if norm == 0.0:
+            norm = 1.0
+        tangent[i, 0] = d[i, 0] / norm
+        tangent[i, 1] = d[i, 1] / norm
+    dd = np.empty((n, 2))
+    for c in range(2):
+        _gradient_into(tangent[:, c], s, uniform, dd[:, c])
+    for i in range(n):
+        kappa[i] = tangent[i, 0] * dd[i, 1] - tangent[i, 1] * dd[i, 0]
+
+
+@_jit("float64[:](float64[:], float64[:], float64, float64, float64)")
+def speed_profile_kernel(
+    s: FloatArray, kappa: FloatArray, v_max2: float, a_n: float, two_a: float
+) -> FloatArray:  # pragma: no cover - numba
+    """Speed along the arc ``s`` capped by ``v_max2`` (m^2/s^2) and ``v^2 |kappa| <= a_n``
+    (each point also by its neighbours' curvature), 0 at both ends, with forward and
+    backward passes bounding ``d(v^2)/ds`` by ``two_a``."""
+    n = s.shape[0]
+    cap2 = np.empty(n)
+    for i in range(n):
+        k = abs(kappa[i])
+        if i > 0:
+            k = max(k, abs(kappa[i - 1]))
+        if i < n - 1:
+            k = max(k, abs(kappa[i + 1]))
+        cap2[i] = min(v_max2, a_n / k)
+    cap2[0] = 0.0
+    cap2[n - 1] = 0.0
+    fwd = np.empty(n)
+    run = np.inf
+    for i in range(n):
+        run = min(run, cap2[i] - two_a * s[i])
+        fwd[i] = two_a * s[i] + run
+    out = np.empty(n)
+    run = np.inf
+    for i in range(n - 1, -1, -1):
+        s_rev = s[n - 1] - s[i]
+        run = min(run, cap2[i] - two_a * s_rev)
+        out[i] = math.sqrt(max(min(fwd[i], two_a * s_rev + run), 0.0))
+    return out
+
+
+@_jit("float64[:](float64[:], float64[:])")
+def node_times(s: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover - numba
+    """Time at each node of the arc ``s`` at speeds ``v`` (constant tangential
+    acceleration between nodes: ``dt = 2 ds / (v_i + v_i+1)``)."""
+    n = s.shape[0]
+    t = np.empty(n)
+    t[0] = 0.0
+    acc = 0.0
+    for i in range(n - 1):
+        acc += 2.0 * (s[i + 1] - s[i]) / max(v[i] + v[i + 1], 1e-12)
+        t[i + 1] = acc
+    return t
+
+
+@_jit(
+    "void(float64[:], float64[:], float64[:], float64[:], float64[:, :], float64[:, :], float64[:], uint8[:], "
+    "float64, float64[:, :], float64[:, :], float64[:, :], float64[:, :], float64[:], uint8[:])"
+)
+def sample_kernel(  # noqa: PLR0917 - numba kernels take positional arrays
+    t: FloatArray, t_nodes: FloatArray, s: FloatArray, v: FloatArray, xy: FloatArray, tangent: FloatArray,
+    kappa: FloatArray, phase: UInt8Array, altitude_m: float,
+    pos: FloatArray, vel: FloatArray, acc: FloatArray, heading: FloatArray, yaw_rate: FloatArray,
+    ph_out: UInt8Array,
+) -> None:  # pragma: no cover - numba
+    """The samples at times ``t``: position, velocity, acceleration, the unit heading
+    (2, n) (its angle, ``np.arctan2`` then :func:`unwrap_kernel`, is the yaw: numpy's
+    vectorised arctan2 is ten times faster than a scalar one here), yaw rate and phase.
+    Within node segment ``i`` the tangential acceleration is constant, so ``s(t)`` is
+    exact piecewise-quadratic; the geometry is interpolated on segment ``i``."""
+    n_seg = s.shape[0] - 1
+    i = 0
+    for k in range(t.shape[0]):
+        tk = t[k]
+        while i < n_seg - 1 and t_nodes[i + 1] <= tk:
+            i += 1
+        ds = s[i + 1] - s[i]
+        a_t = (v[i + 1] ** 2 - v[i] ** 2) / (2.0 * max(ds, 1e-12))
+        tau = tk - t_nodes[i]
+        speed = max(v[i] + a_t * tau, 0.0)
+        s_t = min(s[i] + v[i] * tau + 0.5 * a_t * tau * tau, s[i + 1])
+        off = s_t - s[i]
+        x = (xy[i + 1, 0] - xy[i, 0]) / ds * off + xy[i, 0]
+        y = (xy[i + 1, 1] - xy[i, 1]) / ds * off + xy[i, 1]
+        tx = (tangent[i + 1, 0] - tangent[i, 0]) / ds * off + tangent[i, 0]
+        ty = (tangent[i + 1, 1] - tangent[i, 1]) / ds * off + tangent[i, 1]
+        tn = math.sqrt(tx * tx + ty * ty)
+        tx /= tn
+        ty /= tn
+        kap = (kappa[i + 1] - kappa[i]) / ds * off + kappa[i]
+        a_n = speed * speed * kap
+        pos[k, 0] = x
+        pos[k, 1] = y
+        pos[k, 2] = altitude_m
+        vel[k, 0] = speed * tx
+        vel[k, 1] = speed * ty
+        vel[k, 2] = 0.0
+        acc[k, 0] = a_t * tx - a_n * ty
+        acc[k, 1] = a_t * ty + a_n * tx
+        acc[k, 2] = 0.0
+        heading[0, k] = tx
+        heading[1, k] = ty
+        yaw_rate[k] = speed * kap
+        ph_out[k] = phase[i + 1] if s_t >= s[i + 1] else phase[i]
+
+
+@_jit("void(float64[:])")
+def unwrap_kernel(p: FloatArray) -> None:  # pragma: no cover - numba
+    """``np.unwrap(p)`` (period 2 pi) in place: only the jumps of pi or more are corrected."""
+    correction = 0.0
+    prev = p[0]
+    for k in range(1, p.shape[0]):
+        raw = p[k]
+        d = raw - prev
+        if abs(d) >= math.pi:
+            dmod = (d + math.pi) % (2.0 * math.pi) - math.pi
+            if dmod == -math.pi and d > 0:
+                dmod = math.pi
+            correction += dmod - d
+        prev = raw
+        p[k] = raw + correction
