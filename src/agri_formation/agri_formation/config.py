@@ -83,8 +83,13 @@ class FormationConfig:
             of the leader plan (turns) (m); the planner's route turns up to 20 m out.
         dt_s: sample period of the references (s).
         spray_radius_m: radius of a drone's spray disc (m).
-        section_min_new_fraction: section control of detouring drones: a sample sprays
-            when at least this share of its disc's sprayable cells is not yet covered.
+        section_control: switch the valve of detouring drones to spray less twice and
+            miss less (:mod:`agri_formation.section`); False sprays every detour sample
+            over the field.
+        section_min_new_fraction: the per-sample rule of one of the section control's two
+            starting decisions: a detouring sample sprays when at least this share of its
+            disc's sprayable cells is not yet covered (0.9: 0.29/0.54 % over/under on the
+            paper's simulation field, 0.8: 0.41/0.48 %, 0.95: 0.17/0.59 %).
     """
 
     n_drones: int = 5
@@ -103,7 +108,8 @@ class FormationConfig:
     turn_margin_m: float = 20.0
     dt_s: float = 0.01
     spray_radius_m: float = 3.0
-    section_min_new_fraction: float = 0.8
+    section_control: bool = True
+    section_min_new_fraction: float = 0.9
 
     def __post_init__(self) -> None:
         lateral_offsets_m(self.n_drones, self.spacing_m)

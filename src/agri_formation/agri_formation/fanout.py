@@ -203,7 +203,7 @@ def fan_out(
     spray = np.zeros((n, t.size), dtype=np.bool_)
     xy_mid = part.positions_m[..., :2]
     spray_mid = base_spray(field, xy_mid, part.leader.phase[None, :] == int(Phase.SPRAY))
-    if np.any(detour[:, mid] & spray_mid):
+    if cfg.section_control and np.any(detour[:, mid] & spray_mid):
         spray_mid = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
                                     min_new_fraction=cfg.section_min_new_fraction)
     spray[:, mid] = spray_mid

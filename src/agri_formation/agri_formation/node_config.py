@@ -42,8 +42,11 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("spray_radius_m", _F.spray_radius_m, "radius of a drone's spray disc (m)"),
     ParamSpec("detour_max_curvature_per_m", _F.detour_max_curvature_per_m,
               "largest curvature of a detour's blend (1/m): tighter leaves less unsprayed, flies slower"),
+    ParamSpec("section_control", _F.section_control,
+              "section control of detouring drones' valves (fewer cells sprayed twice or missed)"),
     ParamSpec("section_min_new_fraction", _F.section_min_new_fraction,
-              "section control: a detouring sample sprays when this share of its disc is still unsprayed"),
+              "section control's per-sample start: a detouring sample sprays when this share of its disc is "
+              "still unsprayed"),
     ParamSpec("field_file", "", "field file (YAML/GeoJSON); empty: use /fleet/field"),
     ParamSpec("homes_x_m", [0.0], "home x per drone (m); [] or one value: default home line"),
     ParamSpec("homes_y_m", [0.0], "home y per drone (m); [] or one value: default home line"),
@@ -78,6 +81,7 @@ def build_configs(values: Mapping[str, object]) -> tuple[FormationConfig, Missio
         turn_margin_m=float(values["turn_margin_m"]),  # type: ignore[arg-type]
         spray_radius_m=float(values["spray_radius_m"]),  # type: ignore[arg-type]
         detour_max_curvature_per_m=float(values["detour_max_curvature_per_m"]),  # type: ignore[arg-type]
+        section_control=bool(values["section_control"]),
         section_min_new_fraction=float(values["section_min_new_fraction"]),  # type: ignore[arg-type]
     )
     mcfg = MissionConfig(

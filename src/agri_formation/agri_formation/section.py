@@ -1,73 +1,68 @@
 """Spray flags per drone, with section control of the detouring drones.
 
 Base flag: the leader's phase is SPRAY and the drone's centre is over the field
-(inside the boundary, outside no-spray zones). Section control, as a boom
-sprayer's automatic section control: the swaths of all samples flown on a drone's
-own lane are committed first; then, drone by drone, a detouring sample sprays only
-when at least ``min_new_fraction`` of its disc's sprayable cells are not yet covered,
-and what it sprays is committed before the next drone. So a detour around a water
-tower that crosses three lanes does not spray again what a neighbour covers.
+(inside the boundary, outside no-spray zones). Section control decides the valve of
+the detouring samples, window by window around the detours (merged where they
+overlap), to leave the fewest mis-sprayed cells (over- plus under-sprayed, the
+report's spray model) on a :data:`SEARCH_RESOLUTION_M` raster of the window:
+
+1. Two starting decisions: the valve on all along, and the per-sample rule
+   (:func:`fraction_rule`): a detouring sample sprays when at least
+   ``min_new_fraction`` of its disc's sprayable cells is ground that no other drone's
+   lane and no earlier detour covers.
+2. Descent, drone by drone and detour by detour: the best single off stretch of
+   the detour (or none) given everything else (:func:`best_gap`, exact on the
+   raster), taken only when it lowers the window's count.
+3. The start whose descent ends lower wins.
+
+Why whole stretches: with a disc sprayer a valve that goes off and on again within a
+disc diameter makes the two passes overlap (the lens between the last disc before
+and the first after), which counts as sprayed twice. An off stretch that straddles a
+small obstacle puts that lens over the obstacle, where nothing counts, and the
+round ends of the two passes reach into the ground beside it (a pole of the paper's
+field-test field: 16 m^2 over-sprayed with the valve on, 3 m^2 with the stretch).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import shapely
 
-from agri_common.coverage import DEFAULT_RESOLUTION_M, CoverageGrid, SprayTrack, coverage_counts, make_grid
+from agri_common.coverage import CoverageGrid, SprayTrack, coverage_counts, make_grid, pass_mask
 from agri_common.field import Field
-from agri_common.types import BoolArray, FloatArray
+from agri_common.types import BoolArray, FloatArray, IntArray
 
-_DISC_STRIDE = 2  # sample every 2nd raster cell of the disc (0.2 m at a 0.1 m raster)
+SEARCH_RESOLUTION_M = 0.2
+"""Raster of the section-control search (m); the coverage report uses 0.1 m."""
+
+_DESCENT_ROUNDS = 2
 
 
 def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolArray:
     """(n, N) valve on: spray phase and centre over the field outside no-spray zones."""
     x, y = xy_m[..., 0], xy_m[..., 1]
-    on = spray_phase & shapely.contains_xy(field.boundary.buffer(1e-6), x, y)
+    on = np.array(np.broadcast_to(spray_phase, x.shape))
+    sel = np.nonzero(on)
+    inside = shapely.contains_xy(field.boundary.buffer(1e-6), x[sel], y[sel])
     for zone in field.no_spray_zones:
-        on &= ~shapely.contains_xy(zone, x, y)
+        inside &= ~shapely.contains_xy(zone, x[sel], y[sel])
+    on[sel] = inside
     return np.asarray(on, dtype=np.bool_)
 
 
-def _disc_offsets(radius_m: float, res_m: float) -> tuple[FloatArray, FloatArray]:
-    k = int(np.ceil(radius_m / res_m))
-    di, dj = np.mgrid[-k:k + 1:_DISC_STRIDE, -k:k + 1:_DISC_STRIDE]
-    keep = (di * res_m) ** 2 + (dj * res_m) ** 2 <= radius_m**2
-    return di[keep].astype(np.int64), dj[keep].astype(np.int64)
-
-
-def _runs_shorter_than(mask: BoolArray, arclength_m: FloatArray, length_m: float) -> BoolArray:
-    """Samples of the True runs of ``mask`` whose path length is below ``length_m``."""
+def runs(mask: BoolArray) -> list[tuple[int, int]]:
+    """Half-open (start, stop) of the True runs of a 1-D mask."""
     edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    out = np.zeros_like(mask)
-    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-        if arclength_m[b - 1] - arclength_m[a] < length_m:
-            out[a:b] = True
-    return out
-
-
-def clean_switching(on: BoolArray, candidates: BoolArray, arclength_m: FloatArray, min_run_m: float) -> BoolArray:
-    """Valve flags without switching flicker: among ``candidates``, off-gaps and on-runs
-    shorter than ``min_run_m`` of path are filled and dropped (in that order)."""
-    out = on.copy()
-    gaps = _runs_shorter_than(candidates & ~out, arclength_m, min_run_m)
-    out |= gaps & candidates
-    short = _runs_shorter_than(out & candidates, arclength_m, min_run_m)
-    # Only drop runs that lie wholly inside the candidates (a run joined to a lane run stays).
-    edges = np.diff(np.concatenate(([0], out.astype(np.int8), [0])))
-    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-        if np.all(short[a:b]) and np.all(candidates[a:b]):
-            out[a:b] = False
-    return out
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
 
 
 def detour_windows(xy_m: FloatArray, detour: BoolArray, pad_m: float) -> list[tuple[float, float, float, float]]:
     """Bounding boxes (min_x, min_y, max_x, max_y) of the detour runs, padded, overlapping ones merged."""
     boxes: list[list[float]] = []
     for i in range(xy_m.shape[0]):
-        edges = np.diff(np.concatenate(([0], detour[i].astype(np.int8), [0])))
-        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        for a, b in runs(detour[i]):
             p = xy_m[i, a:b]
             boxes.append([*(p.min(axis=0) - pad_m), *(p.max(axis=0) + pad_m)])
     merged = True
@@ -86,71 +81,195 @@ def detour_windows(xy_m: FloatArray, detour: BoolArray, pad_m: float) -> list[tu
     return [(b[0], b[1], b[2], b[3]) for b in boxes]
 
 
-def section_control(
-    field: Field, xy_m: FloatArray, spray: BoolArray, detour: BoolArray, *, radius_m: float,
-    min_new_fraction: float, resolution_m: float = DEFAULT_RESOLUTION_M, min_run_m: float = 1.0,
-) -> BoolArray:
-    """(n, N) valve flags after section control of the ``detour`` samples.
+def disc_cells(grid: CoverageGrid, xy_m: FloatArray, radius_m: float) -> tuple[IntArray, IntArray]:
+    """Flat indices of the cells whose centre is within ``radius_m`` of each point, and the point's index."""
+    ny, nx = grid.shape
+    res = grid.resolution_m
+    fj = (xy_m[:, 0] - grid.x0_m) / res - 0.5
+    fi = (xy_m[:, 1] - grid.y0_m) / res - 0.5
+    k = int(np.ceil(radius_m / res)) + 1
+    di, dj = np.mgrid[-k:k + 1, -k:k + 1]
+    ii = np.rint(fi).astype(np.int64)[:, None] + di.ravel()[None, :]
+    jj = np.rint(fj).astype(np.int64)[:, None] + dj.ravel()[None, :]
+    dx = (jj - fj[:, None]) * res
+    dy = (ii - fi[:, None]) * res
+    ok = (dx * dx + dy * dy <= radius_m * radius_m) & (ii >= 0) & (ii < ny) & (jj >= 0) & (jj < nx)
+    point = np.broadcast_to(np.arange(xy_m.shape[0])[:, None], ok.shape)[ok]
+    return (ii * nx + jj)[ok], point
 
-    Each window around the detours (merged where they overlap) is rastered with the
-    coverage module's lattice and decided by :func:`section_control_window`.
+
+def first_last_probe(grid: CoverageGrid, probes_xy_m: FloatArray, radius_m: float) -> tuple[IntArray, IntArray]:
+    """Per cell (flat), the first and the last probe whose disc covers its centre (M and -1 for none)."""
+    m = probes_xy_m.shape[0]
+    ny, nx = grid.shape
+    first = np.full(ny * nx, m, dtype=np.int64)
+    last = np.full(ny * nx, -1, dtype=np.int64)
+    if m:
+        flat, probe = disc_cells(grid, probes_xy_m, radius_m)
+        np.minimum.at(first, flat, probe)
+        np.maximum.at(last, flat, probe)
+    return first, last
+
+
+def best_gap(
+    other: IntArray, pre: BoolArray, post: BoolArray, first: IntArray, last: IntArray, *, m: int,
+    min_gap: int, min_piece_start: int, min_piece_end: int,
+) -> tuple[int, int]:
+    """The off stretch ``[a, b)`` of the ``m`` probes of a detour (``a == b``: none) with the
+    fewest over- plus under-sprayed cells.
+
+    Arrays are per sprayable cell: ``other`` the passes of everything else, ``pre`` and
+    ``post`` whether the drone's own spray run before and after the detour covers it,
+    ``first``/``last`` the first/last probe of the detour whose disc covers it (``m``/-1
+    for none). With the stretch, the pass up to it covers a cell iff ``pre`` or
+    ``first < a``, the pass after it iff ``post`` or ``last >= b``; so a 2-D histogram of
+    the cells by (first, last) and its cumulative sums count every stretch at once.
+    A stretch is at least ``min_gap`` probes long; an on piece at the detour's start
+    (``a``) or end (``m - b``) is either empty or at least ``min_piece_*`` probes.
     """
-    out = spray.copy()
-    for box in detour_windows(xy_m, detour & spray, 2.0 * radius_m + resolution_m):
-        grid = make_grid(field, resolution_m, bounds_m=box)
-        near = ((xy_m[..., 0] >= box[0] - radius_m) & (xy_m[..., 0] <= box[2] + radius_m)
-                & (xy_m[..., 1] >= box[1] - radius_m) & (xy_m[..., 1] <= box[3] + radius_m))
-        inside = ((xy_m[..., 0] >= box[0]) & (xy_m[..., 0] <= box[2])
-                  & (xy_m[..., 1] >= box[1]) & (xy_m[..., 1] <= box[3]))
-        local = section_control_window(grid, xy_m, spray & near, detour & inside, radius_m=radius_m,
-                                       min_new_fraction=min_new_fraction, min_run_m=min_run_m)
-        sel = detour & inside
-        out[sel] = local[sel]
-    return out
+    f = np.where(pre, -1, first) + 1  # shifted to 0 .. m+1: pass 1 covers iff f <= a
+    lp = np.where(post, m, last) + 1  # pass 2 covers iff lp > b
+    o = np.minimum(other, 2)
+    size = m + 2
+    key = f * size + lp
+    # c[F, L] = #{f <= F, lp <= L}, per class of the other passes (0 or 1).
+    c0 = np.cumsum(np.cumsum(np.bincount(key[o == 0], minlength=size * size).reshape(size, size), 0), 1)
+    c1 = np.cumsum(np.cumsum(np.bincount(key[o == 1], minlength=size * size).reshape(size, size), 0), 1)
+    n1 = int(np.count_nonzero(o == 1))
+    n2 = int(np.count_nonzero(o >= 2))
+    a = np.arange(m + 1)[:, None]
+    b = np.arange(m + 1)[None, :]
+    both0 = c0[a, -1] - c0[a, b]  # covered by both passes: twice
+    none0 = c0[-1, b] - c0[a, b]  # by neither: under-sprayed
+    none1 = c1[-1, b] - c1[a, b]  # cells of another pass that neither of ours covers
+    cost = (both0 + none0 + (n1 - none1) + n2).astype(np.float64)
+    valid = (b - a >= min_gap) & ((a == 0) | (a >= min_piece_start)) & ((b == m) | (m - b >= min_piece_end))
+    cost = np.where(valid, cost, np.inf)
+    covered = (f <= m) | (lp == m + 1)
+    no_gap = np.count_nonzero((o == 1) & covered) + n2 + np.count_nonzero((o == 0) & ~covered)
+    k = int(np.argmin(cost))
+    if not cost.flat[k] < no_gap:
+        return 0, 0
+    return int(k // (m + 1)), int(k % (m + 1))
 
 
-def section_control_window(
-    grid: CoverageGrid, xy_m: FloatArray, spray: BoolArray, detour: BoolArray, *, radius_m: float,
-    min_new_fraction: float, min_run_m: float = 1.0,
+def fraction_rule(
+    grid: CoverageGrid, sprayable: BoolArray, xy_m: FloatArray, lane_cov: list[BoolArray], cand: BoolArray, *,
+    spray: BoolArray, radius_m: float, min_new_fraction: float, cov: Callable[[int, BoolArray], BoolArray],
 ) -> BoolArray:
-    """(n, N) valve flags after section control of the ``detour`` samples, on one raster.
-
-    A detouring drone's disc is compared with what the *other* drones cover on their
-    lanes and with the detours already decided (its own lane runs are one pass with
-    the detour, so overlapping them is not spraying twice). Switching is cleaned of
-    runs and gaps shorter than ``min_run_m``.
-    """
+    """Per-sample valve of the detouring samples ``cand``: on when at least ``min_new_fraction``
+    of the disc's sprayable cells are covered neither by another drone's lane (``lane_cov``)
+    nor by a detour decided before (drones in index order)."""
     n = xy_m.shape[0]
     out = spray.copy()
-    lane = spray & ~detour
-    lane_cov = [coverage_counts(grid, [SprayTrack(i, xy_m[i], lane[i], radius_m)]) > 0 for i in range(n)]
-    committed = np.zeros(grid.shape, dtype=np.bool_)
-    sprayable = grid.in_field & ~grid.excluded
-    di, dj = _disc_offsets(radius_m, grid.resolution_m)
-    ny, nx = grid.shape
+    committed = np.zeros(sprayable.shape, dtype=np.bool_)
     for i in range(n):
-        cand = np.flatnonzero(spray[i] & detour[i])
-        if cand.size == 0:
+        idx = np.flatnonzero(cand[i])
+        if idx.size == 0:
             continue
         covered = committed.copy()
         for j in range(n):
             if j != i:
                 covered |= lane_cov[j]
-        ell = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(xy_m[i], axis=0), axis=1))))
-        # Decide at samples about one raster cell of path apart; the others take the nearest decision.
-        step = np.floor(ell[cand] / grid.resolution_m)
-        keep = np.concatenate(([True], np.diff(step) > 0))
-        probe = cand[keep]
-        ci = np.floor((xy_m[i, probe, 1] - grid.y0_m) / grid.resolution_m).astype(np.int64)
-        cj = np.floor((xy_m[i, probe, 0] - grid.x0_m) / grid.resolution_m).astype(np.int64)
-        ii = np.clip(ci[:, None] + di[None, :], 0, ny - 1)
-        jj = np.clip(cj[:, None] + dj[None, :], 0, nx - 1)
-        sp = sprayable[ii, jj]
-        new = sp & ~covered[ii, jj]
-        n_sp = sp.sum(axis=1)
-        frac = np.where(n_sp > 0, new.sum(axis=1) / np.maximum(n_sp, 1), 0.0)
-        out[i, cand] = (frac >= min_new_fraction)[np.cumsum(keep) - 1]
-        out[i] = clean_switching(out[i], spray[i] & detour[i], ell, min_run_m) & spray[i]
-        mine = out[i] & detour[i]
-        committed |= coverage_counts(grid, [SprayTrack(i, xy_m[i], mine, radius_m)]) > 0
+        flat, point = disc_cells(grid, xy_m[i, idx], radius_m)
+        sp = sprayable[flat]
+        n_sp = np.bincount(point, weights=sp, minlength=idx.size)
+        n_new = np.bincount(point, weights=sp & ~covered[flat], minlength=idx.size)
+        out[i, idx] = n_new >= min_new_fraction * np.maximum(n_sp, 1.0)
+        committed |= cov(i, out[i] & cand[i])
     return out
+
+
+def section_control(
+    field: Field, xy_m: FloatArray, spray: BoolArray, detour: BoolArray, *, radius_m: float,
+    min_new_fraction: float, min_run_m: float = 1.0,
+) -> BoolArray:
+    """(n, N) valve flags after section control of the ``detour`` samples (see the module docstring)."""
+    out = spray.copy()
+    cand_all = detour & spray
+    res = SEARCH_RESOLUTION_M
+    x, y = xy_m[..., 0], xy_m[..., 1]
+    for box in detour_windows(xy_m, cand_all, 2.0 * radius_m + res):
+        grid = make_grid(field, res, bounds_m=box)
+        near = (x >= box[0] - radius_m) & (x <= box[2] + radius_m) & (y >= box[1] - radius_m) & (y <= box[3] + radius_m)
+        cand = cand_all & (x >= box[0]) & (x <= box[2]) & (y >= box[1]) & (y <= box[3])
+        out = _window(grid, xy_m, out, spray & near, cand, near=near, radius_m=radius_m,
+                      min_new_fraction=min_new_fraction, min_run_m=min_run_m)
+    return out
+
+
+def _window(
+    grid: CoverageGrid, xy_m: FloatArray, out: BoolArray, spray: BoolArray, cand: BoolArray, *, near: BoolArray,
+    radius_m: float, min_new_fraction: float, min_run_m: float,
+) -> BoolArray:
+    n = xy_m.shape[0]
+    sprayable = (grid.in_field & ~grid.excluded).ravel()
+    res = grid.resolution_m
+    n_min = int(np.ceil(min_run_m / res))
+
+    def cov(i: int, flags: BoolArray) -> IntArray:
+        counts = coverage_counts(grid, [SprayTrack(i, xy_m[i], flags & near[i], radius_m)])
+        return np.asarray(counts.ravel()[sprayable], dtype=np.int64)
+
+    def mask(i: int, sel: BoolArray) -> BoolArray:
+        if not np.any(sel):
+            return np.zeros(int(np.count_nonzero(sprayable)), dtype=np.bool_)
+        return np.asarray(pass_mask(grid, xy_m[i][sel], radius_m).ravel()[sprayable])
+
+    def descend(flags: BoolArray) -> tuple[int, BoolArray]:
+        own = [cov(i, flags[i]) for i in range(n)]
+        total = np.sum(own, axis=0)
+        for _ in range(_DESCENT_ROUNDS):
+            changed = False
+            for i in range(n):
+                for d0, d1 in runs(cand[i]):
+                    others = total - own[i]
+                    r0, r1 = _run_around(spray[i], d0, d1)
+                    rest = flags[i].copy()
+                    rest[r0:r1] = False
+                    pre_sel = np.zeros_like(rest)
+                    pre_sel[r0:d0] = flags[i, r0:d0]
+                    post_sel = np.zeros_like(rest)
+                    post_sel[d1:r1] = flags[i, d1:r1]
+                    ell = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy_m[i, d0:d1], axis=0).T))))
+                    keep = np.concatenate(([True], np.diff(np.floor(ell / res)) > 0))
+                    probe_of = np.cumsum(keep) - 1
+                    probes = xy_m[i, d0:d1][keep]
+                    m = probes.shape[0]
+                    first, last = first_last_probe(grid, probes, radius_m)
+                    a, b = best_gap(others + cov(i, rest), mask(i, pre_sel), mask(i, post_sel), first[sprayable],
+                                    last[sprayable], m=m, min_gap=n_min, min_piece_start=0 if d0 > r0 else n_min,
+                                    min_piece_end=0 if r1 > d1 else n_min)
+                    trial = flags[i].copy()
+                    trial[d0:d1] = spray[i, d0:d1] & ~((probe_of >= a) & (probe_of < b))
+                    if np.array_equal(trial, flags[i]):
+                        continue
+                    new = cov(i, trial)
+                    if np.count_nonzero(others + new != 1) < np.count_nonzero(others + own[i] != 1):
+                        flags[i], own[i], total, changed = trial, new, others + new, True
+            if not changed:
+                break
+        return int(np.count_nonzero(total != 1)), flags
+
+    lane_cov = [cov(i, out[i] & ~cand[i]) > 0 for i in range(n)]
+    rule = fraction_rule(grid, sprayable, xy_m, [_full(sprayable, c) for c in lane_cov], cand, spray=out,
+                         radius_m=radius_m, min_new_fraction=min_new_fraction,
+                         cov=lambda i, f: _full(sprayable, cov(i, f) > 0))
+    starts = [out.copy(), rule]
+    return min((descend(s) for s in starts), key=lambda r: r[0])[1]
+
+
+def _full(sprayable: BoolArray, values: BoolArray) -> BoolArray:
+    """A per-sprayable-cell vector back on the whole (flat) raster (False elsewhere)."""
+    out = np.zeros(sprayable.shape, dtype=np.bool_)
+    out[sprayable] = values
+    return out
+
+
+def _run_around(spray_row: BoolArray, d0: int, d1: int) -> tuple[int, int]:
+    """The spray-on run of a drone that contains the samples ``d0 .. d1-1``."""
+    off_before = np.flatnonzero(~spray_row[:d0])
+    off_after = np.flatnonzero(~spray_row[d1:])
+    r0 = int(off_before[-1]) + 1 if off_before.size else 0
+    r1 = d1 + int(off_after[0]) if off_after.size else spray_row.shape[0]
+    return r0, r1

@@ -12,7 +12,8 @@ formation:
     turn_margin_m: 20.0      # the planner's route turns up to 20 m outside the field
     spray_radius_m: 3.0
     detour_max_curvature_per_m: 1.0   # tighter: less over/under-spray, longer mission
-    section_min_new_fraction: 0.8
+    section_control: true    # detouring drones switch their valve to spray less twice and miss less
+    section_min_new_fraction: 0.9
     field_file: ""           # empty: take the field from /fleet/field
     homes_x_m: [0.0]         # one value: the default home line
     homes_y_m: [0.0]

@@ -143,11 +143,11 @@ def _planned(field: Field, plan: FormationPlan) -> tuple[float, float]:
 
 def test_section_control_halves_the_double_spraying_of_the_detours(field: Field, plan: FormationPlan) -> None:
     leader = boustrophedon_leader((0.0, 150.0), PASSES_Y)
-    always_on = fan_out(leader, field, FormationConfig(section_min_new_fraction=0.0))
+    always_on = fan_out(leader, field, FormationConfig(section_control=False))
     over_on, under_on = _planned(field, always_on)
     over, under = _planned(field, plan)
     assert over < 0.5 * over_on
-    assert under < under_on + 0.5 * (over_on - over)  # what is saved twice costs little once
+    assert over + under < over_on + under_on  # the search lowers what is mis-sprayed in all
     # Without detours there is nothing to switch off: an open field is covered exactly once.
     open_field = field_from_dict({**PAPER_FIELD, "obstacles": []})
     assert _planned(open_field, fan_out(leader, open_field)) == (0.0, 0.0)

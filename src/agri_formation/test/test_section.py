@@ -1,0 +1,68 @@
+"""Section control's stretch search against a brute-force count, and its effect on one pole."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
+from agri_common.field import field_from_dict
+from agri_formation.section import best_gap, section_control
+
+
+def _cost(other: np.ndarray, pre: np.ndarray, post: np.ndarray, first: np.ndarray, last: np.ndarray, *,
+          a: int, b: int) -> int:
+    """Mis-sprayed cells of the off stretch [a, b), counted pass by pass."""
+    if a == b:
+        mine = pre | post | (first <= last)
+        count = other + mine
+    else:
+        p1 = pre | (first < a)
+        p2 = post | (last >= b)
+        count = other + p1 + p2
+    return int(np.count_nonzero(count != 1))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 9), st.integers(0, 2**32 - 1), st.integers(1, 3))
+def test_best_gap_is_the_brute_force_optimum(m: int, seed: int, min_gap: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = 60
+    first = rng.integers(0, m + 1, n)  # m: no probe covers the cell
+    length = rng.integers(0, m, n)
+    last = np.where(first < m, np.minimum(first + length, m - 1), -1)
+    other = rng.integers(0, 3, n)
+    pre = rng.random(n) < 0.2
+    post = rng.random(n) < 0.2
+    a, b = best_gap(other, pre, post, first, last, m=m, min_gap=min_gap, min_piece_start=0, min_piece_end=0)
+    assert a == b or b - a >= min_gap
+    options = [(0, 0)] + [(x, y) for x in range(m + 1) for y in range(x + min_gap, m + 1)]
+    best = min(_cost(other, pre, post, first, last, a=x, b=y) for x, y in options)
+    assert _cost(other, pre, post, first, last, a=a, b=b) == best
+
+
+def test_an_off_stretch_over_a_pole_beats_spraying_all_along() -> None:
+    # Lane y = 39 meets a pole at (22, 40) (keep-out 2.5 m + 0.25 m buffer); lanes 33 and 45 are clear.
+    fld = field_from_dict({"name": "pole", "keepout_margin_m": 1.0, "boundary": [[0, 30], [44, 30], [44, 48], [0, 48]],
+                           "obstacles": [{"name": "p", "center": [22, 40], "radius_m": 1.5}]})
+    x = np.arange(-6.0, 50.0, 0.05)
+    r = 2.75
+    dip = np.abs(x - 22.0) < r
+    y = np.full_like(x, 39.0)
+    y[dip] = np.minimum(39.0, 40.0 - np.sqrt(r * r - (x[dip] - 22.0) ** 2))
+    lanes = [np.full_like(x, 33.0), y, np.full_like(x, 45.0)]
+    xy = np.stack([np.stack([x, lane], 1) for lane in lanes])
+    spray = np.ones(xy.shape[:2], dtype=np.bool_)
+    detour = np.zeros_like(spray)
+    detour[1] = y < 39.0 - 1e-3
+    flags = section_control(fld, xy, spray, detour, radius_m=3.0, min_new_fraction=0.9)
+    assert not np.all(flags[1][detour[1]])  # part of the detour is off
+    np.testing.assert_array_equal(flags[[0, 2]], spray[[0, 2]])  # clear lanes are untouched
+    grid = make_grid(fld, pad_m=4.0)
+
+    def missed(f: np.ndarray) -> float:
+        s = coverage_stats(grid, coverage_counts(grid, [SprayTrack(i, xy[i], f[i]) for i in range(3)]))
+        return s.over_spray_m2 + s.under_spray_m2
+
+    assert missed(flags) < 0.6 * missed(spray)
