@@ -108,9 +108,13 @@ class DisturbanceProcess:
     asked for in increasing order (as the stepper does).
     """
 
-    def __init__(self, config: DisturbanceConfig, n_drones: int) -> None:
+    def __init__(self, config: DisturbanceConfig, n_drones: int, substeps: int = 10,
+                 integration_dt_s: float = 0.001) -> None:
         self.config = config
         self.n = n_drones
+        self.substeps = substeps
+        self.integration_dt_s = integration_dt_s
+        self._turb_zero = np.zeros((substeps, n_drones, 3))
         seq = np.random.SeedSequence(config.seed)
         noise_seq, *gust_seqs = seq.spawn(n_drones + 1)
         self._noise_rng = np.random.default_rng(noise_seq)
@@ -161,6 +165,11 @@ class DisturbanceProcess:
             raise SimConfigError(f"disturbance noise asked for step {k} after step {self._block_first}")
         row: FloatArray = self._block[k - self._block_first]
         return row
+
+    def turbulence(self, k: int) -> FloatArray:
+        """(substeps, n, 3) turbulence velocity (m/s, ENU) at the substeps of control step ``k``."""
+        del k
+        return self._turb_zero
 
     def wind(self, t_s: float) -> FloatArray:
         """(n, 3) wind at ``t_s`` (valid for ``t_s`` up to the next renewal)."""

@@ -158,7 +158,7 @@ class FleetSim:
         self._P = np.ascontiguousarray(self.params.vector)
         self._gains = self.config.hold_gains.vector()
         self._n = n_drones
-        self._dist = DisturbanceProcess(disturbance, n_drones)
+        self._dist = DisturbanceProcess(disturbance, n_drones, self.config.substeps, self.config.integration_dt_s)
         self._x = np.zeros((n_drones, NX))
         self._x[:, X_POS] = pos
         self._x[:, 8] = (yaw + math.pi) % (2.0 * math.pi) - math.pi
@@ -172,14 +172,17 @@ class FleetSim:
         self._hold_cmd = np.zeros((n_drones, NC))
         self._hold_att = np.zeros((n_drones, 3))
         self._contact = np.zeros(n_drones)
+        self._work = kernels.new_work()
+        self._no_hold = np.zeros(n_drones, dtype=np.bool_)
         self._k = 0
         self._warm_up()
 
     def _warm_up(self) -> None:
         """Compile or load the numba kernels now, on scratch copies (no state change)."""
         x, landed, contact = self._x.copy(), self._landed.copy(), self._contact.copy()
-        kernels.advance(x, landed, self._cmd, self._dist.gust, self._dist.steady, np.zeros((self._n, 6)),
-                        0.0, self.config.integration_dt_s, 0, self._P, contact)
+        kernels.advance(x, landed, self._cmd, self._dist.gust, self._dist.steady, self._dist.turbulence(0),
+                        np.zeros((self._n, 6)), 0.0, self.config.integration_dt_s, 0, self._P, contact,
+                        self._work)
         kernels.hover_track(x, landed, self._hold_ref, self._gains, self._P, self._hold_cmd.copy(), self._hold_att)
 
     # ----------------------------------------------------------------- stepping
@@ -238,8 +241,9 @@ class FleetSim:
         t0 = self.t_s
         dist = self._dist
         dist.advance_to(t0)
-        status = kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.noise(self._k), t0,
-                                 self.config.integration_dt_s, self.config.substeps, self._P, self._contact)
+        status = kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.turbulence(self._k),
+                                 dist.noise(self._k), t0, self.config.integration_dt_s, self.config.substeps, self._P,
+                                 self._contact, self._work)
         if status != 0:
             bad = np.flatnonzero(~np.isfinite(applied).all(axis=1)).tolist()
             raise SimCommandError(f"non-finite command for drone(s) {bad}; the step was not taken")

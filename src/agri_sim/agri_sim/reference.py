@@ -43,10 +43,10 @@ def rk4_step(t_s: float, x: FloatArray, u: FloatArray, dt_s: float, params: Plan
 
 
 def advance_reference(  # noqa: PLR0917 - mirrors the kernel's signature
-    x: FloatArray, landed: BoolArray, cmd: FloatArray, gust: FloatArray, steady: FloatArray,
+    x: FloatArray, landed: BoolArray, cmd: FloatArray, gust: FloatArray, steady: FloatArray, turb: FloatArray,
     noise: FloatArray, t0_s: float, dt_s: float, n_sub: int, params: PlantParams, contact_mps: FloatArray,
 ) -> None:
-    """Same contract as :func:`agri_sim.kernels.advance` (arrays updated in place)."""
+    """Same contract as :func:`agri_sim.kernels.advance` (arrays updated in place; no work buffer)."""
     P = params.vector
     sat = saturate(cmd, params)
     u = np.zeros((x.shape[0], NU))
@@ -57,7 +57,7 @@ def advance_reference(  # noqa: PLR0917 - mirrors the kernel's signature
     u[:, U_DW] = noise[:, 3:6]
     for j in range(n_sub):
         t = t0_s + j * dt_s
-        u[:, U_WIND] = gust_wind(t, gust, steady)
+        u[:, U_WIND] = gust_wind(t, gust, steady) + turb[j]
         thrust = x[:, X_THRUST] if P[P_TAU] > 0.0 else u[:, U_THRUST]
         mass, _ = mass_and_inertia(x[:, X_TANK], params)
         landed &= ~(thrust > mass * P[P_G])

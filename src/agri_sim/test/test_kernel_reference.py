@@ -32,7 +32,7 @@ def _random_state(rng: np.random.Generator, n: int, vp: VehicleParams) -> np.nda
 
 @pytest.mark.parametrize("tau_s", [0.0, 0.03])
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 8))
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 70))
 def test_kernel_matches_numpy_reference(tau_s: float, seed: int, n: int) -> None:
     vp = dataclasses.replace(VehicleParams(), motor_time_constant_s=tau_s)
     params = PlantParams.from_vehicle(vp)
@@ -46,12 +46,44 @@ def test_kernel_matches_numpy_reference(tau_s: float, seed: int, n: int) -> None
     gust = dist.gust.copy()
     gust[:, 0] = rng.uniform(-0.5, 0.05, n)  # gusts active during the period
     noise = dist.noise(0)
+    turb = rng.normal(0.0, 1.0, (10, n, 3))  # any turbulence samples are added to the wind
+    work = kernels.new_work()
     xk, lk, ck = x.copy(), landed.copy(), np.zeros(n)
     xr, lr, cr = x.copy(), landed.copy(), np.zeros(n)
     for period in range(3):
         t0 = period * 0.01
-        kernels.advance(xk, lk, cmd, gust, dist.steady, noise, t0, 0.001, 10, params.vector, ck)
-        advance_reference(xr, lr, cmd, gust, dist.steady, noise, t0, 0.001, 10, params, cr)
+        kernels.advance(xk, lk, cmd, gust, dist.steady, turb, noise, t0, 0.001, 10, params.vector, ck, work)
+        advance_reference(xr, lr, cmd, gust, dist.steady, turb, noise, t0, 0.001, 10, params, cr)
     np.testing.assert_array_equal(lk, lr)
     np.testing.assert_allclose(xk, xr, rtol=0, atol=1e-12 * max(1.0, float(np.abs(xr).max())))
     np.testing.assert_allclose(ck, cr, rtol=0, atol=1e-12)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 40))
+def test_kernel_matches_reference_in_fast_spins_and_short_gusts(seed: int, n: int) -> None:
+    """The exact-trig fall-backs: a yaw rate of 100-250 rad/s moves yaw by 1-2.5 rad within a
+    control period (far beyond TRIG_DELTA_MAX, where the polynomials would be off by up to 1e-8),
+    and 20-60 ms gusts sweep their phase too fast for them."""
+    vp = VehicleParams()
+    params = PlantParams.from_vehicle(vp)
+    rng = np.random.default_rng(seed)
+    x = _random_state(rng, n, vp)
+    x[:, 6:8] = rng.uniform(-0.05, 0.05, (n, 2))
+    x[:, 9:11] = rng.uniform(-5.0, 5.0, (n, 2))
+    x[:, 11] = rng.uniform(100.0, 250.0, n) * rng.choice([-1.0, 1.0], n)
+    landed = np.zeros(n, dtype=bool)
+    cmd = np.column_stack([rng.uniform(0, 800, n), np.zeros((n, 3)), np.ones(n)])
+    dist = DisturbanceProcess(DisturbanceConfig(seed=seed), n)
+    gust = dist.gust.copy()
+    gust[:, 0] = rng.uniform(-0.01, 0.005, n)
+    gust[:, 1] = rng.uniform(0.02, 0.06, n)
+    turb = np.zeros((10, n, 3))
+    noise = dist.noise(0)
+    work = kernels.new_work()
+    xk, lk, ck = x.copy(), landed.copy(), np.zeros(n)
+    xr, lr, cr = x.copy(), landed.copy(), np.zeros(n)
+    kernels.advance(xk, lk, cmd, gust, dist.steady, turb, noise, 0.0, 0.001, 10, params.vector, ck, work)
+    advance_reference(xr, lr, cmd, gust, dist.steady, turb, noise, 0.0, 0.001, 10, params, cr)
+    assert np.all(np.abs(xr[:, 11] * 0.01) > 3 * kernels.TRIG_DELTA_MAX)  # the fall-back was needed
+    np.testing.assert_allclose(xk, xr, rtol=0, atol=1e-12 * max(1.0, float(np.abs(xr).max())))
