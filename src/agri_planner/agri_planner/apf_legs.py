@@ -4,17 +4,18 @@ A leg that stays outside every barrier band feels only the attraction, whose dir
 is constant along the straight line to its target, so its fixed-step APF path is the
 points ``start + j * delta * u`` (``u`` the unit direction) up to the goal tolerance,
 then the target itself. :func:`straight_legs` builds those points for all such legs
-in one vectorised pass; :func:`segments_clear_of_bands` says which legs they are.
+in one compiled pass (:mod:`agri_planner.path_kernels`); :func:`segments_clear_of_bands`
+says which legs they are.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from agri_common.types import BoolArray, FloatArray, IntArray
+from agri_planner import path_kernels
 from agri_planner.apf_fields import ApfConfig, ApfResult
 
 
@@ -45,18 +46,10 @@ class ApfChain:
 def segments_clear_of_bands(
     starts_xy_m: FloatArray, ends_xy_m: FloatArray, obs: FloatArray, rho0_m: float
 ) -> BoolArray:
-    """(L,) True where segment start -> end stays outside every barrier band (vectorised)."""
-    a = np.asarray(starts_xy_m, dtype=np.float64)
-    b = np.asarray(ends_xy_m, dtype=np.float64)
-    if obs.shape[0] == 0:
-        return np.ones(len(a), dtype=bool)
-    ab = b - a
-    len2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
-    ac = obs[None, :, :2] - a[:, None, :]
-    t = np.clip(np.einsum("lkj,lj->lk", ac, ab) / len2[:, None], 0.0, 1.0)
-    closest = a[:, None, :] + t[..., None] * ab[:, None, :]
-    d = np.hypot(closest[..., 0] - obs[None, :, 0], closest[..., 1] - obs[None, :, 1]) - obs[None, :, 2]
-    return np.asarray(np.all(d >= rho0_m, axis=1), dtype=bool)
+    """(L,) True where segment start -> end stays outside every barrier band (one compiled pass)."""
+    a = np.ascontiguousarray(starts_xy_m, dtype=np.float64).reshape(-1, 2)
+    b = np.ascontiguousarray(ends_xy_m, dtype=np.float64).reshape(-1, 2)
+    return path_kernels.segments_clear(a, b, np.ascontiguousarray(obs, dtype=np.float64).reshape(-1, 3), rho0_m)
 
 
 def straight_legs(
@@ -69,19 +62,6 @@ def straight_legs(
     the last step lands on it exactly); ``counts`` (L,) how many belong to each leg;
     ``steps`` (L,) the number of ``delta`` steps of each leg (its iterations).
     """
-    a = np.asarray(starts_xy_m, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(goals_xy_m, dtype=np.float64).reshape(-1, 2)
-    ab = b - a
-    dist = np.array([math.hypot(dx, dy) for dx, dy in ab.tolist()], dtype=np.float64)
-    tol, delta = cfg.goal_tolerance_m, cfg.delta_m
-    n = np.where(dist <= tol, 0.0, np.minimum(np.ceil((dist - tol) / delta), np.floor(dist / delta)))
-    steps = n.astype(np.intp)
-    extra = dist - n * delta > 0  # the goal is appended after the last step
-    counts = steps + extra
-    leg = np.repeat(np.arange(len(a)), counts)
-    ends = np.cumsum(counts)
-    j = np.arange(1, len(leg) + 1) - np.repeat(ends - counts, counts)  # 1..counts[k] within leg k
-    u = (delta / np.maximum(dist, 1e-300))[:, None] * ab
-    pts = a[leg] + j[:, None] * u[leg]
-    pts[ends[extra] - 1] = b[extra]
-    return pts, counts, steps
+    a = np.ascontiguousarray(starts_xy_m, dtype=np.float64).reshape(-1, 2)
+    b = np.ascontiguousarray(goals_xy_m, dtype=np.float64).reshape(-1, 2)
+    return path_kernels.straight_leg_points(a, b, cfg.delta_m, cfg.goal_tolerance_m)

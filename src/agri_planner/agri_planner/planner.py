@@ -32,6 +32,7 @@ import numpy as np
 from agri_common.field import Field
 from agri_common.trajectory import LEADER_ID, Trajectory
 from agri_common.types import FloatArray, IntArray
+from agri_planner import path_kernels
 from agri_planner.apf import ApfConfig, ApfMethod, plan_apf_chain
 from agri_planner.astar import build_grid, plan_astar
 from agri_planner.errors import PlannerConfigError, PlannerError
@@ -132,32 +133,17 @@ def planner_obstacles(fld: Field, buffer_m: float) -> FloatArray:
 
 
 def keepout_entries(fld: Field, xy_m: FloatArray) -> tuple[int, float]:
-    """(number of entries into a keep-out, least clearance in m) of points (N, 2)."""
+    """(number of entries into a keep-out, least clearance in m) of points (N, 2).
+
+    An entry is a point inside a keep-out (R0 + margin) whose predecessor in the sequence
+    is not inside that keep-out (one compiled pass, :func:`agri_planner.path_kernels.keepout_scan`).
+    """
     if not fld.obstacles:
         return 0, math.inf
-    pts = np.asarray(xy_m, dtype=np.float64)
-    x, y = pts[:, 0], pts[:, 1]
-    entries = 0
-    best = math.inf
-    for ob in fld.obstacles:
-        (cx, cy), r = ob.center_m, fld.keepout_radius_m(ob)
-        if math.isfinite(best):
-            # Points outside the square of half-side r + max(best, 0) are neither inside
-            # this keep-out nor nearer to its surface than ``best``: skip them.
-            reach = r + max(best, 0.0)
-            idx = np.flatnonzero((np.abs(x - cx) <= reach) & (np.abs(y - cy) <= reach))
-            if len(idx) == 0:
-                continue
-        else:
-            idx = np.arange(len(x))
-        d = np.hypot(x[idx] - cx, y[idx] - cy) - r
-        inside = d < 0
-        # An entry is a point inside whose predecessor in the sequence is not.
-        prev_inside = np.zeros(len(idx), dtype=bool)
-        prev_inside[1:] = inside[:-1] & (np.diff(idx) == 1)
-        entries += int(np.count_nonzero(inside & ~prev_inside))
-        best = min(best, float(np.min(d)))
-    return entries, best
+    obs = np.array([[*ob.center_m, fld.keepout_radius_m(ob)] for ob in fld.obstacles])
+    pts = np.ascontiguousarray(xy_m, dtype=np.float64).reshape(-1, 2)
+    entries, best = path_kernels.keepout_scan(obs, pts)
+    return int(entries), float(best)
 
 
 def _filter_targets(

@@ -30,7 +30,8 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from agri_common.field import Field
-from agri_common.types import BoolArray, FloatArray, Phase
+from agri_common.types import FloatArray, Phase
+from agri_planner import path_kernels
 from agri_planner.errors import PlannerConfigError, PlannerError
 
 
@@ -280,57 +281,49 @@ def build_route(field: Field, config: RouteConfig) -> Route:
 
 def route_excursion_m(field: Field, xy_m: FloatArray) -> float:
     """Largest distance of the points (N, 2) outside the field boundary (0 when all inside)."""
-    import shapely
-
-    pts = shapely.points(np.asarray(xy_m, dtype=np.float64))
-    d = shapely.distance(field.boundary, pts)
+    d = excursions_m(field, xy_m)
     return float(np.max(d)) if len(d) else 0.0
 
 
-def _inside_convex(poly: Polygon, x: FloatArray, y: FloatArray) -> BoolArray | None:
-    """Points strictly inside ``poly`` by half-plane tests, or None when it is not convex
-    (or has holes, or more than ``_CONVEX_TEST_MAX_EDGES`` edges)."""
+def excursions_m(field: Field, xy_m: FloatArray) -> FloatArray:
+    """Distance (m) of each point (N, 2) outside the field boundary, 0 inside or on it.
+
+    On a convex field without holes one compiled pass (half-plane tests, then the nearest
+    edge for the points outside, :func:`agri_planner.path_kernels.convex_excursion`);
+    otherwise shapely's point-polygon distance for the points shapely finds outside.
+    """
+    pts = np.ascontiguousarray(xy_m, dtype=np.float64).reshape(-1, 2)
+    ring = convex_ring(field.boundary)
+    if ring is not None:
+        return path_kernels.convex_excursion(ring, pts)
+    import shapely
+
+    out = np.zeros(len(pts))
+    outside = ~shapely.contains_xy(field.boundary, pts[:, 0], pts[:, 1])
+    if outside.any():
+        out[outside] = shapely.distance(field.boundary, shapely.points(pts[outside]))
+    return out
+
+
+def convex_ring(poly: Polygon) -> FloatArray | None:
+    """The exterior of ``poly`` closed, counter-clockwise and without repeated vertices
+    (E + 1, 2) when ``poly`` is convex without holes, else None."""
     if len(poly.interiors):
         return None
     ring = np.asarray(poly.exterior.coords)[:, :2]
     e = np.diff(ring, axis=0)
-    nonzero = np.any(e != 0, axis=1)
-    starts, e = ring[:-1][nonzero], e[nonzero]
-    if len(e) > _CONVEX_TEST_MAX_EDGES:
-        return None
+    keep = np.any(e != 0, axis=1)
+    starts = ring[:-1][keep]
+    e = e[keep]
     turn = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
-    if not (np.all(turn >= 0) or np.all(turn <= 0)):
+    if np.all(turn <= 0):
+        starts = starts[::-1]  # clockwise: reverse
+    elif not np.all(turn >= 0):
         return None
-    left = bool(np.sum(turn) > 0)  # counter-clockwise: the inside is left of every edge
-    inside = np.ones(len(x), dtype=bool)
-    for (ax, ay), (ex, ey) in zip(starts.tolist(), e.tolist(), strict=True):
-        if ey == 0.0:  # horizontal edge: a comparison of y
-            inside &= (y > ay) if (ex > 0) == left else (y < ay)
-        elif ex == 0.0:
-            inside &= (x < ax) if (ey > 0) == left else (x > ax)
-        else:
-            cross = ex * (y - ay) - ey * (x - ax)
-            inside &= (cross > 0) if left else (cross < 0)
-    return inside
-
-
-_CONVEX_TEST_MAX_EDGES = 16
-"""Beyond this many edges the half-plane prefilter of :func:`path_within` costs more than it saves."""
+    return np.ascontiguousarray(np.vstack([starts, starts[:1]]))
 
 
 def path_within(field: Field, xy_m: FloatArray, margin_m: float) -> bool:
-    """All points (N, 2) lie within ``margin_m`` of the field (vectorised point test).
-
-    The test is ``shapely.contains_xy`` on the field buffered by ``margin_m``; on a convex
-    field the points strictly inside the field itself (half-plane tests) are inside the
-    buffer, so only the others go to shapely.
-    """
-    import shapely
-
-    pts = np.asarray(xy_m, dtype=np.float64)
-    x, y = pts[:, 0], pts[:, 1]
-    inside = _inside_convex(field.boundary, x, y)
-    if inside is not None:
-        x, y = x[~inside], y[~inside]
-    region = field.boundary.buffer(margin_m + 1e-6)
-    return bool(np.all(shapely.contains_xy(region, x, y)))
+    """All points (N, 2) lie within ``margin_m`` (+ 1 um) of the field: their distance
+    outside the boundary (:func:`excursions_m`) is at most that."""
+    return bool(np.all(excursions_m(field, xy_m) <= margin_m + 1e-6))

@@ -24,15 +24,11 @@ IEEE arithmetic of the reference, only the order of the smoothing sums differs.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import TypeVar, cast
 
 import numpy as np
-from numba import njit as _numba_njit
 
 from agri_common.types import FloatArray, IntArray, UInt8Array
-
-_F = TypeVar("_F", bound=Callable[..., object])
+from agri_planner.jit import jit
 
 COLLINEAR_SINE = 1e-10
 """Consecutive input segments whose unit directions' cross product is below this (and
@@ -40,16 +36,7 @@ whose dot product is positive) belong to one straight run. Rounding of points ~1
 from the origin spaced 0.1 m apart gives ~1e-13; any real bend is far above 1e-10."""
 
 
-def _jit(signature: str) -> Callable[[_F], _F]:
-    """``numba.njit(signature, cache=True)`` with numpy's error model, typed for mypy."""
-
-    def wrap(fn: _F) -> _F:
-        return cast(_F, _numba_njit(signature, cache=True, error_model="numpy", nogil=True)(fn))
-
-    return wrap
-
-
-@_jit("Tuple((float64[:, :], uint8[:], int64[:, :], float64))(float64[:, :], uint8[:], float64)")
+@jit("Tuple((float64[:, :], uint8[:], int64[:, :], float64))(float64[:, :], uint8[:], float64)")
 def resample_kernel(
     p: FloatArray, ph: UInt8Array, resample_m: float
 ) -> tuple[FloatArray, UInt8Array, IntArray, float]:  # pragma: no cover - numba
@@ -109,7 +96,7 @@ def resample_kernel(
     return xy, phases, bounds, total
 
 
-@_jit("void(float64[:, :], int64[:, :], float64, float64[:, :])")
+@jit("void(float64[:, :], int64[:, :], float64, float64[:, :])")
 def smooth_kernel(xy: FloatArray, bounds: IntArray, sigma_samples: float, out: FloatArray) -> None:  # pragma: no cover
     """Gaussian smoothing of ``xy`` (n, 2) into ``out``, ends padded by point reflection.
 
@@ -153,7 +140,7 @@ def smooth_kernel(xy: FloatArray, bounds: IntArray, sigma_samples: float, out: F
         out[i, 1] = sy
 
 
-@_jit("void(float64[:], float64[:], boolean, float64[:])")
+@jit("void(float64[:], float64[:], boolean, float64[:])")
 def _gradient_into(f: FloatArray, s: FloatArray, uniform: bool, out: FloatArray) -> None:  # pragma: no cover
     """``np.gradient(f, s)`` (edge order 1, numpy's arithmetic) into ``out``."""
     n = f.shape[0]
@@ -173,7 +160,7 @@ def _gradient_into(f: FloatArray, s: FloatArray, uniform: bool, out: FloatArray)
     out[n - 1] = (f[n - 1] - f[n - 2]) / (s[n - 1] - s[n - 2])
 
 
-@_jit("void(float64[:, :], float64[:], float64[:, :], float64[:])")
+@jit("void(float64[:, :], float64[:], float64[:, :], float64[:])")
 def geometry_kernel(xy: FloatArray, s: FloatArray, tangent: FloatArray, kappa: FloatArray) -> None:  # pragma: no cover
     """Arc length (made strictly increasing), unit tangents and curvature of ``xy`` (n, 2).
 
@@ -212,7 +199,7 @@ def geometry_kernel(xy: FloatArray, s: FloatArray, tangent: FloatArray, kappa: F
         kappa[i] = tangent[i, 0] * dd[i, 1] - tangent[i, 1] * dd[i, 0]
 
 
-@_jit("float64[:](float64[:], float64[:], float64, float64, float64)")
+@jit("float64[:](float64[:], float64[:], float64, float64, float64)")
 def speed_profile_kernel(
     s: FloatArray, kappa: FloatArray, v_max2: float, a_n: float, two_a: float
 ) -> FloatArray:  # pragma: no cover - numba
@@ -244,7 +231,7 @@ def speed_profile_kernel(
     return out
 
 
-@_jit("float64[:](float64[:], float64[:])")
+@jit("float64[:](float64[:], float64[:])")
 def node_times(s: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover - numba
     """Time at each node of the arc ``s`` at speeds ``v`` (constant tangential
     acceleration between nodes: ``dt = 2 ds / (v_i + v_i+1)``)."""
@@ -258,7 +245,7 @@ def node_times(s: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover 
     return t
 
 
-@_jit(
+@jit(
     "void(float64[:], float64[:], float64[:], float64[:], float64[:, :], float64[:, :], float64[:], uint8[:], "
     "float64, float64[:, :], float64[:, :], float64[:, :], float64[:, :], float64[:], uint8[:])"
 )
@@ -309,7 +296,7 @@ def sample_kernel(  # noqa: PLR0917 - numba kernels take positional arrays
         ph_out[k] = phase[i + 1] if s_t >= s[i + 1] else phase[i]
 
 
-@_jit("void(float64[:])")
+@jit("void(float64[:])")
 def unwrap_kernel(p: FloatArray) -> None:  # pragma: no cover - numba
     """``np.unwrap(p)`` (period 2 pi) in place: only the jumps of pi or more are corrected."""
     correction = 0.0

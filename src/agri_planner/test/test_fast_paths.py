@@ -3,8 +3,8 @@
 The time law, the pass strips, the straight APF legs and the path check were rewritten
 for speed (no per-sample searches, no per-leg Python, no shapely overlay per pass); these
 tests hold them to the plain formulations they replace (np.interp / np.searchsorted /
-np.unwrap / np.gradient, shapely box intersections, the per-leg fixed-step formula) on the
-paper fields and on random inputs.
+np.unwrap / np.gradient, shapely box intersections, the per-leg fixed-step formula,
+shapely's point-polygon distance) on the paper fields and on random inputs.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from agri_common.types import Phase
 from agri_planner.apf import ApfConfig, plan_apf_chain, plan_apf_through
 from agri_planner.apf_legs import straight_legs
 from agri_planner.planner import PlannerConfig, plan_leader
-from agri_planner.route import pass_strips, path_within
+from agri_planner.route import excursions_m, pass_strips, path_within
 from agri_planner.timelaw import TimeLawConfig, smooth_path, speed_profile, time_law
 from agri_planner.timelaw_numpy import segment_index
 
@@ -164,13 +164,17 @@ def test_apf_chain_is_the_joined_legs_around_an_obstacle() -> None:
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(10.0, 80.0), min_size=3, max_size=10), st.floats(0.5, 30.0),
        st.lists(st.tuples(st.floats(-120, 120), st.floats(-120, 120)), min_size=1, max_size=50))
-def test_path_within_is_the_buffered_point_test(
+def test_path_within_is_the_distance_test(
     radii: list[float], margin: float, pts: list[tuple[float, float]]
 ) -> None:
     th = np.linspace(0.0, 2 * math.pi, len(radii), endpoint=False)
     poly = Polygon(np.column_stack([radii * np.cos(th), radii * np.sin(th)]))
-    for boundary in (poly, poly.convex_hull, box(-40, -30, 50, 20)):
+    clockwise = shapely.geometry.polygon.orient(box(0, 0, 9, 5), -1)
+    for boundary in (poly, poly.convex_hull, box(-40, -30, 50, 20), clockwise):
         fld = Field(boundary, source="t.yaml")
         xy = np.asarray(pts)
-        region = boundary.buffer(margin + 1e-6)
-        assert path_within(fld, xy, margin) == bool(np.all(shapely.contains_xy(region, xy[:, 0], xy[:, 1])))
+        dist = shapely.distance(boundary, shapely.points(xy))
+        if np.any(np.abs(dist - margin - 1e-6) < 1e-9):
+            continue  # on the margin to rounding: either answer is right
+        assert path_within(fld, xy, margin) == bool(np.all(dist <= margin + 1e-6))
+        np.testing.assert_allclose(excursions_m(fld, xy), dist, rtol=0, atol=1e-9)
