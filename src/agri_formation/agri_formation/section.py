@@ -30,9 +30,11 @@ from collections.abc import Callable
 import numpy as np
 import shapely
 
-from agri_common.coverage import CoverageGrid, SprayTrack, coverage_counts, make_grid, pass_mask
+from agri_common.coverage import CoverageGrid, make_grid
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray, IntArray
+from agri_formation.checks import contains_xy
+from agri_formation.raster_kernels import first_last_probe, new_share, pass_counts
 
 SEARCH_RESOLUTION_M = 0.2
 """Raster of the section-control search (m); the coverage report uses 0.1 m."""
@@ -45,7 +47,7 @@ def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolAr
     x, y = xy_m[..., 0], xy_m[..., 1]
     on = np.array(np.broadcast_to(spray_phase, x.shape))
     sel = np.nonzero(on)
-    inside = shapely.contains_xy(field.boundary.buffer(1e-6), x[sel], y[sel])
+    inside = contains_xy(field.boundary, x[sel], y[sel])
     for zone in field.no_spray_zones:
         inside &= ~shapely.contains_xy(zone, x[sel], y[sel])
     on[sel] = inside
@@ -79,36 +81,6 @@ def detour_windows(xy_m: FloatArray, detour: BoolArray, pad_m: float) -> list[tu
             if merged:
                 break
     return [(b[0], b[1], b[2], b[3]) for b in boxes]
-
-
-def disc_cells(grid: CoverageGrid, xy_m: FloatArray, radius_m: float) -> tuple[IntArray, IntArray]:
-    """Flat indices of the cells whose centre is within ``radius_m`` of each point, and the point's index."""
-    ny, nx = grid.shape
-    res = grid.resolution_m
-    fj = (xy_m[:, 0] - grid.x0_m) / res - 0.5
-    fi = (xy_m[:, 1] - grid.y0_m) / res - 0.5
-    k = int(np.ceil(radius_m / res)) + 1
-    di, dj = np.mgrid[-k:k + 1, -k:k + 1]
-    ii = np.rint(fi).astype(np.int64)[:, None] + di.ravel()[None, :]
-    jj = np.rint(fj).astype(np.int64)[:, None] + dj.ravel()[None, :]
-    dx = (jj - fj[:, None]) * res
-    dy = (ii - fi[:, None]) * res
-    ok = (dx * dx + dy * dy <= radius_m * radius_m) & (ii >= 0) & (ii < ny) & (jj >= 0) & (jj < nx)
-    point = np.broadcast_to(np.arange(xy_m.shape[0])[:, None], ok.shape)[ok]
-    return (ii * nx + jj)[ok], point
-
-
-def first_last_probe(grid: CoverageGrid, probes_xy_m: FloatArray, radius_m: float) -> tuple[IntArray, IntArray]:
-    """Per cell (flat), the first and the last probe whose disc covers its centre (M and -1 for none)."""
-    m = probes_xy_m.shape[0]
-    ny, nx = grid.shape
-    first = np.full(ny * nx, m, dtype=np.int64)
-    last = np.full(ny * nx, -1, dtype=np.int64)
-    if m:
-        flat, probe = disc_cells(grid, probes_xy_m, radius_m)
-        np.minimum.at(first, flat, probe)
-        np.maximum.at(last, flat, probe)
-    return first, last
 
 
 def best_gap(
@@ -153,13 +125,20 @@ def best_gap(
     return int(k // (m + 1)), int(k % (m + 1))
 
 
+def _probes(xy_m: FloatArray, step_m: float) -> tuple[FloatArray, IntArray]:
+    """Samples about ``step_m`` of path apart (the first always) and, per sample, its probe."""
+    ell = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy_m[:, :2], axis=0).T))))
+    keep = np.concatenate(([True], np.diff(np.floor(ell / step_m)) > 0))
+    return xy_m[keep], np.cumsum(keep) - 1
+
+
 def fraction_rule(
     grid: CoverageGrid, sprayable: BoolArray, xy_m: FloatArray, lane_cov: list[BoolArray], cand: BoolArray, *,
     spray: BoolArray, radius_m: float, min_new_fraction: float, cov: Callable[[int, BoolArray], BoolArray],
 ) -> BoolArray:
     """Per-sample valve of the detouring samples ``cand``: on when at least ``min_new_fraction``
-    of the disc's sprayable cells are covered neither by another drone's lane (``lane_cov``)
-    nor by a detour decided before (drones in index order)."""
+    of the disc's sprayable cells are covered neither by another drone's lane (``lane_cov``,
+    flat masks) nor by a detour decided before (drones in index order)."""
     n = xy_m.shape[0]
     out = spray.copy()
     committed = np.zeros(sprayable.shape, dtype=np.bool_)
@@ -171,11 +150,9 @@ def fraction_rule(
         for j in range(n):
             if j != i:
                 covered |= lane_cov[j]
-        flat, point = disc_cells(grid, xy_m[i, idx], radius_m)
-        sp = sprayable[flat]
-        n_sp = np.bincount(point, weights=sp, minlength=idx.size)
-        n_new = np.bincount(point, weights=sp & ~covered[flat], minlength=idx.size)
-        out[i, idx] = n_new >= min_new_fraction * np.maximum(n_sp, 1.0)
+        probes, probe_of = _probes(xy_m[i, idx], grid.resolution_m)
+        share = new_share(grid, probes, radius_m, sprayable, covered)
+        out[i, idx] = (share >= min_new_fraction)[probe_of]
         committed |= cov(i, out[i] & cand[i])
     return out
 
@@ -192,9 +169,13 @@ def section_control(
     for box in detour_windows(xy_m, cand_all, 2.0 * radius_m + res):
         grid = make_grid(field, res, bounds_m=box)
         near = (x >= box[0] - radius_m) & (x <= box[2] + radius_m) & (y >= box[1] - radius_m) & (y <= box[3] + radius_m)
-        cand = cand_all & (x >= box[0]) & (x <= box[2]) & (y >= box[1]) & (y <= box[3])
-        out = _window(grid, xy_m, out, spray & near, cand, near=near, radius_m=radius_m,
-                      min_new_fraction=min_new_fraction, min_run_m=min_run_m)
+        cols = np.flatnonzero(np.any(near, axis=0))
+        w = slice(int(cols[0]), int(cols[-1]) + 1)  # the samples of the window, all drones
+        xw, yw = x[:, w], y[:, w]
+        cand = cand_all[:, w] & (xw >= box[0]) & (xw <= box[2]) & (yw >= box[1]) & (yw <= box[3])
+        out[:, w] = _window(grid, np.ascontiguousarray(xy_m[:, w, :2]), out[:, w], spray[:, w] & near[:, w], cand,
+                            near=near[:, w], radius_m=radius_m, min_new_fraction=min_new_fraction,
+                            min_run_m=min_run_m)
     return out
 
 
@@ -208,13 +189,10 @@ def _window(
     n_min = int(np.ceil(min_run_m / res))
 
     def cov(i: int, flags: BoolArray) -> IntArray:
-        counts = coverage_counts(grid, [SprayTrack(i, xy_m[i], flags & near[i], radius_m)])
-        return np.asarray(counts.ravel()[sprayable], dtype=np.int64)
+        return pass_counts(grid, xy_m[i], flags & near[i], radius_m)[sprayable]
 
     def mask(i: int, sel: BoolArray) -> BoolArray:
-        if not np.any(sel):
-            return np.zeros(int(np.count_nonzero(sprayable)), dtype=np.bool_)
-        return np.asarray(pass_mask(grid, xy_m[i][sel], radius_m).ravel()[sprayable])
+        return pass_counts(grid, xy_m[i], sel, radius_m)[sprayable] > 0
 
     def descend(flags: BoolArray) -> tuple[int, BoolArray]:
         own = [cov(i, flags[i]) for i in range(n)]
@@ -231,10 +209,7 @@ def _window(
                     pre_sel[r0:d0] = flags[i, r0:d0]
                     post_sel = np.zeros_like(rest)
                     post_sel[d1:r1] = flags[i, d1:r1]
-                    ell = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xy_m[i, d0:d1], axis=0).T))))
-                    keep = np.concatenate(([True], np.diff(np.floor(ell / res)) > 0))
-                    probe_of = np.cumsum(keep) - 1
-                    probes = xy_m[i, d0:d1][keep]
+                    probes, probe_of = _probes(xy_m[i, d0:d1], res)
                     m = probes.shape[0]
                     first, last = first_last_probe(grid, probes, radius_m)
                     a, b = best_gap(others + cov(i, rest), mask(i, pre_sel), mask(i, post_sel), first[sprayable],

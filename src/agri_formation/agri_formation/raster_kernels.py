@@ -1,0 +1,142 @@
+"""numba kernels of section control: discs stamped on a coverage raster.
+
+The raster is that of :class:`agri_common.coverage.CoverageGrid` (cell (i, j) has its
+centre at ``(x0 + (j + 0.5) res, y0 + (i + 0.5) res)``, cells flattened row-major);
+a disc covers the cells whose centre is within the radius, row span by row span,
+as :mod:`agri_common.coverage` rasters a capsule. A pass (one run of valve-on
+samples) is the union of the discs at its samples, stamped at most every
+``min_step_m`` of path (and at its last sample): with the 0.2 m search raster and a
+0.1 m step the union differs from the exact capsules by under a millimetre.
+
+Compiled with ``agri_sim.jit.njit`` (``cache=True``): the first call in a fresh
+checkout compiles (a few seconds) and caches the machine code in ``__pycache__``.
+"""
+
+# ruff: noqa: PLR0917  (numba kernels take positional arguments only)
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agri_common.coverage import CoverageGrid
+from agri_common.types import BoolArray, FloatArray, IntArray
+from agri_sim.jit import njit
+
+
+@njit
+def _disc_rows(y0: float, res: float, ny: int, py: float, r: float) -> tuple[int, int]:
+    i_lo = max(math.ceil((py - r - y0) / res - 0.5), 0)
+    i_hi = min(math.floor((py + r - y0) / res - 0.5), ny - 1)
+    return i_lo, i_hi
+
+
+@njit
+def _row_span(x0: float, y0: float, res: float, nx: int, px: float, py: float, r: float, i: int) -> tuple[int, int]:
+    dy = y0 + (i + 0.5) * res - py
+    w2 = r * r - dy * dy
+    if w2 < 0.0:
+        return 0, -1
+    w = math.sqrt(w2)
+    j_lo = max(math.ceil((px - w - x0) / res - 0.5), 0)
+    j_hi = min(math.floor((px + w - x0) / res - 0.5), nx - 1)
+    return j_lo, j_hi
+
+
+@njit
+def _stamp_passes(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, on: BoolArray, r: float,
+    min_step: float, counts: IntArray, mark: IntArray, pid: int,
+) -> int:
+    n = xy.shape[0]
+    k = 0
+    while k < n:
+        if not on[k]:
+            k += 1
+            continue
+        pid += 1
+        lx, ly = np.inf, np.inf
+        while k < n and on[k]:
+            px, py = xy[k, 0], xy[k, 1]
+            last = k + 1 == n or not on[k + 1]
+            if last or (px - lx) ** 2 + (py - ly) ** 2 >= min_step * min_step:
+                lx, ly = px, py
+                i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
+                for i in range(i_lo, i_hi + 1):
+                    j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
+                    for j in range(j_lo, j_hi + 1):
+                        c = i * nx + j
+                        if mark[c] != pid:
+                            mark[c] = pid
+                            counts[c] += 1
+            k += 1
+    return pid
+
+
+@njit
+def _first_last(
+    x0: float, y0: float, res: float, ny: int, nx: int, probes: FloatArray, r: float, first: IntArray,
+    last: IntArray,
+) -> None:
+    for k in range(probes.shape[0]):
+        px, py = probes[k, 0], probes[k, 1]
+        i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
+        for i in range(i_lo, i_hi + 1):
+            j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
+            for j in range(j_lo, j_hi + 1):
+                c = i * nx + j
+                first[c] = min(first[c], k)
+                last[c] = max(last[c], k)
+
+
+@njit
+def _new_share(
+    x0: float, y0: float, res: float, ny: int, nx: int, probes: FloatArray, r: float, sprayable: BoolArray,
+    covered: BoolArray, out: FloatArray,
+) -> None:
+    for k in range(probes.shape[0]):
+        px, py = probes[k, 0], probes[k, 1]
+        n_sp = 0
+        n_new = 0
+        i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
+        for i in range(i_lo, i_hi + 1):
+            j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
+            for j in range(j_lo, j_hi + 1):
+                c = i * nx + j
+                if sprayable[c]:
+                    n_sp += 1
+                    if not covered[c]:
+                        n_new += 1
+        out[k] = n_new / n_sp if n_sp > 0 else 0.0
+
+
+def _geometry(grid: CoverageGrid) -> tuple[float, float, float, int, int]:
+    return grid.x0_m, grid.y0_m, grid.resolution_m, grid.shape[0], grid.shape[1]
+
+
+def pass_counts(grid: CoverageGrid, xy_m: FloatArray, on: BoolArray, radius_m: float) -> IntArray:
+    """(flat) number of passes (valve-on runs) of one track covering each cell."""
+    counts = np.zeros(grid.shape[0] * grid.shape[1], dtype=np.int64)
+    mark = np.zeros_like(counts)
+    _stamp_passes(*_geometry(grid), np.ascontiguousarray(xy_m[:, :2], dtype=np.float64),
+                  np.ascontiguousarray(on, dtype=np.bool_), radius_m, 0.5 * grid.resolution_m, counts, mark, 0)
+    return counts
+
+
+def first_last_probe(grid: CoverageGrid, probes_xy_m: FloatArray, radius_m: float) -> tuple[IntArray, IntArray]:
+    """(flat) first and last probe whose disc covers each cell (``M`` and -1 for none)."""
+    m = probes_xy_m.shape[0]
+    first = np.full(grid.shape[0] * grid.shape[1], m, dtype=np.int64)
+    last = np.full(grid.shape[0] * grid.shape[1], -1, dtype=np.int64)
+    _first_last(*_geometry(grid), np.ascontiguousarray(probes_xy_m[:, :2], dtype=np.float64), radius_m, first, last)
+    return first, last
+
+
+def new_share(
+    grid: CoverageGrid, probes_xy_m: FloatArray, radius_m: float, sprayable: BoolArray, covered: BoolArray
+) -> FloatArray:
+    """Per probe, the share of its disc's ``sprayable`` cells that are not ``covered`` (flat masks)."""
+    out = np.zeros(probes_xy_m.shape[0])
+    _new_share(*_geometry(grid), np.ascontiguousarray(probes_xy_m[:, :2], dtype=np.float64), radius_m,
+               np.ascontiguousarray(sprayable), np.ascontiguousarray(covered), out)
+    return out
