@@ -1,5 +1,5 @@
-"""Disturbances: steady wind, discrete 1-cos gusts, drag switch, bounded random d_v
-and d_omega, all in one config with a seed.
+"""Disturbances: steady wind, gusts (discrete 1-cos or Dryden turbulence), drag switch,
+bounded random d_v and d_omega, all in one config with a seed.
 
 Wind (ENU, horizontal): a steady wind of ``wind_speed_mps`` blowing *toward*
 ``wind_direction_rad`` (counter-clockwise from +x east), plus discrete gusts of the
@@ -16,6 +16,18 @@ Each drone has its own gust stream (a formation 30 m wide does not meet one gust
 front at the same instant), drawn from its own child of the seed, so drone i's
 gusts do not depend on how many drones fly.
 
+Dryden (``gust_model="dryden"``): continuous turbulence from the MIL-F-8785C
+low-altitude shaping filters (:mod:`agri_sim.dryden`) at ``dryden_altitude_m``
+and airspeed ``dryden_airspeed_mps``, driven by seeded white noise and
+discretised exactly at the integration step (1 kHz), one stream per drone, added
+to the steady wind at every RK4 substep. Intensity: sigma_u = sigma_v =
+(gust_peak_mps - wind_speed_mps) / ``dryden_peak_factor`` and sigma_w = sigma_u
+times the standard's low-altitude ratio (0.51 at 5 m). The default peak factor
+makes the wind speed reach about ``gust_peak_mps`` over the paper's mission:
+with 3 m/s and gusts to 5 m/s, sigma_u = 0.80 m/s, and the largest wind speed in
+234 s is 5.0 m/s in the median over seeds (the standard's own law,
+sigma_w = 0.1 W20 with W20 = 3 m/s, would give sigma_u = 0.58 m/s).
+
 d_v and d_omega: independent uniform draws in +-``dv_max_mps2`` and
 +-``domega_max_radps2`` per axis, held for one control period (zero-order hold),
 drawn in blocks from one generator. Everything is a pure function of the seed.
@@ -29,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agri_common.types import FloatArray
+from agri_sim.dryden import NS, DrydenFilter, low_altitude_scales, run_filters
 from agri_sim.errors import SimConfigError
 
 GUST_START = 0
@@ -38,6 +51,7 @@ NG = 5
 """Layout of the per-drone current-gust array (n, NG): start (s), length (s), amplitude vector (m/s)."""
 
 NOISE_BLOCK_STEPS = 256
+GUST_MODELS = ("one_minus_cos", "dryden")
 
 
 @dataclass(frozen=True)
@@ -56,6 +70,10 @@ class DisturbanceConfig:
     dv_max_mps2: float = 0.2
     domega_max_radps2: float = 0.5
     seed: int = 0
+    gust_model: str = "one_minus_cos"
+    dryden_airspeed_mps: float = 4.0
+    dryden_altitude_m: float = 5.0
+    dryden_peak_factor: float = 2.5
 
     def __post_init__(self) -> None:
         nonneg = ("wind_speed_mps", "gust_min_fraction", "gust_direction_spread_rad", "dv_max_mps2",
@@ -79,6 +97,26 @@ class DisturbanceConfig:
             object.__setattr__(self, name, (lo, hi))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise SimConfigError(f"disturbance seed={self.seed!r} must be a non-negative integer")
+        if self.gust_model not in GUST_MODELS:
+            raise SimConfigError(f"gust_model={self.gust_model!r} must be one of {', '.join(GUST_MODELS)}")
+        for name in ("dryden_airspeed_mps", "dryden_altitude_m", "dryden_peak_factor"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise SimConfigError(f"disturbance parameter {name}={value!r} must be finite and > 0")
+        if self.gust_model == "dryden":
+            low_altitude_scales(self.dryden_altitude_m)  # refuses h >= 1000 ft
+
+    @property
+    def dryden(self) -> bool:
+        """Dryden turbulence is on (the model is selected, gusts are enabled and above the wind)."""
+        return self.gust_model == "dryden" and self.gusts_enabled and self.gust_peak_mps > self.wind_speed_mps
+
+    def dryden_filter(self, dt_s: float) -> DrydenFilter:
+        """The Dryden filters of this config discretised at ``dt_s`` (see the module doc)."""
+        lengths, ratio_w = low_altitude_scales(self.dryden_altitude_m)
+        sigma_u = (self.gust_peak_mps - self.wind_speed_mps) / self.dryden_peak_factor
+        return DrydenFilter.build(np.array([sigma_u, sigma_u, sigma_u * ratio_w]), lengths,
+                                  self.dryden_airspeed_mps, dt_s)
 
     @classmethod
     def calm(cls, seed: int = 0) -> DisturbanceConfig:
@@ -96,7 +134,7 @@ def gust_wind(t_s: float, gust: FloatArray, steady: FloatArray) -> FloatArray:
     """Wind (n, 3) at ``t_s`` from the current gusts (n, NG) and the steady wind (3,)."""
     tau = (t_s - gust[:, GUST_START]) / gust[:, GUST_DURATION]
     active = (tau >= 0.0) & (tau < 1.0)
-    shape = np.where(active, 0.5 * (1.0 - np.cos(2.0 * np.pi * tau)), 0.0)
+    shape = np.where(active, 0.5 * (1.0 - np.cos(2.0 * np.pi * np.where(active, tau, 0.0))), 0.0)
     return steady[None, :] + shape[:, None] * gust[:, GUST_AMP]
 
 
@@ -124,7 +162,16 @@ class DisturbanceProcess:
         self.gust[:, GUST_DURATION] = 1.0
         self.gust[:, GUST_START] = math.inf
         self._next_change_s = math.inf
-        if config.gusts_enabled and config.gust_peak_mps > config.wind_speed_mps:
+        self._turb_block = np.zeros((NOISE_BLOCK_STEPS, substeps, n_drones, 3))
+        self._turb_first = -NOISE_BLOCK_STEPS
+        self._filter: DrydenFilter | None = None
+        if config.dryden:
+            self._filter = config.dryden_filter(integration_dt_s)
+            cw, sw = math.cos(config.wind_direction_rad), math.sin(config.wind_direction_rad)
+            self._basis = np.array([[cw, sw, 0.0], [-sw, cw, 0.0], [0.0, 0.0, 1.0]])
+            self._turb_rngs = [np.random.default_rng(g.spawn(1)[0]) for g in gust_seqs]
+            self._turb_state = np.array([self._filter.initial_states(r) for r in self._turb_rngs]).reshape(n_drones, NS)
+        elif config.gusts_enabled and config.gust_peak_mps > config.wind_speed_mps:
             for i in range(n_drones):
                 self._draw_gust(i, 0.0)
             self._next_change_s = float(np.min(self.gust[:, GUST_START] + self.gust[:, GUST_DURATION]))
@@ -167,10 +214,27 @@ class DisturbanceProcess:
         return row
 
     def turbulence(self, k: int) -> FloatArray:
-        """(substeps, n, 3) turbulence velocity (m/s, ENU) at the substeps of control step ``k``."""
-        del k
-        return self._turb_zero
+        """(substeps, n, 3) turbulence velocity (m/s, ENU) at the substeps of control step ``k``
+        (zeros unless Dryden); asked for in increasing order, like :meth:`noise`."""
+        f = self._filter
+        if f is None:
+            return self._turb_zero
+        while k >= self._turb_first + NOISE_BLOCK_STEPS:
+            steps = NOISE_BLOCK_STEPS * self.substeps
+            xi = np.stack([r.standard_normal((steps, NS)) for r in self._turb_rngs], axis=1)
+            out = self._turb_block.reshape(steps, self.n, 3)
+            run_filters(f.phi, f.chol_q, f.C, self._basis, self._turb_state, xi, out)
+            self._turb_first += NOISE_BLOCK_STEPS
+        if k < self._turb_first:
+            raise SimConfigError(f"turbulence asked for step {k} after step {self._turb_first}")
+        row: FloatArray = self._turb_block[k - self._turb_first]
+        return row
 
     def wind(self, t_s: float) -> FloatArray:
-        """(n, 3) wind at ``t_s`` (valid for ``t_s`` up to the next renewal)."""
-        return gust_wind(t_s, self.gust, self.steady)
+        """(n, 3) wind at ``t_s`` (valid for ``t_s`` up to the next renewal; with Dryden, at the
+        start of the control step that holds ``t_s``)."""
+        w = gust_wind(t_s, self.gust, self.steady)
+        if self._filter is not None:
+            k = math.floor(t_s / (self.substeps * self.integration_dt_s) + 1e-9)
+            w = w + self.turbulence(max(k, self._turb_first, 0))[0]
+        return w
