@@ -30,8 +30,8 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from agri_common.field import Field
-from agri_common.types import FloatArray, Phase
-from agri_planner import path_kernels
+from agri_common.types import FloatArray, IntArray, Phase
+from agri_planner import path_kernels, route_kernels
 from agri_planner.errors import PlannerConfigError, PlannerError
 
 
@@ -114,67 +114,58 @@ def _n_passes(width_m: float, swath_m: float) -> int:
     return max(1, math.ceil((width_m - WIDTH_SLACK_M) / swath_m))
 
 
-@dataclass(frozen=True)
-class _PassFrame:
-    """The field's rings in the pass frame (along-track s, across-track c) (m).
-
-    Attributes:
-        a_s, a_c, b_s, b_c: (E,) start and end of every ring edge (every vertex starts one).
-        bounds: (s_min, c_min, s_max, c_max).
-    """
-
-    a_s: FloatArray
-    a_c: FloatArray
-    b_s: FloatArray
-    b_c: FloatArray
-    bounds: tuple[float, float, float, float]
+_LEG_KINDS = {int(k): k for k in LegKind}
 
 
-def _pass_frame(poly: Polygon, angle_rad: float) -> _PassFrame:
-    """Rotate ``poly`` by ``-angle_rad`` about the origin (the arithmetic of shapely's
-    ``affinity.rotate``, on the coordinate arrays)."""
-    cosp, sinp = math.cos(-angle_rad), math.sin(-angle_rad)
-    cosp = 0.0 if abs(cosp) < 2.5e-16 else cosp
-    sinp = 0.0 if abs(sinp) < 2.5e-16 else sinp
+def _ring_vertices(poly: Polygon) -> tuple[FloatArray, IntArray]:
+    """The vertices (V, 2) of every closed ring of ``poly`` and the first vertex of each
+    edge (every vertex but the closing one of each ring starts an edge)."""
     rings = [np.asarray(poly.exterior.coords)] + [np.asarray(r.coords) for r in poly.interiors]
-    xy = np.concatenate(rings)[:, :2]
-    s = cosp * xy[:, 0] + -sinp * xy[:, 1]
-    c = sinp * xy[:, 0] + cosp * xy[:, 1]
+    xy = np.ascontiguousarray(np.concatenate(rings)[:, :2], dtype=np.float64)
     ends = np.cumsum([len(r) for r in rings])
-    last = np.zeros(len(xy), dtype=bool)
-    last[ends - 1] = True  # the closing vertex of each ring starts no edge
-    start, nxt = ~last, np.roll(~last, 1)
-    bounds = (float(s.min()), float(c.min()), float(s.max()), float(c.max()))
-    return _PassFrame(s[start], c[start], s[nxt], c[nxt], bounds)
+    starts = np.ones(len(xy), dtype=bool)
+    starts[ends - 1] = False
+    return xy, np.flatnonzero(starts).astype(np.int64)
+
+
+def _strips(poly: Polygon, angle_rad: float, swath_m: float) -> tuple[FloatArray, int]:
+    """(P, 3) strips ``(c, s_min, s_max)`` at ``angle_rad`` and the pass count (:func:`pass_strips`)."""
+    xy, edge_start = _ring_vertices(poly)
+    return route_kernels.strips_kernel(xy, edge_start, float(angle_rad), float(swath_m), WIDTH_SLACK_M)
 
 
 def count_passes(field: Field, angle_rad: float, swath_m: float) -> int:
     """Number of passes at ``angle_rad``: ceil(across-track extent / swath)."""
-    _, c0, _, c1 = _pass_frame(field.boundary, angle_rad).bounds
-    return _n_passes(c1 - c0, swath_m)
+    return int(_strips(field.boundary, angle_rad, swath_m)[1])
 
 
 def pass_strips(boundary: Polygon, angle_rad: float, swath_m: float) -> list[tuple[float, float, float]]:
     """(across c, s_min, s_max) of each pass's swath strip clipped to ``boundary``, in the
-    pass frame rotated by ``-angle_rad`` (m); strips that meet it in zero area are left out."""
-    return _strip_extents(_pass_frame(boundary, angle_rad), swath_m)
+    pass frame rotated by ``-angle_rad`` (m); strips that meet it in zero area are left out.
+
+    The passes are centred on the field's across-track extent, ``swath_m`` apart. The
+    along-track extent of the field within the strip ``|c - c_k| <= swath / 2`` is reached
+    at a vertex inside the strip or where an edge crosses one of its two lines, so it is
+    computed from those points (:func:`agri_planner.route_kernels.strips_kernel`).
+    """
+    return [(float(c), float(a), float(b)) for c, a, b in _strips(boundary, angle_rad, swath_m)[0]]
 
 
-def _best_angle(field: Field, swath_m: float) -> tuple[float, list[tuple[float, float, float]]]:
+def _best_angle(field: Field, swath_m: float) -> tuple[float, FloatArray]:
     """:func:`auto_pass_angle` and the strips of its passes."""
     hull = np.asarray(field.boundary.convex_hull.exterior.coords)
     edges = np.diff(hull, axis=0)
-    angles = sorted({round(math.atan2(e[1], e[0]) % math.pi, 12) for e in edges if np.hypot(e[0], e[1]) > 0})
+    angles = sorted({round(math.atan2(e[1], e[0]) % math.pi, 12) for e in edges.tolist() if math.hypot(*e) > 0})
+    xy, edge_start = _ring_vertices(field.boundary)
     best: tuple[int, float, float] | None = None
-    best_strips: list[tuple[float, float, float]] = []
+    best_strips = np.zeros((0, 3))
     for a in angles:
-        frame = _pass_frame(field.boundary, a)
-        strips = _strip_extents(frame, swath_m)
-        key = (_n_passes(frame.bounds[3] - frame.bounds[1], swath_m), sum(b - s for _, s, b in strips), a)
+        strips, n = route_kernels.strips_kernel(xy, edge_start, a, swath_m, WIDTH_SLACK_M)
+        key = (int(n), sum(b - s for _, s, b in strips.tolist()), a)
         if best is None or key < best:
             best, best_strips = key, strips
     if best is None:
-        return 0.0, _strip_extents(_pass_frame(field.boundary, 0.0), swath_m)
+        return 0.0, route_kernels.strips_kernel(xy, edge_start, 0.0, swath_m, WIDTH_SLACK_M)[0]
     return best[2], best_strips
 
 
@@ -185,41 +176,6 @@ def auto_pass_angle(field: Field, swath_m: float) -> float:
     in [0, pi).
     """
     return _best_angle(field, swath_m)[0]
-
-
-def _pass_offsets(c0: float, c1: float, swath_m: float) -> FloatArray:
-    n = _n_passes(c1 - c0, swath_m)
-    first = c0 + 0.5 * ((c1 - c0) - n * swath_m) + 0.5 * swath_m
-    return np.array([first + k * swath_m for k in range(n)])
-
-
-def _strip_extents(frame: _PassFrame, swath_m: float) -> list[tuple[float, float, float]]:
-    """(across c, s_min, s_max) of each pass's swath strip clipped to the field.
-
-    The along-track extent of the field within the strip ``|c - c_k| <= swath / 2`` is
-    reached at a vertex inside the strip or where an edge crosses one of its two lines,
-    so it is computed from those points for every pass at once. A strip that meets the
-    field in zero area (only along a line or at a point) gives no pass.
-    """
-    _, c_min, _, c_max = frame.bounds
-    c = _pass_offsets(c_min, c_max, swath_m)
-    lo, hi = c - 0.5 * swath_m, c + 0.5 * swath_m
-    has_area = (lo < c_max) & (hi > c_min)
-    c, lo, hi = c[has_area], lo[has_area], hi[has_area]
-    vs, vc = frame.a_s[None, :], frame.a_c[None, :]
-    in_strip = (vc >= lo[:, None]) & (vc <= hi[:, None])
-    s_min = np.where(in_strip, vs, np.inf).min(axis=1, initial=np.inf)
-    s_max = np.where(in_strip, vs, -np.inf).max(axis=1, initial=-np.inf)
-    ds = (frame.b_s - frame.a_s)[None, :]
-    for line in (lo, hi):
-        da = frame.a_c[None, :] - line[:, None]
-        db = frame.b_c[None, :] - line[:, None]
-        crosses = da * db < 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s_x = vs + da / (da - db) * ds
-        s_min = np.minimum(s_min, np.where(crosses, s_x, np.inf).min(axis=1, initial=np.inf))
-        s_max = np.maximum(s_max, np.where(crosses, s_x, -np.inf).max(axis=1, initial=-np.inf))
-    return [(float(ck), float(a), float(b)) for ck, a, b in zip(c, s_min, s_max, strict=True)]
 
 
 def build_route(field: Field, config: RouteConfig) -> Route:
@@ -233,43 +189,15 @@ def build_route(field: Field, config: RouteConfig) -> Route:
         angle, strips = _best_angle(field, w)
     else:
         angle = config.pass_angle_rad
-        strips = _strip_extents(_pass_frame(field.boundary, angle), w)
-    if not strips:
+        strips = _strips(field.boundary, angle, w)[0]
+    if len(strips) == 0:
         raise PlannerError(f"{field.source}: no pass of the route intersects the field")
-    pts: list[tuple[float, float]] = []
-    kinds: list[LegKind] = []
-    forward = True
-    for k, (c, a, b) in enumerate(strips):
-        start, end = (a, b) if forward else (b, a)
-        if k == 0:
-            pts.append((start, c))
-        else:
-            kinds.append(LegKind.TURN)  # from the turn's last target to this pass's start
-            pts.append((start, c))
-        n_legs = max(1, math.ceil(abs(end - start) / config.pass_target_spacing_m - 1e-9))
-        for s_k in np.linspace(start, end, n_legs + 1)[1:]:
-            kinds.append(LegKind.PASS)
-            pts.append((float(s_k), c))
-        if k + 1 < len(strips):
-            c_next, a_next, b_next = strips[k + 1]
-            sign = 1.0 if forward else -1.0
-            s_turn = (max(b, b_next) if forward else min(a, a_next)) + sign * config.runout_m
-            radius = 0.5 * (c_next - c)
-            n_arc = max(2, math.ceil(math.pi / config.turn_step_rad))
-            kinds.append(LegKind.TURN)
-            pts.append((s_turn, c))
-            for th in np.linspace(0.0, math.pi, n_arc + 1)[1:]:
-                kinds.append(LegKind.TURN)
-                pts.append((s_turn + sign * radius * math.sin(th), c + radius * (1.0 - math.cos(th))))
-        forward = not forward
-    local = np.asarray(pts, dtype=np.float64)
-    ca, sa = math.cos(angle), math.sin(angle)
-    world = np.column_stack([ca * local[:, 0] - sa * local[:, 1], sa * local[:, 0] + ca * local[:, 1]])
-    keep = np.ones(len(world), dtype=bool)
-    keep[1:] = np.hypot(*np.diff(world, axis=0).T) > 1e-9
-    world = world[keep]
-    kinds_arr = [kd for kd, kp in zip(kinds, keep[1:], strict=True) if kp]
-    route = Route(world, tuple(kinds_arr), float(angle), w, len(strips))
+    n_arc = max(2, math.ceil(math.pi / config.turn_step_rad))
+    world, kinds = route_kernels.route_points_kernel(
+        strips, config.pass_target_spacing_m, config.runout_m, n_arc, float(angle),
+        int(LegKind.PASS), int(LegKind.TURN),
+    )
+    route = Route(world, tuple(_LEG_KINDS[k] for k in kinds.tolist()), float(angle), w, len(strips))
     excursion = route_excursion_m(field, route.targets_xy_m)
     if excursion > config.turn_margin_m + 1e-6:
         raise PlannerError(
@@ -310,17 +238,9 @@ def convex_ring(poly: Polygon) -> FloatArray | None:
     (E + 1, 2) when ``poly`` is convex without holes, else None."""
     if len(poly.interiors):
         return None
-    ring = np.asarray(poly.exterior.coords)[:, :2]
-    e = np.diff(ring, axis=0)
-    keep = np.any(e != 0, axis=1)
-    starts = ring[:-1][keep]
-    e = e[keep]
-    turn = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
-    if np.all(turn <= 0):
-        starts = starts[::-1]  # clockwise: reverse
-    elif not np.all(turn >= 0):
-        return None
-    return np.ascontiguousarray(np.vstack([starts, starts[:1]]))
+    ring = np.ascontiguousarray(np.asarray(poly.exterior.coords)[:, :2], dtype=np.float64)
+    convex, ccw = route_kernels.convex_ccw_ring(ring)
+    return ccw if convex else None
 
 
 def path_within(field: Field, xy_m: FloatArray, margin_m: float) -> bool:
