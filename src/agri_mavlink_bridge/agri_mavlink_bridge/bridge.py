@@ -21,6 +21,7 @@ from agri_common.types import ControlCommand, DroneStateCore
 from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
 from agri_mavlink_bridge.errors import BridgeConfigError
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
+from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
 from agri_mavlink_bridge.setpoints import (
@@ -94,6 +95,8 @@ class Bridge:
         self._opened_s = math.nan
         self._warned_unreachable = False
         self._acks: dict[int, int] = {}
+        self.latency = LatencyEstimator()
+        self._next_timesync_s = -math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
         self.on_telemetry: Callable[[str], None] | None = None
@@ -161,6 +164,10 @@ class Bridge:
             if first:
                 self._request_streams()
             return True
+        if kind == "TIMESYNC":
+            if int(msg.tc1) != 0:  # a reply to ours (a request from the vehicle has tc1 = 0: not answered)
+                self.latency.on_reply(int(msg.ts1), now_s)
+            return False
         if kind == "STATUSTEXT":
             LOG.info("vehicle: %s", msg.text)
             return False
@@ -186,6 +193,9 @@ class Bridge:
             self._last_gcs_heartbeat_s = now
             self.link.send_heartbeat()
         self.link.persist_signing(now)
+        if now >= self._next_timesync_s and self.failsafe.heartbeat_fresh(now):
+            self._next_timesync_s = now + self.config.timesync_period_s
+            self.link.send_timesync(self.latency.request(now))
         have_ref = self._reference is not None or self.config.setpoint_mode is SetpointMode.ATTITUDE
         d = self.failsafe.tick(now, have_reference=have_ref)
         self.decision = d
@@ -258,7 +268,8 @@ class Bridge:
             return attitude_target(cmd, self.config) if cmd is not None else None
         if self._reference is None:
             return None
-        return position_target(self._reference.sample(now_s - self._reference_start_s))
+        lead = setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
+        return position_target(self._reference.sample(now_s - self._reference_start_s + lead))
 
     def _send_setpoint(self, sp: Setpoint) -> None:
         self.link.send_setpoint(sp)

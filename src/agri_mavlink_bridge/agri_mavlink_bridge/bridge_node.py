@@ -33,7 +33,7 @@ from agri_msgs.srv import SetMode, Takeoff, Trigger
 POLL_PERIOD_S = 0.002
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LIVE = ("setpoint_rate_hz", "hover_thrust")
+LIVE = ("setpoint_rate_hz", "setpoint_lead_s", "hover_thrust")
 """Parameters that may change while running; the others are fixed at start (rejected on set)."""
 
 _DESCRIPTIONS: dict[str, str] = {
@@ -46,7 +46,10 @@ _DESCRIPTIONS: dict[str, str] = {
     "autopilot": "ardupilot (Copter GUIDED / GUIDED_NOGPS) or px4 (OFFBOARD)",
     "setpoint_mode": "attitude (SET_ATTITUDE_TARGET from the SMC command) or position (SET_POSITION_TARGET_LOCAL_NED "
                      "from the reference)",
-    "setpoint_rate_hz": "setpoint stream rate (Hz, >= 10)",
+    "setpoint_rate_hz": "setpoint stream rate (Hz, >= 10; 50 as over a serial or UDP link)",
+    "setpoint_lead_s": "position mode: sample the reference this far ahead (s); < 0: the measured one-way latency "
+                       "(half the TIMESYNC round trip)",
+    "timesync_period_s": "period of the TIMESYNC requests that measure the link latency (s)",
     "hover_thrust": "normalised thrust [0, 1] at hover: thrust = hover_thrust * T / (m g)",
     "mass_kg": "vehicle mass used to normalise the SMC collective thrust (kg)",
     "spray_actuator": "servo (MAV_CMD_DO_SET_SERVO) or relay (MAV_CMD_DO_SET_RELAY)",

@@ -60,7 +60,9 @@ class BridgeConfig:
     source_component: int = 190
     autopilot: Autopilot = Autopilot.ARDUPILOT
     setpoint_mode: SetpointMode = SetpointMode.POSITION
-    setpoint_rate_hz: float = 20.0
+    setpoint_rate_hz: float = 50.0
+    setpoint_lead_s: float = -1.0
+    timesync_period_s: float = 1.0
     hover_thrust: float = 0.5
     mass_kg: float = VehicleParams().full_mass_kg
     spray_actuator: SprayActuator = SprayActuator.SERVO
@@ -92,6 +94,8 @@ class BridgeConfig:
                 raise BridgeConfigError(f"{name}={getattr(self, name)} must be in 0..255")
         if not (math.isfinite(self.setpoint_rate_hz) and self.setpoint_rate_hz >= 10.0):
             raise BridgeConfigError(f"setpoint_rate_hz={self.setpoint_rate_hz} must be >= 10 Hz")
+        if not (math.isfinite(self.setpoint_lead_s) and self.setpoint_lead_s <= 1.0):
+            raise BridgeConfigError(f"setpoint_lead_s={self.setpoint_lead_s} must be <= 1 s (< 0: measured)")
         if not 0.05 <= self.hover_thrust <= 0.95:
             raise BridgeConfigError(f"hover_thrust={self.hover_thrust} must be in [0.05, 0.95]")
         if not (math.isfinite(self.mass_kg) and self.mass_kg > 0.0):
@@ -105,7 +109,7 @@ class BridgeConfig:
             if not 800 <= int(getattr(self, name)) <= 2200:
                 raise BridgeConfigError(f"{name}={getattr(self, name)} must be a PWM width in 800..2200 us")
         positive = ("command_timeout_s", "heartbeat_timeout_s", "ack_timeout_s", "connect_timeout_s",
-                    "retry_min_s", "retry_max_s", "telemetry_rate_hz")
+                    "retry_min_s", "retry_max_s", "telemetry_rate_hz", "timesync_period_s")
         for name in positive:
             value = float(getattr(self, name))
             if not (math.isfinite(value) and value > 0.0):

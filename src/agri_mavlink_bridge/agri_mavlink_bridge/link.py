@@ -189,6 +189,12 @@ class MavLink:
             )
         self._send(msg)
 
+    def send_timesync(self, ts1_ns: int) -> None:
+        """TIMESYNC request (tc1 = 0, ts1 = our time in ns); the autopilot echoes ts1 in its reply."""
+        if self._conn is None:
+            return  # closed (reopening with backoff): nothing to send on
+        self._send(self._mav().timesync_encode(0, int(ts1_ns)))
+
     def request_interval(self, msg_id: int, rate_hz: float) -> None:
         """MAV_CMD_SET_MESSAGE_INTERVAL (511): param1 message id, param2 interval in us."""
         self.send_command(CommandLong(511, (float(msg_id), 1e6 / rate_hz, 0, 0, 0, 0, 0)))

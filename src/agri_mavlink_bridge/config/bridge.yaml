@@ -11,7 +11,9 @@
     source_component: 190
     autopilot: "ardupilot"                       # or "px4" (OFFBOARD)
     setpoint_mode: "position"                    # or "attitude" (SMC attitude + normalised thrust)
-    setpoint_rate_hz: 20.0                       # >= 10
+    setpoint_rate_hz: 50.0                       # >= 10; 50 Hz as over a serial or UDP link
+    setpoint_lead_s: -1.0                        # reference sampled ahead by this (s); < 0: measured one-way latency
+    timesync_period_s: 1.0                       # TIMESYNC requests (link latency)
     hover_thrust: 0.5                            # normalised thrust at hover (MOT_THST_HOVER)
     mass_kg: 40.0                                # take-off mass (16 L tank full)
     spray_actuator: "servo"                      # or "relay"

@@ -31,7 +31,8 @@ def test_strings_become_enums() -> None:
     assert c.autopilot is Autopilot.PX4
     assert c.setpoint_mode is SetpointMode.ATTITUDE
     assert c.spray_actuator is SprayActuator.RELAY
-    assert c.setpoint_period_s == pytest.approx(0.05)
+    assert c.setpoint_period_s == pytest.approx(1.0 / c.setpoint_rate_hz)
+    assert c.setpoint_rate_hz == 50.0  # the usual rate over a serial or UDP link
 
 
 def test_mode_tables() -> None:

@@ -17,7 +17,8 @@ loops what to track (:meth:`target`). Outgoing messages are queued on
 - arming refused with "Arm: ..." STATUSTEXT lines until the EKF has a position;
 - GUIDED targets: position (never times out), velocity and acceleration
   (GUID_TIMEOUT, then zero velocity: brake and hold), attitude (GUID_TIMEOUT,
-  then level with zero climb); thrust is a climb rate unless GUID_OPTIONS bit 3.
+  then level with zero climb); thrust is a climb rate unless GUID_OPTIONS bit 3;
+- TIMESYNC with tc1 = 0 answered with tc1 = vehicle time (ns) and ts1 echoed.
 """
 
 from __future__ import annotations
@@ -311,6 +312,8 @@ class CopterAutopilot:
             self.streams.set_stream(int(msg.req_stream_id), float(msg.req_message_rate), bool(msg.start_stop))
         elif kind in ("PARAM_REQUEST_READ", "PARAM_SET"):
             self.commands.param(msg)
+        elif kind == "TIMESYNC" and int(msg.tc1) == 0:  # GCS_MAVLINK::handle_timesync: tc1 = our time, ts1 echoed
+            self.send(self.enc.timesync_encode(int(now_s * 1e9), int(msg.ts1)))
 
     def base_mode(self) -> int:
         """HEARTBEAT base_mode bits as ArduCopter computes them."""

@@ -30,6 +30,9 @@ from agri_common.types import GRAVITY_MPS2, ControlCommand, DroneStateCore, Floa
 from agri_common.vehicle import VehicleParams
 from agri_sim.dynamics import body_z_world
 
+INTEGRATE_BELOW_MPS = 0.5
+"""The velocity integrator runs only while the (filtered) velocity error is below this (m/s)."""
+
 
 class TargetKind(Enum):
     """What the autopilot asks the inner loops to track."""
@@ -58,13 +61,26 @@ class GuidedTarget:
 
 @dataclass(frozen=True)
 class InnerLoopGains:
-    """Cascade gains (per unit mass/inertia) and limits."""
+    """Cascade gains (per unit mass/inertia) and limits; defaults are ArduCopter's (see ``from_params``).
+
+    Position and velocity gains are the PSC_* defaults of ArduCopter 4.6 (AC_PosControl.cpp,
+    Copter): PSC_POSXY_P 1.0, PSC_VELXY_P 2.0 / I 1.0 / D 0.5 / IMAX 1000 cm/s^2, PSC_VELXY_FLTE and
+    _FLTD 5 Hz, PSC_POSZ_P 1.0, PSC_VELZ_P 5.0. WPNAV_SPEED and WPNAV_ACCEL limit the corrections
+    (ArduPilot's ``set_correction_speed_accel_NE_cm`` and ``limit_output=false`` in GUIDED): a velocity or
+    acceleration feed-forward is added on top unlimited, and only the total acceleration is limited, by
+    the lean angle.
+    """
 
     kp_pos_per_s: float = 1.0
     kp_vel_per_s: float = 2.0
-    ki_vel_per_s2: float = 0.5
+    ki_vel_per_s2: float = 1.0
+    kd_vel_s: float = 0.5
+    i_max_mps2: float = 10.0
+    vel_error_filter_hz: float = 5.0
+    vel_d_filter_hz: float = 5.0
     kp_z_per_s: float = 1.0
-    kp_vz_per_s: float = 4.0
+    kp_vz_per_s: float = 5.0
+    ki_vz_per_s2: float = 0.5
     kp_angle_per_s: float = 6.0
     kp_rate_per_s: float = 18.0
     kp_yaw_per_s: float = 2.0
@@ -74,8 +90,18 @@ class InnerLoopGains:
     brake_fraction: float = 0.6
     max_accel_z_mps2: float = 2.5
     max_tilt_rad: float = math.radians(30.0)
-    max_rate_radps: float = math.radians(90.0)
+    max_rate_radps: float = math.inf
+    max_ang_accel_radps2: tuple[float, float, float] = (math.radians(1100.0), math.radians(1100.0),
+                                                        math.radians(270.0))
     rate_feedforward: bool = True
+
+
+def _alpha(cutoff_hz: float, dt_s: float) -> float:
+    """First-order low-pass coefficient (ArduPilot's ``calc_lowpass_alpha_dt``); 0 Hz: no filter."""
+    if cutoff_hz <= 0.0:
+        return 1.0
+    rc = 1.0 / (2.0 * math.pi * cutoff_hz)
+    return dt_s / (dt_s + rc)
 
 
 class CopterInnerLoops:
@@ -85,51 +111,89 @@ class CopterInnerLoops:
         self.vehicle = vehicle
         self.gains = gains if gains is not None else InnerLoopGains()
         self.hover_thrust = hover_thrust
-        self._vel_integral = np.zeros(3)
-        self._prev_att: FloatArray | None = None
+        self.reset()
 
     def reset(self) -> None:
-        """Forget the velocity integrator and the previous attitude demand."""
+        """Forget the velocity integrator, the error filters and the previous attitude demand."""
         self._vel_integral = np.zeros(3)
-        self._prev_att = None
+        self._err_xy: FloatArray | None = None
+        self._d_xy = np.zeros(2)
+        self._prev_att: FloatArray | None = None
+        self._shaped_vel: FloatArray | None = None
+        self._shaped_accel = np.zeros(3)
+        self._last_vel = np.zeros(3)
+        self._dt_s = 0.01
 
     def _velocity_demand(self, state: DroneStateCore, target: GuidedTarget) -> FloatArray:
+        """Feed-forward velocity plus the position correction (the correction limited, the sum not)."""
         g = self.gains
         if target.kind is TargetKind.VELOCITY:
-            v = target.velocity_mps.copy()
+            return self._shaped_velocity(target)
+        err = target.position_m - state.position_m
+        exy = float(math.hypot(err[0], err[1]))
+        # sqrt controller: linear near the target, sqrt(2 a d) far away (braking distance)
+        decel = g.brake_fraction * g.max_accel_xy_mps2
+        lin = decel / (g.kp_pos_per_s ** 2)
+        if exy <= lin:
+            sxy = g.kp_pos_per_s * exy
         else:
-            err = target.position_m - state.position_m
-            exy = float(math.hypot(err[0], err[1]))
-            # sqrt controller: linear near the target, sqrt(2 a d) far away (braking distance)
-            decel = g.brake_fraction * g.max_accel_xy_mps2
-            lin = decel / (g.kp_pos_per_s ** 2)
-            if exy <= lin:
-                sxy = g.kp_pos_per_s * exy
-            else:
-                sxy = math.sqrt(2.0 * decel * (exy - lin / 2.0))
-            v = np.zeros(3)
-            if exy > 1e-9:
-                v[0:2] = err[0:2] / exy * sxy
-            v[2] = g.kp_z_per_s * err[2]
-            v = v + target.velocity_mps
-        sxy = float(math.hypot(v[0], v[1]))
-        if sxy > g.max_speed_xy_mps:
-            v[0:2] *= g.max_speed_xy_mps / sxy
-        v[2] = min(max(v[2], -target.max_descent_mps), target.max_climb_mps)
-        return v
+            sxy = math.sqrt(2.0 * decel * (exy - lin / 2.0))
+        sxy = min(sxy, g.max_speed_xy_mps)
+        corr = np.zeros(3)
+        if exy > 1e-9:
+            corr[0:2] = err[0:2] / exy * sxy
+        corr[2] = min(max(g.kp_z_per_s * err[2], -target.max_descent_mps), target.max_climb_mps)
+        return np.asarray(corr + target.velocity_mps, dtype=np.float64)
+
+    def _shaped_velocity(self, target: GuidedTarget) -> FloatArray:
+        """A velocity target reached at WPNAV_ACCEL (ArduPilot's ``input_vel_accel``, without the jerk limit).
+
+        The ramp's acceleration is fed forward (``self._shaped_accel``), so the PID only sees small errors.
+        """
+        g = self.gains
+        if self._shaped_vel is None:
+            self._shaped_vel = self._last_vel.copy()
+        dv = np.asarray(target.velocity_mps, dtype=np.float64) - self._shaped_vel
+        step = g.max_accel_xy_mps2 * self._dt_s
+        n = float(math.hypot(dv[0], dv[1]))
+        if n > step:
+            dv[0:2] *= step / n
+        self._shaped_accel = np.zeros(3)
+        self._shaped_accel[0:2] = dv[0:2] / self._dt_s
+        self._shaped_vel = self._shaped_vel + np.array([dv[0], dv[1], 0.0])
+        self._shaped_vel[2] = float(target.velocity_mps[2])
+        return self._shaped_vel.copy()
 
     def _accel_demand(self, dt_s: float, state: DroneStateCore, target: GuidedTarget, v_dem: FloatArray) -> FloatArray:
+        """Feed-forward acceleration plus the velocity PID (AC_PID_2D: filtered error, D on it, I to IMAX)."""
         g = self.gains
         err = v_dem - state.velocity_mps
-        a = target.acceleration_mps2 + g.kp_vel_per_s * err + g.ki_vel_per_s2 * self._vel_integral
-        a[2] = target.acceleration_mps2[2] + g.kp_vz_per_s * err[2] + g.ki_vel_per_s2 * self._vel_integral[2]
-        axy = float(math.hypot(a[0], a[1]))
+        e_raw = err[0:2]
+        if self._err_xy is None:
+            self._err_xy = e_raw.copy()
+            self._d_xy = np.zeros(2)
+        prev = self._err_xy
+        e_f = prev + (e_raw - prev) * _alpha(g.vel_error_filter_hz, dt_s)
+        self._d_xy = self._d_xy + ((e_f - prev) / dt_s - self._d_xy) * _alpha(g.vel_d_filter_hz, dt_s)
+        self._err_xy = e_f
+        corr = np.zeros(3)
+        corr[0:2] = g.kp_vel_per_s * e_f + self._vel_integral[0:2] + g.kd_vel_s * self._d_xy
+        axy = float(math.hypot(corr[0], corr[1]))
         if axy > g.max_accel_xy_mps2:
-            a[0:2] *= g.max_accel_xy_mps2 / axy
-        elif float(np.linalg.norm(err)) < 0.5:  # integrate only near the demand, unsaturated (anti-windup)
-            self._vel_integral = np.clip(self._vel_integral + err * dt_s, -1.0, 1.0)
-        a[2] = min(max(a[2], -g.max_accel_z_mps2), g.max_accel_z_mps2)
-        return a
+            corr[0:2] *= g.max_accel_xy_mps2 / axy
+        elif float(math.hypot(e_f[0], e_f[1])) < INTEGRATE_BELOW_MPS:
+            # integrate only near the demand and unlimited (anti-windup), up to IMAX: ArduPilot's
+            # kinematic input shaping keeps the PID errors this small; without it, a step would wind it up
+            i_xy = self._vel_integral[0:2] + g.ki_vel_per_s2 * e_f * dt_s
+            n = float(math.hypot(i_xy[0], i_xy[1]))
+            self._vel_integral[0:2] = i_xy if n <= g.i_max_mps2 else i_xy * (g.i_max_mps2 / n)
+        az = g.kp_vz_per_s * err[2] + self._vel_integral[2]
+        if abs(az) < g.max_accel_z_mps2:
+            self._vel_integral[2] = min(max(self._vel_integral[2] + g.ki_vz_per_s2 * err[2] * dt_s,
+                                            -g.i_max_mps2), g.i_max_mps2)
+        corr[2] = min(max(az, -g.max_accel_z_mps2), g.max_accel_z_mps2)
+        ff = target.acceleration_mps2 if target.kind is not TargetKind.VELOCITY else self._shaped_accel
+        return np.asarray(corr + ff, dtype=np.float64)
 
     def _attitude_from_accel(self, a: FloatArray, yaw_rad: float) -> tuple[FloatArray, float]:
         """Desired (roll, pitch, yaw) and the thrust magnitude per unit mass for acceleration ``a``."""
@@ -160,7 +224,9 @@ class CopterInnerLoops:
         rate_dem = np.clip(rate_dem, -g.max_rate_radps, g.max_rate_radps)
         kr = np.array([g.kp_rate_per_s, g.kp_rate_per_s, g.kp_yaw_rate_per_s])
         J = self.vehicle.inertia_kgm2(state.tank_l)
-        m = J * kr * (rate_dem - state.body_rate_radps)
+        ang_acc = np.clip(kr * (rate_dem - state.body_rate_radps), -np.asarray(g.max_ang_accel_radps2),
+                          np.asarray(g.max_ang_accel_radps2))
+        m = J * ang_acc
         limit = np.asarray(self.vehicle.max_moment_nm, dtype=np.float64)
         return np.asarray(np.clip(m, -limit, limit), dtype=np.float64)
 
@@ -185,6 +251,9 @@ class CopterInnerLoops:
                 az = min(max(az, -self.gains.max_accel_z_mps2), self.gains.max_accel_z_mps2)
                 thrust = mass * (GRAVITY_MPS2 + az) / max(tilt, 0.3)
         else:
+            self._last_vel, self._dt_s = state.velocity_mps, dt_s
+            if target.kind is not TargetKind.VELOCITY:
+                self._shaped_vel = None  # a later velocity leg starts from the velocity it finds
             v_dem = self._velocity_demand(state, target)
             a_dem = self._accel_demand(dt_s, state, target, v_dem)
             att, f_per_kg = self._attitude_from_accel(a_dem, yaw)

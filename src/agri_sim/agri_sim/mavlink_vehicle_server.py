@@ -40,6 +40,7 @@ from agri_sim.mavlink_vehicle_control import CopterInnerLoops, TargetKind
 LOG = logging.getLogger("agri_sim.mavlink_vehicle")
 MAX_CATCH_UP_STEPS = 20
 MAX_PACKETS_PER_SERVICE = 200
+TIME_EPS_S = 1e-9
 
 
 @dataclass
@@ -131,7 +132,7 @@ class VehicleServer:
             self._read(i, conn, now)
         dt = self.sim.config.control_dt_s
         steps = 0
-        while self.sim.t_s + dt <= now:
+        while self.sim.t_s + dt <= now + TIME_EPS_S:  # sim.t_s is k * dt: without the epsilon it lags a step
             if steps == MAX_CATCH_UP_STEPS:  # too slow: let the vehicle clock slip instead of bursting
                 self._lag_s += (now - self.sim.t_s) / self.config.speedup
                 now = self.sim.t_s

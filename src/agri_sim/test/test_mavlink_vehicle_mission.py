@@ -3,7 +3,8 @@
 Planner (agri_planner.plan_leader) -> formation (agri_formation.fan_out) -> 5
 references. Direct simulation: the SMC controller (agri_smc_controller) flies
 them on the sim core in lockstep. Through MAVLink: each bridge core streams its
-reference as SET_POSITION_TARGET_LOCAL_NED (position mode, 20 Hz) to its own
+reference as SET_POSITION_TARGET_LOCAL_NED (position, velocity and acceleration at 50 Hz,
+sampled ahead by the TIMESYNC-measured one-way latency) to its own
 port of one VehicleServer (the same sim core, ArduCopter-like inner loops),
 after a MAVLink arm and NAV_TAKEOFF to the spray altitude. Both runs have the
 same wind, gusts and seed.
@@ -173,7 +174,7 @@ def _via_mavlink(refs: list[Trajectory], t_end: float) -> list[np.ndarray]:
         t_stop = now + (t_end - _first_after_takeoff(refs[0]))
         while co.t < t_stop:
             co.advance(0.01)
-            log_t.append(co.t)
+            log_t.append(server.sim.t_s)  # the time of the states logged (not the fake clock)
             log_p.append(np.array([s.position_m for s in server.sim.states()]))
         assert all(b.failsafe.link_losses == 0 for b in co.bridges)
     finally:
@@ -192,13 +193,6 @@ def flights() -> tuple[list[np.ndarray], list[np.ndarray]]:
     return _direct(refs, t_end), _via_mavlink(refs, t_end)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known defect (issue #8 open): since the formation's faster defaults (detours up to 6.5 m/s, "
-    "4 m/s^2, transit 6 m/s), the simulated copter's guided position loop lags the reference by metres "
-    "(RMS up to 7.6 m in the first 30 s; it was 0.12 m at the old 4-5 m/s mission); raising WPNAV_SPEED "
-    "and WPNAV_ACCEL alone did not fix it",
-)
 def test_mission_through_mavlink_tracks_the_reference(flights: tuple[list[np.ndarray], list[np.ndarray]]) -> None:
     """What the MAVLink path achieves here: RMS under RMS_BOUND_M and no drone astray (MAX_BOUND_M)."""
     _direct_err, mavlink = flights
@@ -209,8 +203,8 @@ def test_mission_through_mavlink_tracks_the_reference(flights: tuple[list[np.nda
     assert max(float(e.max()) for e in mavlink) < MAX_BOUND_M
 
 
-@pytest.mark.xfail(strict=True, reason="not met: direct SMC max error 0.010-0.022 m; through MAVLink "
-                   "(ArduCopter-like position control at 20 Hz setpoints, same wind) 0.045-0.156 m (seed 3)")
+@pytest.mark.xfail(strict=True, reason="not met: direct SMC max error 0.031-0.036 m; through MAVLink "
+                   "(ArduCopter PSC_* default cascade, pos+vel+accel targets at 50 Hz, same wind) 0.16-0.24 m (seed 3)")
 def test_mission_through_mavlink_within_twice_the_direct_simulation(
         flights: tuple[list[np.ndarray], list[np.ndarray]]) -> None:
     direct, mavlink = flights

@@ -1,0 +1,73 @@
+"""Link latency from MAVLink TIMESYNC, and how far ahead of "now" a reference setpoint is sampled.
+
+The bridge sends TIMESYNC(tc1 = 0, ts1 = its monotonic time in ns); ArduPilot and PX4 answer with
+tc1 = their own time and ts1 echoed (ArduPilot ``GCS_MAVLINK::handle_timesync``), so the round trip
+is ``now - ts1``. :class:`LatencyEstimator` keeps the median of the last ``window`` round trips and
+estimates the one-way (uplink) latency as half of it, the usual symmetric-link assumption.
+
+A position setpoint built from a known reference trajectory reaches the autopilot one uplink
+latency after it was sampled, and the autopilot moves it along its velocity and acceleration only
+from when it arrives. Sampling the reference at ``t + lead`` (``lead`` = the one-way latency)
+removes the lag that would otherwise cost ``speed * latency`` of tracking (7 cm at 7 m/s per 10 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+NS_PER_S = 1_000_000_000
+MAX_PLAUSIBLE_RTT_S = 2.0
+"""Round trips longer than this are stale replies (or another GCS's); they are ignored."""
+
+
+@dataclass
+class LatencyEstimator:
+    """Median TIMESYNC round trip over the last ``window`` replies (times in monotonic s)."""
+
+    window: int = 16
+    _pending: dict[int, float] = field(default_factory=dict)
+    _rtts: deque[float] = field(default_factory=deque)
+    replies: int = 0
+    ignored: int = 0
+
+    def request(self, now_s: float) -> int:
+        """The ts1 (ns) of a TIMESYNC request sent now (at most 8 kept outstanding)."""
+        ts1 = int(now_s * NS_PER_S)
+        self._pending[ts1] = now_s
+        while len(self._pending) > 8:
+            self._pending.pop(next(iter(self._pending)))
+        return ts1
+
+    def on_reply(self, ts1_ns: int, now_s: float) -> bool:
+        """A TIMESYNC reply echoing ``ts1_ns``; False (and counted) if it answers no request of ours."""
+        sent = self._pending.pop(int(ts1_ns), None)
+        if sent is None or not 0.0 <= now_s - sent <= MAX_PLAUSIBLE_RTT_S:
+            self.ignored += 1
+            return False
+        self._rtts.append(now_s - sent)
+        while len(self._rtts) > self.window:
+            self._rtts.popleft()
+        self.replies += 1
+        return True
+
+    @property
+    def rtt_s(self) -> float:
+        """Median round trip (s); NaN before the first reply."""
+        if not self._rtts:
+            return math.nan
+        ordered = sorted(self._rtts)
+        mid = len(ordered) // 2
+        return ordered[mid] if len(ordered) % 2 else 0.5 * (ordered[mid - 1] + ordered[mid])
+
+    @property
+    def one_way_s(self) -> float:
+        """Estimated uplink latency: half the median round trip (0 before the first reply)."""
+        rtt = self.rtt_s
+        return 0.0 if math.isnan(rtt) else 0.5 * rtt
+
+
+def setpoint_lead_s(configured_s: float, estimator: LatencyEstimator) -> float:
+    """How far ahead to sample the reference: ``configured_s`` if >= 0, else the measured one-way latency."""
+    return configured_s if configured_s >= 0.0 else estimator.one_way_s
