@@ -15,8 +15,9 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from agri_common.types import BoolArray, FloatArray
+from agri_common.types import BoolArray, FloatArray, IntArray
 from agri_formation.config import OffsetFrame
+from agri_sim.jit import njit
 
 
 def lateral_axes(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> FloatArray:
@@ -86,37 +87,28 @@ def field_limits(origin_m: FloatArray, axis: FloatArray, region: Polygon) -> tup
     return lo, hi
 
 
-_BLOCK = 128
-
-
-def _kernel(u: FloatArray) -> FloatArray:
-    """C1 bump: 1 - 3u^2 + 2|u|^3 on |u| < 1, else 0 (K(0) = 1, K' = 0 at 0 and +-1)."""
-    a = np.minimum(np.abs(u), 1.0)
-    out: FloatArray = 1.0 - a * a * (3.0 - 2.0 * a)
-    return out
-
-
-_KERNEL_SLOPE = 1.5  # max |K'|
+_KERNEL_SLOPE = 1.5  # max |K'| of the bump K(u) = 1 - 3u^2 + 2|u|^3
 _KERNEL_CURVATURE = 6.0  # max |K''|
 
 
-def _kernel_max(
-    coord: FloatArray, lo: int, hi: int, cols: np.ndarray, *, r: FloatArray, w: FloatArray
-) -> FloatArray:
-    """max over the columns of r_j K((coord_k - coord_j) / w_j) for rows lo..hi-1.
-
-    Columns go in blocks; each block only touches the rows within its kernels' reach.
-    """
-    best = np.zeros(hi - lo)
-    for b in range(0, cols.size, _BLOCK):
-        cb, rb, wb = cols[b:b + _BLOCK], r[b:b + _BLOCK], w[b:b + _BLOCK]
-        reach = float(wb.max())
-        r0 = int(np.searchsorted(coord, coord[cb[0]] - reach, side="left"))
-        r1 = int(np.searchsorted(coord, coord[cb[-1]] + reach, side="right"))
-        r0, r1 = max(r0, lo), min(r1, hi)
-        u = (coord[r0:r1, None] - coord[cb][None, :]) / wb[None, :]
-        best[r0 - lo:r1 - lo] = np.maximum(best[r0 - lo:r1 - lo], np.max(rb[None, :] * _kernel(u), axis=1))
-    return best
+@njit
+def _bump_max(coord: FloatArray, cols: IntArray, r: FloatArray, w: FloatArray, out: FloatArray) -> None:
+    """``out = max(out, r_t K((coord - coord[cols_t]) / w_t))`` over the bumps t, each only
+    over the samples within its half-width."""
+    n = coord.shape[0]
+    for t in range(cols.shape[0]):
+        j = cols[t]
+        rt, wt, c = r[t], w[t], coord[j]
+        k = j
+        while k >= 0 and c - coord[k] < wt:
+            u = (c - coord[k]) / wt
+            out[k] = max(out[k], rt * (1.0 - u * u * (3.0 - 2.0 * u)))
+            k -= 1
+        k = j + 1
+        while k < n and coord[k] - c < wt:
+            u = (coord[k] - c) / wt
+            out[k] = max(out[k], rt * (1.0 - u * u * (3.0 - 2.0 * u)))
+            k += 1
 
 
 def envelope(
@@ -124,7 +116,8 @@ def envelope(
 ) -> FloatArray:
     """Smallest-peak smooth upper envelope of a non-negative requirement.
 
-    ``E(k) = max_j r_j K((coord_k - coord_j) / W_j)`` with the C1 bump
+    ``E(k) = max_j r_j K((coord_k - coord_j) / W_j)`` (a numba loop over each bump's
+    reach), with the C1 bump
     ``K(u) = 1 - 3u^2 + 2|u|^3`` and half-width
     ``W_j = max(min_width, 1.5 r_j / slope, sqrt(6 r_j / kappa))``,
     so that ``E >= r`` at every sample, ``E <= max r`` (no overshoot at the peak, where
@@ -141,14 +134,6 @@ def envelope(
     widths = np.maximum.reduce([
         np.full(rs.shape, min_width), rs * _KERNEL_SLOPE / slope, np.sqrt(_KERNEL_CURVATURE * rs / max_curvature)
     ])
-    wmax = float(widths.max())
-    # Split the support into groups whose windows do not interact.
-    gaps = np.flatnonzero(np.diff(coord[support]) > 2.0 * wmax)
-    for grp in np.split(np.arange(support.size), gaps + 1):
-        cols = support[grp]
-        wcols = widths[grp]
-        lo = int(np.searchsorted(coord, coord[cols[0]] - wmax, side="left"))
-        hi = int(np.searchsorted(coord, coord[cols[-1]] + wmax, side="right"))
-        out[lo:hi] = np.maximum(out[lo:hi], _kernel_max(coord, lo, hi, cols, r=r[cols], w=wcols))
-    out[support] = np.maximum(out[support], r[support])
+    _bump_max(np.ascontiguousarray(coord, dtype=np.float64), support, rs, widths, out)
+    out[support] = np.maximum(out[support], rs)
     return out

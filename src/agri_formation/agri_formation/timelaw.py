@@ -57,6 +57,40 @@ class LeaderSamples:
         return int(self.t_s.shape[0])
 
 
+def kinematics(
+    t_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray
+) -> tuple[FloatArray, FloatArray, BoolArray]:
+    """(N,) largest speed and acceleration over the drones, and where some drone moves
+    relative to the leader (finite differences over ``t_s``).
+
+    Only the stretches where a drone's offset from the leader changes (padded by a few
+    samples) are differenced per drone; elsewhere every drone moves as the leader does,
+    so its speed is the leader's and nothing moves relative to it.
+    """
+    rel = positions_m - leader_xy_m[None]
+    changing = np.any(rel[:, 1:] != rel[:, :-1], axis=(0, 2))
+    speed = np.linalg.norm(np.gradient(leader_xy_m, t_s, axis=0), axis=1)
+    acc = np.zeros_like(speed)
+    moving = np.zeros(speed.shape, dtype=np.bool_)
+    pad = 3
+    for a, b in _runs(np.convolve(changing, np.ones(2 * pad + 1), mode="full")[pad:pad + speed.size] > 0):
+        lo, hi = max(a - pad, 0), min(b + pad, speed.size)
+        w = slice(lo, hi)
+        vel = np.gradient(positions_m[:, w], t_s[w], axis=1) if hi - lo > 1 else np.zeros_like(positions_m[:, w])
+        acc_w = np.gradient(vel, t_s[w], axis=1) if hi - lo > 1 else vel
+        rel_vel = np.gradient(rel[:, w], t_s[w], axis=1) if hi - lo > 1 else vel
+        inner = slice(a - lo, b - lo)  # drop the padded ends (one-sided differences)
+        speed[a:b] = np.linalg.norm(vel[:, inner], axis=2).max(axis=0)
+        acc[a:b] = np.linalg.norm(acc_w[:, inner], axis=2).max(axis=0)
+        moving[a:b] = np.abs(rel_vel[:, inner]).max(axis=(0, 2)) > 1e-9
+    return speed, acc, moving
+
+
+def _runs(mask: BoolArray) -> list[tuple[int, int]]:
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
+
+
 def warp_factor(
     tau_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray, cfg: FormationConfig
 ) -> FloatArray:
@@ -68,14 +102,10 @@ def warp_factor(
     """
     if tau_s.shape[0] < 3:
         return np.ones_like(tau_s)
-    vel = np.gradient(positions_m, tau_s, axis=1)
-    speed = np.linalg.norm(vel, axis=2).max(axis=0)
-    acc = np.gradient(vel, tau_s, axis=1)
-    rel_vel = np.gradient(positions_m - leader_xy_m[None, :, :], tau_s, axis=1)
-    moving = np.abs(rel_vel).max(axis=(0, 2)) > 1e-9
+    speed, acc, moving = kinematics(tau_s, positions_m, leader_xy_m)
     # Where some drone moves relative to the leader (a detour, a lane turning in the path
     # frame) its whole acceleration is budgeted; elsewhere the leader's time law stands.
-    acc_n = np.where(moving, np.linalg.norm(acc, axis=2).max(axis=0) / _ACCEL_SHARE, 0.0)
+    acc_n = np.where(moving, acc / _ACCEL_SHARE, 0.0)
     need = np.maximum.reduce([
         np.ones_like(tau_s), speed / cfg.max_speed_mps, np.sqrt(acc_n / cfg.max_accel_mps2)
     ])
@@ -98,10 +128,7 @@ def refine_warp(
     """
     if t_j.shape[0] < 3:
         return sigma, True
-    vel = np.gradient(positions_m, t_j, axis=1)
-    acc = np.linalg.norm(np.gradient(vel, t_j, axis=1), axis=2).max(axis=0)
-    speed = np.linalg.norm(vel, axis=2).max(axis=0)
-    moving = np.abs(np.gradient(positions_m - leader_xy_m[None], t_j, axis=1)).max(axis=(0, 2)) > 1e-9
+    speed, acc, moving = kinematics(t_j, positions_m, leader_xy_m)
     ratio = np.maximum(acc / cfg.max_accel_mps2, speed / cfg.max_speed_mps)
     ratio = np.where(moving, ratio, 1.0)
     if np.all(ratio <= 1.0 + 1e-3):
