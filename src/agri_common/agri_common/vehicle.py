@@ -21,9 +21,12 @@ take-off weight of about 40 kg):
   torque is a small fraction of thrust torque);
 - quadratic drag 0.5 N/(m/s)^2 horizontally (rho/2 * Cd * A with A about 0.8 m^2),
   0.8 vertically (the tank and booms present more area from above);
-- spray flow 3.4 L/min: the default mission sprays 3 passes x 150 m at 4 m/s,
-  112.5 s with the valve open, which uses 6.4 L = 40 % of the tank (the default
-  scenario of the simulator issue). Over a 6 m swath at 4 m/s that is 24 L/ha,
+- spray flow 2.69 L/min: the default scenario sprays 40 % of the payload over the
+  paper's mission (the simulator issue). The mission is the formation's default
+  plan of the paper's simulation field (234 s); its valve is open 142.8 s per
+  drone on average (133-151 s), and 0.40 x 16 L / 142.8 s = 2.69 L/min
+  (``agri_sim.spray`` computes it, ``agri_sim`` tests recompute it from the
+  formation's output and fly it). Over a 6 m swath at 4 m/s that is 19 L/ha,
   inside the 10-30 L/ha usual for drone spraying;
 - maximum tilt 35 deg;
 - motor lag off by default (``motor_time_constant_s = 0``); 0.03-0.05 s is
@@ -50,6 +53,9 @@ import yaml
 from agri_common.errors import VehicleParamsError
 from agri_common.types import GRAVITY_MPS2, FloatArray
 
+DEFAULT_MISSION_VALVE_OPEN_S = 142.8
+"""Mean valve-open time per drone of the default mission (s), which sets the default flow."""
+
 
 def _arr(values: tuple[float, float, float]) -> FloatArray:
     return np.asarray(values, dtype=np.float64)
@@ -70,7 +76,7 @@ class VehicleParams:
     min_thrust_n: float = 0.0
     max_moment_nm: tuple[float, float, float] = (120.0, 120.0, 30.0)
     drag_coeff_n_per_mps2: tuple[float, float, float] = (0.5, 0.5, 0.8)
-    spray_flow_l_per_min: float = 3.4
+    spray_flow_l_per_min: float = 2.69
     motor_time_constant_s: float = 0.0
     max_tilt_rad: float = math.radians(35.0)
     spray_radius_m: float = 3.0

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from agri_common.errors import VehicleParamsError
 from agri_common.types import GRAVITY_MPS2
-from agri_common.vehicle import VehicleParams, load_vehicle, vehicle_from_dict
+from agri_common.vehicle import DEFAULT_MISSION_VALVE_OPEN_S, VehicleParams, load_vehicle, vehicle_from_dict
 
 
 def test_defaults_are_a_40_kg_sprayer_with_authority() -> None:
@@ -23,9 +23,10 @@ def test_defaults_are_a_40_kg_sprayer_with_authority() -> None:
     # the paper notes: the attitude SMC needs about +-50 rad/s^2 of roll/pitch acceleration
     assert vp.max_moment_nm[0] / j_full[0] >= 50.0
     assert vp.max_moment_nm[1] / j_full[1] >= 50.0
-    # the default mission (3 x 150 m passes at 4 m/s) sprays 40 % of the tank
-    sprayed_l = vp.spray_flow_l_per_min / 60.0 * 3 * 150.0 / 4.0
-    assert sprayed_l / vp.tank_volume_l == pytest.approx(0.40, abs=0.01)
+    # the default mission (valve open 142.8 s per drone on average) sprays 40 % of the tank;
+    # agri_sim's test_spray_flow.py recomputes that time from the formation's plan
+    sprayed_l = vp.spray_flow_l_per_min / 60.0 * DEFAULT_MISSION_VALVE_OPEN_S
+    assert sprayed_l / vp.tank_volume_l == pytest.approx(0.40, abs=0.005)
 
 
 @given(tank_l=st.floats(0.0, 16.0))

@@ -9,7 +9,15 @@ Writes a JSON object with:
   default disturbances (3 m/s wind, gusts to 5 m/s, drag, random d_v, d_omega);
 - ``rtf_5_cpu``, ``rtf_20_cpu``: the same against this process's CPU time, which a
   loaded machine (see ``loadavg_1min``, at start and end) disturbs much less;
-- ``mission_s``, ``sprayed_fraction_5`` (liquid used / tank),
+- ``step_cpu_us``: CPU time (best of 3) of one ``FleetSim.step_array`` (10 RK4
+  substeps, default disturbances, hover command) for 1, 5 and 20 drones, and
+  ``step_cost_ratio_20_to_1`` / ``_5_to_1`` (issue #5: 20 drones should cost
+  about what one does);
+- ``formation_mission``: the formation's default plan of the paper's sim field
+  (agri_planner + agri_formation, when installed) flown by 5 drones with the PD
+  law: per-drone valve-open time and sprayed fraction, their mean (target 40 %),
+  the flow that gives 40 %, its real-time factor;
+- ``mission_s``, ``sprayed_fraction_5`` (liquid used / tank, on the stand-in),
   ``max_track_error_m_5`` (horizontal, passes only, sampled at 10 Hz; the PD
   law, not the SMC),
   ``cold_start_s`` (a fresh process: import + first FleetSim, kernels loaded
@@ -25,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
@@ -35,13 +44,13 @@ from typing import Any
 
 import numpy as np
 
-from agri_common.types import FloatArray, Phase
 from agri_common.vehicle import VehicleParams
-from agri_sim import kernels
 from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.dynamics import NC
 from agri_sim.fleet import FleetSim
-from agri_sim.mission import default_homes_m, mission_trajectories, sample_references
+from agri_sim.flight import fly_hover_track
+from agri_sim.mission import default_homes_m, mission_trajectories
+from agri_sim.spray import flow_for_fraction_l_per_min
 
 TARGET_RTF_5 = 200.0
 TARGET_RTF_20 = 100.0
@@ -51,42 +60,55 @@ ERROR_EVERY = 10
 def fly_mission(n: int, seed: int = 1) -> dict[str, float]:
     """Fly the stand-in mission with ``n`` drones; wall time of the stepping loop only."""
     vehicle = VehicleParams()
-    trajs = mission_trajectories(n)
-    t0 = time.perf_counter()
-    sim = FleetSim(vehicle, DisturbanceConfig(seed=seed), n, default_homes_m(n))
-    construct_s = time.perf_counter() - t0
-    dt = sim.config.control_dt_s
-    mission_s = max(tr.duration_s for tr in trajs) + 5.0
-    k_total = round(mission_s / dt)
-    t_grid: FloatArray = np.arange(k_total, dtype=np.float64) * dt
-    ref, spray = sample_references(trajs, t_grid)
-    gains = sim.config.hold_gains.vector()
-    P = np.ascontiguousarray(sim.params.vector)
-    cmd = np.zeros((n, NC))
-    att = np.zeros((n, 3))
-    no_hold = np.zeros(n, dtype=np.bool_)
-    err = np.zeros(n)
-    phases = np.stack([tr.phase[np.clip(np.searchsorted(tr.t_s, t_grid, side="right") - 1, 0, tr.n - 1)]
-                       for tr in trajs], axis=1)
-    passes = phases == int(Phase.SPRAY)
-    start = time.perf_counter()
-    cpu_start = time.process_time()
-    for k in range(k_total):
-        x = sim.state_array(copy=False)
-        kernels.hover_track(x, sim.landed, ref[k], gains, P, cmd, att)
-        cmd[:, 4] = spray[k]
-        if k % ERROR_EVERY == 0:  # the metric, sampled at 10 Hz to keep it out of the timing
-            e = np.hypot(x[:, 0] - ref[k, :, 0], x[:, 1] - ref[k, :, 1])
-            np.maximum(err, np.where(passes[k], e, 0.0), out=err)
-        sim.step_array(cmd, no_hold)
-    wall = time.perf_counter() - start
-    cpu = time.process_time() - cpu_start
-    used = float(np.mean(vehicle.initial_tank_l - sim.tank_l()))
+    log = fly_hover_track(mission_trajectories(n), vehicle, DisturbanceConfig(seed=seed), error_every=ERROR_EVERY)
     return {
-        "rtf": k_total * dt / wall, "rtf_cpu": k_total * dt / cpu,
-        "wall_s": wall, "mission_s": k_total * dt, "construct_s": construct_s,
-        "sprayed_fraction": used / vehicle.tank_volume_l, "max_track_error_m": float(err.max()),
-        "all_landed": float(np.all(sim.landed)),
+        "rtf": log.mission_s / log.wall_s, "rtf_cpu": log.mission_s / log.cpu_s,
+        "wall_s": log.wall_s, "mission_s": log.mission_s, "construct_s": log.construct_s,
+        "sprayed_fraction": float(np.mean(log.tank_used_l)) / vehicle.tank_volume_l,
+        "max_track_error_m": log.max_track_error_m, "all_landed": float(log.all_landed),
+    }
+
+
+def step_cost_us(n: int, steps: int = 3000, repeats: int = 3) -> dict[str, float]:
+    """CPU time per control step (us) of ``FleetSim.step_array`` with a held hover command,
+    best of ``repeats`` (the least disturbed by other processes)."""
+    vehicle = VehicleParams()
+    homes = default_homes_m(n)
+    homes[:, 2] = 5.0
+    sim = FleetSim(vehicle, DisturbanceConfig(seed=2), n, homes)
+    cmd = np.zeros((n, NC))
+    cmd[:, 0] = vehicle.hover_thrust_n(vehicle.initial_tank_l)
+    no_hold = np.zeros(n, dtype=np.bool_)
+    best = math.inf
+    for _ in range(repeats):
+        c0 = time.process_time()
+        for _ in range(steps):
+            sim.step_array(cmd, no_hold)
+        best = min(best, (time.process_time() - c0) / steps * 1e6)
+    return {"cpu_us": best}
+
+
+def formation_mission(seed: int = 1) -> dict[str, Any] | None:
+    """The formation's default plan of the paper's sim field flown with the PD law: spraying
+    and timing (None when agri_planner / agri_formation are not installed)."""
+    try:
+        from agri_common.field import load_field
+        from agri_formation.bench import _field_path
+        from agri_formation.fanout import fan_out
+        from agri_planner.planner import plan_leader
+    except ImportError:
+        return None
+    field = load_field(_field_path())
+    trajs = list(fan_out(plan_leader(field).trajectory, field).trajectories)
+    vehicle = VehicleParams()
+    log = fly_hover_track(trajs, vehicle, DisturbanceConfig(seed=seed), error_every=ERROR_EVERY)
+    return {
+        "mission_s": max(tr.duration_s for tr in trajs), "valve_open_s": [round(v, 2) for v in log.valve_open_s],
+        "sprayed_fraction": [round(float(v) / vehicle.tank_volume_l, 4) for v in log.tank_used_l],
+        "sprayed_fraction_mean": float(np.mean(log.tank_used_l)) / vehicle.tank_volume_l,
+        "flow_for_40pct_l_per_min": flow_for_fraction_l_per_min(trajs, vehicle.tank_volume_l, 0.40),
+        "spray_flow_l_per_min": vehicle.spray_flow_l_per_min, "rtf_5": log.mission_s / log.wall_s,
+        "max_track_error_m": log.max_track_error_m, "all_landed": log.all_landed,
     }
 
 
@@ -132,14 +154,17 @@ def run() -> dict[str, Any]:
     load_start = os.getloadavg()[0]
     fly_mission(1)  # warm caches and the allocator
     r1, r5, r20 = fly_mission(1), fly_mission(5), fly_mission(20)
+    cost = {n: step_cost_us(n)["cpu_us"] for n in (1, 5, 20)}
     result: dict[str, Any] = {
+        "step_cpu_us": {str(n): c for n, c in cost.items()},
+        "step_cost_ratio_20_to_1": cost[20] / cost[1], "step_cost_ratio_5_to_1": cost[5] / cost[1],
         "steps_per_s": kernel_steps_per_s(5),
         "steps_per_s_20": kernel_steps_per_s(20),
         "rtf_1": r1["rtf"], "rtf_5": r5["rtf"], "rtf_20": r20["rtf"],
         "rtf_5_cpu": r5["rtf_cpu"], "rtf_20_cpu": r20["rtf_cpu"],
         "mission_s": r5["mission_s"], "sprayed_fraction_5": r5["sprayed_fraction"],
         "max_track_error_m_5": r5["max_track_error_m"], "all_landed_5": bool(r5["all_landed"]),
-        "cold_start_s": cold_start_s(),
+        "cold_start_s": cold_start_s(), "formation_mission": formation_mission(),
         "node_step_us_5_fleet": node_step_us(5, "fleet"), "node_step_us_5_both": node_step_us(5, "both"),
         "node_step_us_20_fleet": node_step_us(20, "fleet"), "control_rate_hz": 100.0, "integration_rate_hz": 1000.0,
         "target_rtf_5": TARGET_RTF_5, "target_rtf_20": TARGET_RTF_20,
@@ -157,26 +182,10 @@ def plot_mission(path: Path, n: int = 5, seed: int = 1) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    vehicle = VehicleParams()
     trajs = mission_trajectories(n)
-    sim = FleetSim(vehicle, DisturbanceConfig(seed=seed), n, default_homes_m(n))
-    dt = sim.config.control_dt_s
-    k_total = round((max(tr.duration_s for tr in trajs) + 5.0) / dt)
-    t_grid: FloatArray = np.arange(k_total, dtype=np.float64) * dt
-    ref, spray = sample_references(trajs, t_grid)
-    gains, P = sim.config.hold_gains.vector(), np.ascontiguousarray(sim.params.vector)
-    cmd, att, no_hold = np.zeros((n, NC)), np.zeros((n, 3)), np.zeros(n, dtype=np.bool_)
-    pos, wind, tank = [], [], []
-    for k in range(k_total):
-        x = sim.state_array(copy=False)
-        if k % ERROR_EVERY == 0:
-            pos.append(x[:, 0:3].copy())
-            wind.append(float(np.linalg.norm(sim.wind_mps()[0])))
-            tank.append(sim.tank_l())
-        kernels.hover_track(x, sim.landed, ref[k], gains, P, cmd, att)
-        cmd[:, 4] = spray[k]
-        sim.step_array(cmd, no_hold)
-    p, t_s = np.array(pos), t_grid[::ERROR_EVERY]
+    log = fly_hover_track(trajs, VehicleParams(), DisturbanceConfig(seed=seed), error_every=ERROR_EVERY, record=True)
+    p = log.positions_m
+    t_s = np.arange(p.shape[0]) * ERROR_EVERY * 0.01
     fig, axes = plt.subplots(1, 3, figsize=(16, 5))
     for i in range(n):
         axes[0].plot(trajs[i].position_m[:, 0], trajs[i].position_m[:, 1], "k--", lw=0.6)
@@ -184,11 +193,11 @@ def plot_mission(path: Path, n: int = 5, seed: int = 1) -> None:
     axes[0].add_patch(plt.Rectangle((0, 0), 150, 90, fill=False, color="g"))
     axes[0].set(xlabel="x east (m)", ylabel="y north (m)", title="tracks (dashed: reference)", aspect="equal")
     axes[0].legend(fontsize=7)
-    axes[1].plot(t_s, wind)
+    axes[1].plot(t_s, log.wind_speed_mps[:, 0])
     axes[1].axhline(3.0, color="k", lw=0.5)
     axes[1].axhline(5.0, color="r", lw=0.5)
     axes[1].set(xlabel="t (s)", ylabel="wind speed at drone 0 (m/s)", title="steady 3 m/s + 1-cos gusts to 5 m/s")
-    axes[2].plot(t_s, np.array(tank))
+    axes[2].plot(t_s, log.tank_l)
     axes[2].set(xlabel="t (s)", ylabel="tank (L)", title="tank levels (valve open on the passes)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
