@@ -6,7 +6,7 @@ a disc covers the cells whose centre is within the radius, row span by row span,
 as :mod:`agri_common.coverage` rasters a capsule. A pass (one run of valve-on
 samples) is the union of the discs at its samples, stamped at most every
 ``min_step_m`` of path (and at its last sample): with the 0.2 m search raster and a
-0.1 m step the union differs from the exact capsules by under a millimetre.
+0.2 m step the union of discs differs from the exact capsules by under 2 mm.
 
 Compiled with ``agri_sim.jit.njit`` (``cache=True``): the first call in a fresh
 checkout compiles (a few seconds) and caches the machine code in ``__pycache__``.
@@ -119,7 +119,7 @@ def pass_counts(grid: CoverageGrid, xy_m: FloatArray, on: BoolArray, radius_m: f
     counts = np.zeros(grid.shape[0] * grid.shape[1], dtype=np.int64)
     mark = np.zeros_like(counts)
     _stamp_passes(*_geometry(grid), np.ascontiguousarray(xy_m[:, :2], dtype=np.float64),
-                  np.ascontiguousarray(on, dtype=np.bool_), radius_m, 0.5 * grid.resolution_m, counts, mark, 0)
+                  np.ascontiguousarray(on, dtype=np.bool_), radius_m, grid.resolution_m, counts, mark, 0)
     return counts
 
 
@@ -140,3 +140,62 @@ def new_share(
     _new_share(*_geometry(grid), np.ascontiguousarray(probes_xy_m[:, :2], dtype=np.float64), radius_m,
                np.ascontiguousarray(sprayable), np.ascontiguousarray(covered), out)
     return out
+
+
+@njit
+def _cumsum2(h: IntArray) -> None:
+    n0, n1 = h.shape
+    for i in range(n0):
+        for j in range(1, n1):
+            h[i, j] += h[i, j - 1]
+    for i in range(1, n0):
+        for j in range(n1):
+            h[i, j] += h[i - 1, j]
+
+
+@njit
+def best_gap_kernel(
+    other: IntArray, pre: BoolArray, post: BoolArray, first: IntArray, last: IntArray, m: int, min_gap: int,
+    min_piece_start: int, min_piece_end: int,
+) -> tuple[int, int]:
+    """The loop form of :func:`agri_formation.section.best_gap` (same arguments and result)."""
+    size = m + 2
+    c0 = np.zeros((size, size), dtype=np.int64)
+    c1 = np.zeros((size, size), dtype=np.int64)
+    n1 = 0
+    n2 = 0
+    no_gap = 0
+    for c in range(other.shape[0]):
+        f = 0 if pre[c] else first[c] + 1  # pass 1 covers iff f <= a
+        lp = m + 1 if post[c] else last[c] + 1  # pass 2 covers iff lp > b
+        covered = f <= m or lp == m + 1
+        if other[c] >= 2:
+            n2 += 1
+            no_gap += 1
+        elif other[c] == 1:
+            n1 += 1
+            c1[f, lp] += 1
+            if covered:
+                no_gap += 1
+        else:
+            c0[f, lp] += 1
+            if not covered:
+                no_gap += 1
+    _cumsum2(c0)  # c[F, L] = #{f <= F, lp <= L}
+    _cumsum2(c1)
+    top = size - 1
+    best = no_gap
+    best_a, best_b = 0, 0
+    for a in range(m + 1):
+        if a != 0 and a < min_piece_start:
+            continue
+        for b in range(a + min_gap, m + 1):
+            if b != m and m - b < min_piece_end:
+                continue
+            both0 = c0[a, top] - c0[a, b]  # covered by both passes: twice
+            none0 = c0[top, b] - c0[a, b]  # by neither: under-sprayed
+            none1 = c1[top, b] - c1[a, b]  # another pass's cells that neither of ours covers
+            cost = both0 + none0 + (n1 - none1) + n2
+            if cost < best:
+                best, best_a, best_b = cost, a, b
+    return best_a, best_b

@@ -34,7 +34,7 @@ from agri_common.coverage import CoverageGrid, make_grid
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray, IntArray
 from agri_formation.checks import contains_xy
-from agri_formation.raster_kernels import first_last_probe, new_share, pass_counts
+from agri_formation.raster_kernels import best_gap_kernel, first_last_probe, new_share, pass_counts
 
 SEARCH_RESOLUTION_M = 0.2
 """Raster of the section-control search (m); the coverage report uses 0.1 m."""
@@ -99,30 +99,10 @@ def best_gap(
     A stretch is at least ``min_gap`` probes long; an on piece at the detour's start
     (``a``) or end (``m - b``) is either empty or at least ``min_piece_*`` probes.
     """
-    f = np.where(pre, -1, first) + 1  # shifted to 0 .. m+1: pass 1 covers iff f <= a
-    lp = np.where(post, m, last) + 1  # pass 2 covers iff lp > b
-    o = np.minimum(other, 2)
-    size = m + 2
-    key = f * size + lp
-    # c[F, L] = #{f <= F, lp <= L}, per class of the other passes (0 or 1).
-    c0 = np.cumsum(np.cumsum(np.bincount(key[o == 0], minlength=size * size).reshape(size, size), 0), 1)
-    c1 = np.cumsum(np.cumsum(np.bincount(key[o == 1], minlength=size * size).reshape(size, size), 0), 1)
-    n1 = int(np.count_nonzero(o == 1))
-    n2 = int(np.count_nonzero(o >= 2))
-    a = np.arange(m + 1)[:, None]
-    b = np.arange(m + 1)[None, :]
-    both0 = c0[a, -1] - c0[a, b]  # covered by both passes: twice
-    none0 = c0[-1, b] - c0[a, b]  # by neither: under-sprayed
-    none1 = c1[-1, b] - c1[a, b]  # cells of another pass that neither of ours covers
-    cost = (both0 + none0 + (n1 - none1) + n2).astype(np.float64)
-    valid = (b - a >= min_gap) & ((a == 0) | (a >= min_piece_start)) & ((b == m) | (m - b >= min_piece_end))
-    cost = np.where(valid, cost, np.inf)
-    covered = (f <= m) | (lp == m + 1)
-    no_gap = np.count_nonzero((o == 1) & covered) + n2 + np.count_nonzero((o == 0) & ~covered)
-    k = int(np.argmin(cost))
-    if not cost.flat[k] < no_gap:
-        return 0, 0
-    return int(k // (m + 1)), int(k % (m + 1))
+    a, b = best_gap_kernel(np.ascontiguousarray(other, dtype=np.int64), np.ascontiguousarray(pre, dtype=np.bool_),
+                           np.ascontiguousarray(post, dtype=np.bool_), np.ascontiguousarray(first, dtype=np.int64),
+                           np.ascontiguousarray(last, dtype=np.int64), m, min_gap, min_piece_start, min_piece_end)
+    return int(a), int(b)
 
 
 def _probes(xy_m: FloatArray, step_m: float) -> tuple[FloatArray, IntArray]:
@@ -188,11 +168,26 @@ def _window(
     res = grid.resolution_m
     n_min = int(np.ceil(min_run_m / res))
 
+    memo: dict[tuple[int, bytes], IntArray] = {}
+    probe_memo: dict[tuple[int, int, int], tuple[IntArray, IntArray, IntArray, int]] = {}
+
     def cov(i: int, flags: BoolArray) -> IntArray:
-        return pass_counts(grid, xy_m[i], flags & near[i], radius_m)[sprayable]
+        """Passes of drone i's ``flags`` per sprayable cell (the same flags are stamped once)."""
+        on = flags & near[i]
+        key = (i, np.packbits(on).tobytes())
+        if key not in memo:
+            memo[key] = pass_counts(grid, xy_m[i], on, radius_m)[sprayable]
+        return memo[key]
 
     def mask(i: int, sel: BoolArray) -> BoolArray:
-        return pass_counts(grid, xy_m[i], sel, radius_m)[sprayable] > 0
+        return cov(i, sel) > 0
+
+    def probes_of(i: int, d0: int, d1: int) -> tuple[IntArray, IntArray, IntArray, int]:
+        if (i, d0, d1) not in probe_memo:
+            probes, probe_of = _probes(xy_m[i, d0:d1], res)
+            first, last = first_last_probe(grid, probes, radius_m)
+            probe_memo[i, d0, d1] = (probe_of, first[sprayable], last[sprayable], probes.shape[0])
+        return probe_memo[i, d0, d1]
 
     def descend(flags: BoolArray) -> tuple[int, BoolArray]:
         own = [cov(i, flags[i]) for i in range(n)]
@@ -209,11 +204,9 @@ def _window(
                     pre_sel[r0:d0] = flags[i, r0:d0]
                     post_sel = np.zeros_like(rest)
                     post_sel[d1:r1] = flags[i, d1:r1]
-                    probes, probe_of = _probes(xy_m[i, d0:d1], res)
-                    m = probes.shape[0]
-                    first, last = first_last_probe(grid, probes, radius_m)
-                    a, b = best_gap(others + cov(i, rest), mask(i, pre_sel), mask(i, post_sel), first[sprayable],
-                                    last[sprayable], m=m, min_gap=n_min, min_piece_start=0 if d0 > r0 else n_min,
+                    probe_of, first, last, m = probes_of(i, d0, d1)
+                    a, b = best_gap(others + cov(i, rest), mask(i, pre_sel), mask(i, post_sel), first,
+                                    last, m=m, min_gap=n_min, min_piece_start=0 if d0 > r0 else n_min,
                                     min_piece_end=0 if r1 > d1 else n_min)
                     trial = flags[i].copy()
                     trial[d0:d1] = spray[i, d0:d1] & ~((probe_of >= a) & (probe_of < b))
