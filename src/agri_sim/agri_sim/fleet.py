@@ -167,13 +167,16 @@ class FleetSim:
         self._x[:, X_THRUST] = np.where(self._landed, 0.0, vehicle.hover_thrust_n(vehicle.initial_tank_l))
         self._cmd = np.zeros((n_drones, NC))
         self._applied = np.zeros((n_drones, NC))
+        self._next_applied = np.zeros((n_drones, NC))
+        self._rate_hz = self.config.control_rate_hz
+        self._dt_s = self.config.integration_dt_s
+        self._substeps = self.config.substeps
         self._holding = np.zeros(n_drones, dtype=np.bool_)
         self._hold_ref = np.zeros((n_drones, 7))
         self._hold_cmd = np.zeros((n_drones, NC))
         self._hold_att = np.zeros((n_drones, 3))
         self._contact = np.zeros(n_drones)
         self._work = kernels.new_work()
-        self._no_hold = np.zeros(n_drones, dtype=np.bool_)
         self._k = 0
         self._warm_up()
 
@@ -221,11 +224,16 @@ class FleetSim:
     def step_array(self, cmd: FloatArray, hold: BoolArray) -> None:
         """Fast path: (n, 5) commands [thrust_n, moment_nm x3, valve] and an (n,) hold mask.
 
-        Rows of holding drones are ignored (they may hold anything, even NaN).
+        Rows of holding drones are ignored (they may hold anything, even NaN). One
+        kernel call integrates every drone over the whole control period; the
+        buffers are preallocated, so a step allocates (almost) nothing.
         """
-        if cmd.shape != (self._n, NC) or hold.shape != (self._n,):
-            raise SimCommandError(f"step_array wants ({self._n}, {NC}) commands and ({self._n},) hold")
-        if hold.any():
+        n = self._n
+        if cmd.shape != (n, NC) or hold.shape != (n,):
+            raise SimCommandError(f"step_array wants ({n}, {NC}) commands and ({n},) hold")
+        applied = self._next_applied
+        np.copyto(applied, cmd)
+        if np.count_nonzero(hold):
             started = hold & ~self._holding
             if started.any():
                 self._hold_ref[started, 0:3] = self._x[started, 0:3]
@@ -233,24 +241,19 @@ class FleetSim:
                 self._hold_ref[started, 6] = self._x[started, 8]
             kernels.hover_track(self._x, self._landed, self._hold_ref, self._gains, self._P, self._hold_cmd,
                                 self._hold_att)
-            applied = self._applied
-            np.copyto(applied, cmd)
             applied[hold] = self._hold_cmd[hold]
-        else:
-            applied = np.ascontiguousarray(cmd, dtype=np.float64)
-        t0 = self.t_s
+        k = self._k
+        t0 = k / self._rate_hz
         dist = self._dist
         dist.advance_to(t0)
-        status = kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.turbulence(self._k),
-                                 dist.noise(self._k), t0, self.config.integration_dt_s, self.config.substeps, self._P,
-                                 self._contact, self._work)
+        status = kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.turbulence(k),
+                                 dist.noise(k), t0, self._dt_s, self._substeps, self._P, self._contact, self._work)
         if status != 0:
             bad = np.flatnonzero(~np.isfinite(applied).all(axis=1)).tolist()
             raise SimCommandError(f"non-finite command for drone(s) {bad}; the step was not taken")
-        if applied is not self._applied:
-            np.copyto(self._applied, applied)
-        self._holding[:] = hold
-        self._k += 1
+        self._next_applied, self._applied = self._applied, applied
+        np.copyto(self._holding, hold)
+        self._k = k + 1
 
     # ------------------------------------------------------------------ queries
     def state_array(self, copy: bool = True) -> FloatArray:

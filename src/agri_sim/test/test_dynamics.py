@@ -131,7 +131,7 @@ def test_mass_decreases_exactly_with_the_flow_and_inertia_follows() -> None:
     jr = dynamics(0.0, sim.state_array(), np.zeros((2, 14)), params)
     assert np.all(np.isfinite(jr))
     assert sim.spraying().tolist() == [True, False]
-    for _ in range(30000):  # empty the tank: it stops at zero
+    for _ in range(math.ceil(100 * tank[0] / flow_lps) + 100):  # empty the tank: it stops at zero
         sim.step([_cmd(0.0, spray=True), _cmd(vp.hover_thrust_n(16.0))])
     assert sim.tank_l()[0] == 0.0
     assert sim.mass_kg()[0] == vp.dry_mass_kg
