@@ -93,20 +93,13 @@ class SmoothPath:
     phase: UInt8Array
 
 
-def clean_path(path_xy_m: FloatArray, phase: UInt8Array) -> tuple[FloatArray, UInt8Array]:
-    """``(points, phases)`` of a path (M, 2) with M - 1 segment phases, without its
-    zero-length (<= 1e-12 m) segments; raises PlannerError for a bad shape or no length."""
-    p = np.asarray(path_xy_m, dtype=np.float64)
-    ph = np.asarray(phase, dtype=np.uint8)
+def checked_path(path_xy_m: FloatArray, phase: UInt8Array) -> tuple[FloatArray, UInt8Array]:
+    """The path (M >= 2, 2) and its M - 1 phases as contiguous arrays, or PlannerError."""
+    p = np.ascontiguousarray(path_xy_m, dtype=np.float64)
+    ph = np.ascontiguousarray(phase, dtype=np.uint8)
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2 or ph.shape != (len(p) - 1,):
         raise PlannerError(f"path must be (M >= 2, 2) with M - 1 phases, got {p.shape} and {ph.shape}")
-    d = np.diff(p, axis=0)
-    long_enough = np.hypot(d[:, 0], d[:, 1]) > 1e-12
-    if not long_enough.all():
-        p, ph = p[np.concatenate([[True], long_enough])], ph[long_enough]
-        if len(p) < 2:
-            raise PlannerError("path has zero length")
-    return np.ascontiguousarray(p), np.ascontiguousarray(ph)
+    return p, ph
 
 
 def smooth_path(path_xy_m: FloatArray, phase: UInt8Array, config: TimeLawConfig) -> SmoothPath:
@@ -114,9 +107,11 @@ def smooth_path(path_xy_m: FloatArray, phase: UInt8Array, config: TimeLawConfig)
 
     ``phase`` (M - 1,) is the phase of each segment of the input polyline.
     """
-    p, ph = clean_path(path_xy_m, phase)
+    p, ph = checked_path(path_xy_m, phase)
     raw, phases, runs, total = _kernels.resample_kernel(p, ph, config.resample_m)
     n = len(raw)
+    if n == 0:
+        raise PlannerError("path has zero length")
     xy = np.empty((n, 2))
     _kernels.smooth_kernel(raw, runs, config.smoothing_m / (total / (n - 1)), xy)
     s = np.empty(n)
@@ -141,17 +136,19 @@ def time_law(
     v = speed_profile(sp, config)
     t_nodes = _kernels.node_times(sp.s_m, v)
     duration = float(t_nodes[-1])
-    t = np.arange(0.0, duration, config.dt_s)
-    if duration - t[-1] > 1e-9:
-        t = np.append(t, duration)
-    n = len(t)
-    pos, vel, acc = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    heading, yaw_rate, ph = np.empty((2, n)), np.empty(n), np.empty(n, dtype=np.uint8)
+    m = math.ceil(duration / config.dt_s)  # len(np.arange(0, duration, dt))
+    n = m + 1 if duration - (m - 1) * config.dt_s > 1e-9 else m
+    # One buffer for the float samples (structure of arrays): one allocation, not eight.
+    buf = np.empty(13 * n)
+    t, yaw, yaw_rate, head_y = buf[:n], buf[n : 2 * n], buf[2 * n : 3 * n], buf[3 * n : 4 * n]
+    pos, vel, acc = (buf[k * n : (k + 3) * n].reshape(n, 3) for k in (4, 7, 10))
+    ph, spray = np.empty(n, dtype=np.uint8), np.empty(n, dtype=np.bool_)
+    _kernels.sample_times(t, config.dt_s, duration)
     _kernels.sample_kernel(
-        t, t_nodes, sp.s_m, v, sp.xy_m, sp.tangent, sp.curvature_1pm, sp.phase, config.altitude_m,
-        pos, vel, acc, heading, yaw_rate, ph,
+        t, t_nodes, sp.s_m, v, sp.xy_m, sp.tangent, sp.curvature_1pm, sp.phase, config.altitude_m, int(Phase.SPRAY),
+        pos, vel, acc, yaw, head_y, yaw_rate, ph, spray,
     )
-    yaw = np.arctan2(heading[1], heading[0])
+    np.arctan2(head_y, yaw, out=yaw)
     _kernels.unwrap_kernel(yaw)
     traj = Trajectory(
         t_s=t,
@@ -160,7 +157,7 @@ def time_law(
         acceleration_mps2=acc,
         yaw_rad=yaw,
         yaw_rate_radps=yaw_rate,
-        spray=ph == Phase.SPRAY,
+        spray=spray,
         phase=ph,
         drone_id=drone_id,
         plan_id=plan_id,

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from agri_common.types import FloatArray, IntArray, UInt8Array
+from agri_common.types import BoolArray, FloatArray, IntArray, UInt8Array
 from agri_planner.jit import jit
 
 COLLINEAR_SINE = 1e-10
@@ -38,46 +38,62 @@ from the origin spaced 0.1 m apart gives ~1e-13; any real bend is far above 1e-1
 
 @jit("Tuple((float64[:, :], uint8[:], int64[:, :], float64))(float64[:, :], uint8[:], float64)")
 def resample_kernel(
-    p: FloatArray, ph: UInt8Array, resample_m: float
+    path: FloatArray, path_ph: UInt8Array, resample_m: float
 ) -> tuple[FloatArray, UInt8Array, IntArray, float]:  # pragma: no cover - numba
-    """``p`` (M >= 2, 2, no zero-length segment) resampled every ``resample_m`` or less of
-    arc length (n = ceil(length / resample_m) + 1 equal steps, both ends kept).
+    """``path`` (M >= 2, 2) with its segment phases (M - 1,) resampled every ``resample_m``
+    or less of arc length (n = ceil(length / resample_m) + 1 equal steps, both ends kept),
+    after dropping the zero-length (<= 1e-12 m) segments with their end points.
 
     Returns ``(xy, phases, runs, length)``: the points (n, 2), the phase of each point's
     input segment, (2, n) the first and last resampled index of each point's straight run
     (consecutive input segments within :data:`COLLINEAR_SINE` of one direction), and the
-    polyline's length (m).
+    polyline's length (m); ``xy`` is empty when no segment has a length.
     """
-    m = p.shape[0]
-    s_in = np.empty(m)
+    m_in = path.shape[0]
+    p = np.empty((m_in, 2))
+    ph = np.empty(m_in, dtype=np.uint8)
+    s_in = np.empty(m_in)
+    p[0, 0], p[0, 1] = path[0, 0], path[0, 1]
     s_in[0] = 0.0
+    m = 1
     acc = 0.0
-    for k in range(m - 1):
-        acc += math.hypot(p[k + 1, 0] - p[k, 0], p[k + 1, 1] - p[k, 1])
-        s_in[k + 1] = acc
+    for k in range(m_in - 1):
+        dx, dy = path[k + 1, 0] - path[k, 0], path[k + 1, 1] - path[k, 1]
+        if math.sqrt(dx * dx + dy * dy) > 1e-12:
+            p[m, 0], p[m, 1] = path[k + 1, 0], path[k + 1, 1]
+            ph[m - 1] = path_ph[k]
+            dx, dy = p[m, 0] - p[m - 1, 0], p[m, 1] - p[m - 1, 1]
+            acc += math.sqrt(dx * dx + dy * dy)
+            s_in[m] = acc
+            m += 1
+    if m < 2:
+        return np.empty((0, 2)), np.empty(0, dtype=np.uint8), np.empty((2, 0), dtype=np.int64), 0.0
     total = s_in[m - 1]
     n = max(2, math.ceil(total / resample_m) + 1)
     run = np.empty(m - 1, dtype=np.int64)
     run[0] = 0
     for k in range(1, m - 1):
-        l0 = s_in[k] - s_in[k - 1]
-        l1 = s_in[k + 1] - s_in[k]
-        ax, ay = (p[k, 0] - p[k - 1, 0]) / l0, (p[k, 1] - p[k - 1, 1]) / l0
-        bx, by = (p[k + 1, 0] - p[k, 0]) / l1, (p[k + 1, 1] - p[k, 1]) / l1
-        straight = abs(ax * by - ay * bx) < COLLINEAR_SINE and ax * bx + ay * by > 0.0
+        ax, ay = p[k, 0] - p[k - 1, 0], p[k, 1] - p[k - 1, 1]
+        bx, by = p[k + 1, 0] - p[k, 0], p[k + 1, 1] - p[k, 1]
+        lens = (s_in[k] - s_in[k - 1]) * (s_in[k + 1] - s_in[k])
+        straight = abs(ax * by - ay * bx) < COLLINEAR_SINE * lens and ax * bx + ay * by > 0.0
         run[k] = run[k - 1] if straight else run[k - 1] + 1
     xy = np.empty((n, 2))
     phases = np.empty(n, dtype=np.uint8)
     runs = np.empty(n, dtype=np.int64)
     step = total / (n - 1)  # np.linspace(0, total, n)
     j = 0
+    h = s_in[1] - s_in[0]
+    gx, gy = (p[1, 0] - p[0, 0]) / h, (p[1, 1] - p[0, 1]) / h
     for i in range(n):
         s = i * step if i < n - 1 else total
-        while j < m - 2 and s_in[j + 1] <= s:
-            j += 1
-        h = s_in[j + 1] - s_in[j]
-        xy[i, 0] = (p[j + 1, 0] - p[j, 0]) / h * (s - s_in[j]) + p[j, 0]
-        xy[i, 1] = (p[j + 1, 1] - p[j, 1]) / h * (s - s_in[j]) + p[j, 1]
+        if j < m - 2 and s_in[j + 1] <= s:
+            while j < m - 2 and s_in[j + 1] <= s:
+                j += 1
+            h = s_in[j + 1] - s_in[j]
+            gx, gy = (p[j + 1, 0] - p[j, 0]) / h, (p[j + 1, 1] - p[j, 1]) / h
+        xy[i, 0] = gx * (s - s_in[j]) + p[j, 0]
+        xy[i, 1] = gy * (s - s_in[j]) + p[j, 1]
         phases[i] = ph[j]
         runs[i] = run[j]
     xy[n - 1, 0] = p[m - 1, 0]
@@ -109,7 +125,8 @@ def smooth_kernel(xy: FloatArray, bounds: IntArray, sigma_samples: float, out: F
         return
     half = max(1, math.ceil(3.0 * sigma_samples))
     half = min(half, n - 1)
-    w = np.empty(2 * half + 1)
+    nw = 2 * half + 1
+    w = np.empty(nw)
     wsum = 0.0
     for k in range(-half, half + 1):
         w[k + half] = math.exp(-0.5 * (k / sigma_samples) ** 2)
@@ -122,6 +139,29 @@ def smooth_kernel(xy: FloatArray, bounds: IntArray, sigma_samples: float, out: F
         if bounds[0, i] <= lo and bounds[1, i] >= hi:
             out[i, 0] = xy[i, 0]
             out[i, 1] = xy[i, 1]
+            continue
+        if i - half >= 0 and i + half <= n - 1:
+            # Interior window: four partial sums (independent chains, ~4x the throughput).
+            x0 = x1 = x2 = x3 = 0.0
+            y0 = y1 = y2 = y3 = 0.0
+            base = i - half
+            k = 0
+            while k + 3 < nw:
+                x0 += w[k] * xy[base + k, 0]
+                y0 += w[k] * xy[base + k, 1]
+                x1 += w[k + 1] * xy[base + k + 1, 0]
+                y1 += w[k + 1] * xy[base + k + 1, 1]
+                x2 += w[k + 2] * xy[base + k + 2, 0]
+                y2 += w[k + 2] * xy[base + k + 2, 1]
+                x3 += w[k + 3] * xy[base + k + 3, 0]
+                y3 += w[k + 3] * xy[base + k + 3, 1]
+                k += 4
+            while k < nw:
+                x0 += w[k] * xy[base + k, 0]
+                y0 += w[k] * xy[base + k, 1]
+                k += 1
+            out[i, 0] = (x0 + x1) + (x2 + x3)
+            out[i, 1] = (y0 + y1) + (y2 + y3)
             continue
         sx = 0.0
         sy = 0.0
@@ -140,42 +180,24 @@ def smooth_kernel(xy: FloatArray, bounds: IntArray, sigma_samples: float, out: F
         out[i, 1] = sy
 
 
-@jit("void(float64[:], float64[:], boolean, float64[:])")
-def _gradient_into(f: FloatArray, s: FloatArray, uniform: bool, out: FloatArray) -> None:  # pragma: no cover
-    """``np.gradient(f, s)`` (edge order 1, numpy's arithmetic) into ``out``."""
-    n = f.shape[0]
-    if uniform:
-        h = s[1] - s[0]
-        for i in range(1, n - 1):
-            out[i] = (f[i + 1] - f[i - 1]) / (2.0 * h)
-    else:
-        for i in range(1, n - 1):
-            dx1 = s[i] - s[i - 1]
-            dx2 = s[i + 1] - s[i]
-            a = -(dx2) / (dx1 * (dx1 + dx2))
-            b = (dx2 - dx1) / (dx1 * dx2)
-            c = dx1 / (dx2 * (dx1 + dx2))
-            out[i] = a * f[i - 1] + b * f[i] + c * f[i + 1]
-    out[0] = (f[1] - f[0]) / (s[1] - s[0])
-    out[n - 1] = (f[n - 1] - f[n - 2]) / (s[n - 1] - s[n - 2])
-
-
 @jit("void(float64[:, :], float64[:], float64[:, :], float64[:])")
 def geometry_kernel(xy: FloatArray, s: FloatArray, tangent: FloatArray, kappa: FloatArray) -> None:  # pragma: no cover
     """Arc length (made strictly increasing), unit tangents and curvature of ``xy`` (n, 2).
 
-    ``np.gradient`` (edge order 1) on the arc length, as in the reference.
+    The derivatives are ``np.gradient`` on the arc length (edge order 1, numpy's
+    central-difference weights), as in the reference; the weights of each point are
+    computed once for the four differentiated coordinates.
     """
     n = xy.shape[0]
     acc = 0.0
     s[0] = 0.0
     for i in range(1, n):
-        acc += math.hypot(xy[i, 0] - xy[i - 1, 0], xy[i, 1] - xy[i - 1, 1])
+        dx, dy = xy[i, 0] - xy[i - 1, 0], xy[i, 1] - xy[i - 1, 1]
+        acc += math.sqrt(dx * dx + dy * dy)
         s[i] = acc
     run_max = -np.inf
     for i in range(n):
-        v = s[i] + i * 1e-12
-        run_max = max(run_max, v)
+        run_max = max(run_max, s[i] + i * 1e-12)
         s[i] = run_max
     h0 = s[1] - s[0]
     uniform = True
@@ -183,20 +205,44 @@ def geometry_kernel(xy: FloatArray, s: FloatArray, tangent: FloatArray, kappa: F
         if s[i + 1] - s[i] != h0:
             uniform = False
             break
-    d = np.empty((n, 2))
-    for c in range(2):
-        _gradient_into(xy[:, c], s, uniform, d[:, c])
+    wa, wb, wc = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(1, n - 1):
+        if uniform:
+            wa[i], wb[i], wc[i] = 0.0, 0.0, 0.0
+        else:
+            dx1, dx2 = s[i] - s[i - 1], s[i + 1] - s[i]
+            wa[i] = -(dx2) / (dx1 * (dx1 + dx2))
+            wb[i] = (dx2 - dx1) / (dx1 * dx2)
+            wc[i] = dx1 / (dx2 * (dx1 + dx2))
     for i in range(n):
-        norm = math.hypot(d[i, 0], d[i, 1])
+        if i == 0:
+            gx, gy = (xy[1, 0] - xy[0, 0]) / h0, (xy[1, 1] - xy[0, 1]) / h0
+        elif i == n - 1:
+            h = s[n - 1] - s[n - 2]
+            gx, gy = (xy[n - 1, 0] - xy[n - 2, 0]) / h, (xy[n - 1, 1] - xy[n - 2, 1]) / h
+        elif uniform:
+            gx, gy = (xy[i + 1, 0] - xy[i - 1, 0]) / (2.0 * h0), (xy[i + 1, 1] - xy[i - 1, 1]) / (2.0 * h0)
+        else:
+            gx = wa[i] * xy[i - 1, 0] + wb[i] * xy[i, 0] + wc[i] * xy[i + 1, 0]
+            gy = wa[i] * xy[i - 1, 1] + wb[i] * xy[i, 1] + wc[i] * xy[i + 1, 1]
+        norm = math.sqrt(gx * gx + gy * gy)
         if norm == 0.0:
             norm = 1.0
-        tangent[i, 0] = d[i, 0] / norm
-        tangent[i, 1] = d[i, 1] / norm
-    dd = np.empty((n, 2))
-    for c in range(2):
-        _gradient_into(tangent[:, c], s, uniform, dd[:, c])
+        tangent[i, 0] = gx / norm
+        tangent[i, 1] = gy / norm
     for i in range(n):
-        kappa[i] = tangent[i, 0] * dd[i, 1] - tangent[i, 1] * dd[i, 0]
+        if i == 0:
+            gx, gy = (tangent[1, 0] - tangent[0, 0]) / h0, (tangent[1, 1] - tangent[0, 1]) / h0
+        elif i == n - 1:
+            h = s[n - 1] - s[n - 2]
+            gx, gy = (tangent[n - 1, 0] - tangent[n - 2, 0]) / h, (tangent[n - 1, 1] - tangent[n - 2, 1]) / h
+        elif uniform:
+            gx = (tangent[i + 1, 0] - tangent[i - 1, 0]) / (2.0 * h0)
+            gy = (tangent[i + 1, 1] - tangent[i - 1, 1]) / (2.0 * h0)
+        else:
+            gx = wa[i] * tangent[i - 1, 0] + wb[i] * tangent[i, 0] + wc[i] * tangent[i + 1, 0]
+            gy = wa[i] * tangent[i - 1, 1] + wb[i] * tangent[i, 1] + wc[i] * tangent[i + 1, 1]
+        kappa[i] = tangent[i, 0] * gy - tangent[i, 1] * gx
 
 
 @jit("float64[:](float64[:], float64[:], float64, float64, float64)")
@@ -247,39 +293,48 @@ def node_times(s: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover 
 
 @jit(
     "void(float64[:], float64[:], float64[:], float64[:], float64[:, :], float64[:, :], float64[:], uint8[:], "
-    "float64, float64[:, :], float64[:, :], float64[:, :], float64[:, :], float64[:], uint8[:])"
+    "float64, uint8, float64[:, :], float64[:, :], float64[:, :], float64[:], float64[:], float64[:], uint8[:], "
+    "boolean[:])"
 )
 def sample_kernel(  # noqa: PLR0917 - numba kernels take positional arrays
     t: FloatArray, t_nodes: FloatArray, s: FloatArray, v: FloatArray, xy: FloatArray, tangent: FloatArray,
-    kappa: FloatArray, phase: UInt8Array, altitude_m: float,
-    pos: FloatArray, vel: FloatArray, acc: FloatArray, heading: FloatArray, yaw_rate: FloatArray,
-    ph_out: UInt8Array,
+    kappa: FloatArray, phase: UInt8Array, altitude_m: float, spray_phase: int,
+    pos: FloatArray, vel: FloatArray, acc: FloatArray, head_x: FloatArray, head_y: FloatArray, yaw_rate: FloatArray,
+    ph_out: UInt8Array, spray: BoolArray,
 ) -> None:  # pragma: no cover - numba
     """The samples at times ``t``: position, velocity, acceleration, the unit heading
-    (2, n) (its angle, ``np.arctan2`` then :func:`unwrap_kernel`, is the yaw: numpy's
-    vectorised arctan2 is ten times faster than a scalar one here), yaw rate and phase.
+    ``head_x, head_y`` (its angle, ``np.arctan2`` then :func:`unwrap_kernel`, is the yaw:
+    numpy's vectorised arctan2 is ten times faster than a scalar one here), yaw rate,
+    phase and spray (phase == ``spray_phase``).
     Within node segment ``i`` the tangential acceleration is constant, so ``s(t)`` is
     exact piecewise-quadratic; the geometry is interpolated on segment ``i``."""
     n_seg = s.shape[0] - 1
-    i = 0
+    i = -1
+    ds = a_t = gx = gy = gtx = gty = gk = 0.0
     for k in range(t.shape[0]):
         tk = t[k]
-        while i < n_seg - 1 and t_nodes[i + 1] <= tk:
-            i += 1
-        ds = s[i + 1] - s[i]
-        a_t = (v[i + 1] ** 2 - v[i] ** 2) / (2.0 * max(ds, 1e-12))
+        j = max(i, 0)
+        while j < n_seg - 1 and t_nodes[j + 1] <= tk:
+            j += 1
+        if j != i:  # a new segment: its slopes, once (a few samples share each)
+            i = j
+            ds = s[i + 1] - s[i]
+            a_t = (v[i + 1] ** 2 - v[i] ** 2) / (2.0 * max(ds, 1e-12))
+            gx, gy = (xy[i + 1, 0] - xy[i, 0]) / ds, (xy[i + 1, 1] - xy[i, 1]) / ds
+            gtx, gty = (tangent[i + 1, 0] - tangent[i, 0]) / ds, (tangent[i + 1, 1] - tangent[i, 1]) / ds
+            gk = (kappa[i + 1] - kappa[i]) / ds
         tau = tk - t_nodes[i]
         speed = max(v[i] + a_t * tau, 0.0)
         s_t = min(s[i] + v[i] * tau + 0.5 * a_t * tau * tau, s[i + 1])
         off = s_t - s[i]
-        x = (xy[i + 1, 0] - xy[i, 0]) / ds * off + xy[i, 0]
-        y = (xy[i + 1, 1] - xy[i, 1]) / ds * off + xy[i, 1]
-        tx = (tangent[i + 1, 0] - tangent[i, 0]) / ds * off + tangent[i, 0]
-        ty = (tangent[i + 1, 1] - tangent[i, 1]) / ds * off + tangent[i, 1]
+        x = gx * off + xy[i, 0]
+        y = gy * off + xy[i, 1]
+        tx = gtx * off + tangent[i, 0]
+        ty = gty * off + tangent[i, 1]
         tn = math.sqrt(tx * tx + ty * ty)
         tx /= tn
         ty /= tn
-        kap = (kappa[i + 1] - kappa[i]) / ds * off + kappa[i]
+        kap = gk * off + kappa[i]
         a_n = speed * speed * kap
         pos[k, 0] = x
         pos[k, 1] = y
@@ -290,10 +345,11 @@ def sample_kernel(  # noqa: PLR0917 - numba kernels take positional arrays
         acc[k, 0] = a_t * tx - a_n * ty
         acc[k, 1] = a_t * ty + a_n * tx
         acc[k, 2] = 0.0
-        heading[0, k] = tx
-        heading[1, k] = ty
+        head_x[k] = tx
+        head_y[k] = ty
         yaw_rate[k] = speed * kap
         ph_out[k] = phase[i + 1] if s_t >= s[i + 1] else phase[i]
+        spray[k] = ph_out[k] == spray_phase
 
 
 @jit("void(float64[:])")
@@ -311,3 +367,12 @@ def unwrap_kernel(p: FloatArray) -> None:  # pragma: no cover - numba
             correction += dmod - d
         prev = raw
         p[k] = raw + correction
+
+
+@jit("void(float64[:], float64, float64)")
+def sample_times(t: FloatArray, dt_s: float, duration_s: float) -> None:  # pragma: no cover - numba
+    """``t`` = ``np.arange(0, duration_s, dt_s)`` (``k * dt_s``), and ``duration_s`` in a
+    last extra element if ``t`` has one."""
+    m = math.ceil(duration_s / dt_s)
+    for k in range(t.shape[0]):
+        t[k] = k * dt_s if k < m else duration_s

@@ -14,7 +14,22 @@ import numpy as np
 from agri_common.trajectory import LEADER_ID, Trajectory
 from agri_common.types import FloatArray, IntArray, Phase, UInt8Array
 from agri_planner.errors import PlannerError
-from agri_planner.timelaw import SmoothPath, TimeLawConfig, clean_path
+from agri_planner.timelaw import SmoothPath, TimeLawConfig, checked_path
+
+
+def clean_path(path_xy_m: FloatArray, phase: UInt8Array) -> tuple[FloatArray, UInt8Array]:
+    """``(points, phases)`` of a path (M, 2) with M - 1 segment phases, without its
+    zero-length (<= 1e-12 m) segments; raises PlannerError for a bad shape or no length.
+    (The compiled resampling drops those segments itself.)
+    """
+    p, ph = checked_path(path_xy_m, phase)
+    d = np.diff(p, axis=0)
+    long_enough = np.hypot(d[:, 0], d[:, 1]) > 1e-12
+    if not long_enough.all():
+        p, ph = p[np.concatenate([[True], long_enough])], ph[long_enough]
+        if len(p) < 2:
+            raise PlannerError("path has zero length")
+    return np.ascontiguousarray(p), np.ascontiguousarray(ph)
 
 
 def _gaussian_smooth(xy: FloatArray, sigma_samples: float) -> FloatArray:
