@@ -24,7 +24,8 @@ setup(
     entry_points={
         "console_scripts": [
             "recorder_node = agri_bringup.recorder_node:main",
-            "mission_node = agri_bringup.mission_node:main"
+            "mission_node = agri_bringup.mission_node:main",
+            "lockstep_fleet = agri_bringup.lockstep_fleet_node:main",
         ],
     },
 )

@@ -16,7 +16,7 @@ instants: ``cpu_startup_s`` and ``cpu_flying_s`` per node, and
 
 The 5-drone run flies the whole mission (or ``--sim-time-5`` s of it); the
 20-drone run stops at ``--sim-time-20`` s of sim time, on a generated
-150 x 130 m field (``bench_wide_field.yaml`` in the output dir; the paper's is
+150 x 240 m field (``bench_wide_field.yaml`` in the output dir; the paper's is
 90 m wide and 20 lanes of 6 m do not fit) with 70 m turn margins.
 """
 
@@ -43,15 +43,15 @@ CPU_SAMPLE_PERIOD_S = 0.25
 CONTROL_RATE_HZ = 100.0
 WIDE_TURN_MARGIN_M = 70.0
 WIDE_FIELD = """\
-# bench field for 20 drones: 20 lanes x 6 m = 120 m swath need a field wider than 90 m
+# bench field for 20 drones: 20 lanes x 6 m = a 120 m swath; spraying drones must stay
+# within the field (+ margin), so the field is two swaths (240 m) wide: two passes
 name: bench-wide
 keepout_margin_m: 1.0
-boundary: [[0, 0], [150, 0], [150, 130], [0, 130]]
+boundary: [[0, 0], [150, 0], [150, 240], [0, 240]]
 obstacles:
-  - {name: tree, center: [20, 3], radius_m: 3.0}
-  - {name: water_tower, center: [60, 57], radius_m: 7.5}
+  - {name: tree, center: [40, 30], radius_m: 3.0}
+  - {name: water_tower, center: [90, 150], radius_m: 7.5}
 """
-
 
 def _wide_params(out: Path) -> Path:
     """fleet.yaml with turn margins for a 120 m swath (a turn needs runout + swath / 2 = 63 m)."""

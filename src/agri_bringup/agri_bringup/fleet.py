@@ -51,6 +51,16 @@ class Backend(enum.Enum):
     MAVLINK = "mavlink"
 
 
+class Layout(enum.Enum):
+    """How the lockstep pair (sim backend) is laid out in processes."""
+
+    SPLIT = "split"
+    """``sim_node`` and ``controller_container``, one process each: the lockstep exchange crosses DDS"""
+    COMPOSED = "composed"
+    """both nodes in one ``lockstep_fleet`` process: the exchange is an in-process hand-over of the
+    published bytes (agri_bringup.lockstep_fleet_node); both topics are still published"""
+
+
 class Group(enum.Enum):
     """Which host a process belongs to when the fleet is split across hosts."""
 
@@ -82,7 +92,11 @@ class FleetOptions:
     (namespace ``/drone_<i>``) instead of the shared ``controller_container``
     (the fault test kills one of them). ``bag_path`` empty: no recorder.
     ``group``: only the ground-station or only the vehicle-side processes (the
-    fleet split across hosts; see README "Several hosts").
+    fleet split across hosts; see README "Several hosts"). ``layout``: the sim
+    and the container in two processes or in one (sim backend); the default here
+    is ``SPLIT`` so that Python callers that address the ``sim`` and
+    ``controller_container`` processes by name keep working, while ``fleet.sh``
+    (fleet_cli) defaults to ``COMPOSED``.
     """
 
     backend: Backend = Backend.SIM
@@ -98,6 +112,7 @@ class FleetOptions:
     exit_on_complete: bool = True
     max_sim_time_s: float = 0.0
     group: Group = Group.ALL
+    layout: Layout = Layout.SPLIT
 
     def __post_init__(self) -> None:
         if not 1 <= self.n_drones <= 64:
@@ -165,12 +180,18 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
     out.append(_spec("mission", "agri_bringup", "mission_node", opts, {
         "n_drones": n, "summary_file": opts.summary_file, "measure_roundtrip": opts.measure_roundtrip,
         "exit_on_complete": opts.exit_on_complete, "max_sim_time_s": float(opts.max_sim_time_s),
+        "use_sim_time": False,  # its sim time comes from the status stamps, not from a /clock callback per step
     }))
     lockstep = opts.backend is Backend.SIM
-    if lockstep:
-        out.append(_spec("sim", "agri_sim", "sim_node", opts, {
-            "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
-        }))
+    shared = [i for i in ids if i not in opts.solo_controllers] if lockstep else []
+    sim_params: dict[str, object] = {
+        "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
+    }
+    composed = lockstep and bool(shared) and opts.layout is Layout.COMPOSED
+    if composed:
+        out.append(_spec("lockstep_fleet", "agri_bringup", "lockstep_fleet", opts, {**sim_params, "drone_ids": shared}))
+    elif lockstep:
+        out.append(_spec("sim", "agri_sim", "sim_node", opts, sim_params))
     else:
         if opts.backend is Backend.MAVLINK_SIM:
             out.append(_spec("mavlink_vehicle", "agri_sim", "mavlink_vehicle", opts, {
@@ -184,8 +205,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
             out.append(_spec(f"bridge_{i}", "agri_mavlink_bridge", "bridge_node", opts, {
                 "drone_id": i, "connection_url": url, "target_system": i + 1,
             }, namespace=f"/drone_{i}"))
-    shared = [i for i in ids if i not in opts.solo_controllers] if lockstep else []
-    if shared:
+    if shared and not composed:
         out.append(_spec("controller_container", "agri_smc_controller", "controller_container", opts,
                          {"drone_ids": shared}))
     for i in ids:

@@ -68,8 +68,9 @@ class MissionNode(Node):
         self.max_sim_time_s = float(p("max_sim_time_s").value)
         self.exit_code: int | None = None
         self._wall0 = time.monotonic()
-        self._first: tuple[float, float] | None = None  # (sim s, wall s) of the first sim time seen
-        self._last_sim_s = 0.0
+        # (sim s, wall s) of the first status with a sim time > 0 and of the latest sim time seen
+        self._first: tuple[float, float] | None = None
+        self._last: tuple[float, float] = (0.0, self._wall0)
         for i in range(self.config.n_drones):
             self.create_subscription(MissionStatus, f"/drone_{i}/mission_status",
                                      lambda m, i=i: self._on_status(i, m), RELIABLE_10)
@@ -83,13 +84,25 @@ class MissionNode(Node):
         self.get_logger().info(f"watching {self.config.n_drones} drones")
 
     def _sim_s(self) -> float:
-        return float(self.get_clock().now().nanoseconds) * 1e-9
+        """Mission (sim) time: the latest status stamp (the controllers stamp them with sim time).
+
+        Read from the statuses rather than /clock: a /clock subscriber runs a callback
+        every control step (thousands per wall second at a high real-time factor)."""
+        return self._last[0]
 
     def _on_status(self, drone_id: int, msg: MissionStatus) -> None:
+        wall = time.monotonic()
+        stamp_s = float(msg.header.stamp.sec) + float(msg.header.stamp.nanosec) * 1e-9
+        if stamp_s > self._last[0]:
+            self._last = (stamp_s, wall)
+            if self._first is None:
+                self._first = self._last
         if not self.monitor.on_status(drone_id, int(msg.phase), float(msg.progress_pct), str(msg.detail),
-                                      time.monotonic(), sim_s=self._sim_s()):
+                                      wall, sim_s=self._sim_s()):
             self.get_logger().warning(f"drone {drone_id}: status with unknown phase {msg.phase}",
                                       throttle_duration_sec=5.0)
+        if self.exit_code is None and 0.0 < self.max_sim_time_s <= self._last[0]:
+            self._finish(self.monitor.report(wall, self._last[0]), *self._last)
 
     def _on_state_raw(self, data: bytes) -> None:
         self._state_wall.setdefault(cdr_step(data), time.perf_counter())
@@ -104,10 +117,6 @@ class MissionNode(Node):
     def _tick(self) -> None:
         wall = time.monotonic()
         sim = self._sim_s()
-        if sim > 0.0:
-            self._last_sim_s = sim
-            if self._first is None:
-                self._first = (sim, wall)
         rep = self.monitor.report(wall, sim)
         for i in rep.newly_dead:
             v = rep.drones[i]
@@ -115,8 +124,8 @@ class MissionNode(Node):
                 f"drone {i}: controller dead (no mission status for {self.config.status_timeout_s:.1f} s, "
                 f"last phase {v.phase.name if v.phase else 'none'}, {v.progress_pct:.1f} %); its drone holds")
         self.get_logger().info(rep.line(sim if sim > 0 else None))
-        if self.exit_code is None and (rep.outcome is not Outcome.RUNNING or 0.0 < self.max_sim_time_s <= sim):
-            self._finish(rep, sim, wall)
+        if self.exit_code is None and rep.outcome is not Outcome.RUNNING:
+            self._finish(rep, *self._last)
 
     def _finish(self, rep: FleetReport, sim_s: float, wall_s: float) -> None:
         losses = rep.outcome is Outcome.COMPLETE_WITH_LOSSES
@@ -136,7 +145,7 @@ class MissionNode(Node):
         summary = {
             "outcome": outcome, "sim_time_s": sim_s, "wall_s": wall_s - self._wall0, "rtf": rtf,
             # time.monotonic() (shared by the processes of one host) and sim time of the first
-            # tick that saw the sim advancing, and of the end: the bench splits start-up from flying
+            # status with a sim time > 0, and of the last one: the bench splits start-up from flying
             "flight_start_monotonic_s": self._first[1] if self._first else None,
             "flight_start_sim_s": self._first[0] if self._first else None,
             "end_monotonic_s": wall_s,

@@ -39,6 +39,12 @@ if ! LIST="$("$PY" -m agri_bringup.fleet_cli "${ARGS[@]}")"; then
   exit 2
 fi
 
+# Every node gets SIGTERM from the kernel when this script dies, even by SIGKILL
+# (PR_SET_PDEATHSIG through util-linux setpriv, where it exists): no orphaned node
+# (a stalled lockstep sim) keeps spinning after a killed test or bench.
+DEATH=()
+command -v setpriv >/dev/null 2>&1 && DEATH=(setpriv --pdeathsig TERM --)
+
 launch_argv() {  # pkg exe args... -> the argv of `ros2 run`
   local pkg="$1" exe="$2"; shift 2
   if command -v ros2 >/dev/null 2>&1 && [[ -z "${AGRI_NO_ROS2_CLI:-}" ]]; then
@@ -58,9 +64,9 @@ while IFS= read -r line; do
   launch_argv "${row[1]}" "${row[2]}" --ros-args "${row[@]:3}"
   if [[ "$name" == mission ]]; then
     # mission_node's progress lines also go to our stdout (the demo shows them).
-    setsid "${CMD[@]}" > >(tee -p "$LOG_DIR/$name.log") 2>&1 < /dev/null &
+    setsid "${DEATH[@]}" "${CMD[@]}" > >(tee -p "$LOG_DIR/$name.log") 2>&1 < /dev/null &
   else
-    setsid "${CMD[@]}" >"$LOG_DIR/$name.log" 2>&1 < /dev/null &
+    setsid "${DEATH[@]}" "${CMD[@]}" >"$LOG_DIR/$name.log" 2>&1 < /dev/null &
   fi
   pid=$!
   echo "$pid" >"$LOG_DIR/$name.pid"

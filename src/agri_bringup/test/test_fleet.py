@@ -16,6 +16,8 @@ from agri_bringup.fleet import (
     HOME_SPACING_M,
     Backend,
     FleetOptions,
+    Group,
+    Layout,
     build_processes,
     check_field,
     homes_m,
@@ -118,8 +120,31 @@ def test_cli_lines_round_trip_through_the_shell(capsys: pytest.CaptureFixture[st
     assert fleet_cli.main(["--drones", "3", "--solo-controllers", "2", "--summary", ""]) == 0
     lines = capsys.readouterr().out.splitlines()
     rows = [shlex.split(line) for line in lines]
-    expected = build_processes(FleetOptions(n_drones=3, solo_controllers=(2,)))
+    # fleet.sh (the CLI) defaults to the composed layout; FleetOptions() to split
+    expected = build_processes(FleetOptions(n_drones=3, solo_controllers=(2,), layout=Layout.COMPOSED))
     assert [(r[0], r[1], r[2], tuple(r[3:])) for r in rows] == [(p.name, p.pkg, p.exe, p.ros_args) for p in expected]
+    assert "lockstep_fleet" in [r[2] for r in rows]
+
+
+@given(st.integers(1, 24), st.sets(st.integers(0, 23), max_size=4))
+def test_composed_layout_puts_sim_and_shared_controllers_in_one_process(n: int, solo: set[int]) -> None:
+    solo_ids = tuple(sorted(i for i in solo if i < n))
+    procs = build_processes(FleetOptions(n_drones=n, solo_controllers=solo_ids, layout=Layout.COMPOSED))
+    exes = [p.exe for p in procs]
+    shared = [i for i in range(n) if i not in solo_ids]
+    assert "controller_container" not in exes
+    if shared:  # one process: the sim's parameters and the container's drone_ids
+        (composed,) = [p for p in procs if p.exe == "lockstep_fleet"]
+        assert _arg(composed.ros_args, "drone_ids") == "[" + ",".join(map(str, shared)) + "]"
+        assert _arg(composed.ros_args, "n_drones") == str(n)
+        assert "sim_node" not in exes
+    else:  # nothing to compose: the plain sim
+        assert exes.count("sim_node") == 1
+        assert "lockstep_fleet" not in exes
+    assert exes.count("controller_node") == len(solo_ids)
+    air = build_processes(FleetOptions(n_drones=n, solo_controllers=solo_ids, layout=Layout.COMPOSED,
+                                       group=Group.AIR))
+    assert ("lockstep_fleet" in [p.exe for p in air]) == bool(shared)
 
 
 def test_bad_options_are_refused() -> None:

@@ -360,6 +360,13 @@ def decode_trajectory(data: bytes | bytearray | memoryview) -> Trajectory:
     )
 
 
+def decode_reference(data: bytes | bytearray | memoryview) -> tuple[Trajectory, float]:
+    """(trajectory, header stamp in s as ``msg_convert.duration_to_seconds``) of a serialized reference."""
+    traj = decode_trajectory(data)
+    sec, nanosec = decode_header_stamp(data)
+    return traj, float(sec) + float(nanosec) * 1e-9
+
+
 def encode_trajectory(traj: Trajectory, sec: int = 0, nanosec: int = 0, frame_id: str = "map") -> bytes:
     """Serialized agri_msgs/Trajectory of ``traj`` (the bytes of ``serialize_message(trajectory_to_msg(...))``)."""
     frame = frame_id.encode("utf-8") + b"\x00"

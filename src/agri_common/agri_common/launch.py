@@ -4,7 +4,10 @@
 ``ros2`` CLI when it exists, else the installed console script
 ``install/PKG/lib/PKG/EXE`` of this workspace (the very file ``ros2 run`` starts).
 :class:`NodeProcess` runs one with its output in a log file, and stops it with
-SIGINT, then SIGTERM, then SIGKILL.
+SIGINT, then SIGTERM, then SIGKILL. On Linux the child also gets SIGTERM when the
+process that started it dies (``PR_SET_PDEATHSIG`` through ``setpriv``), so a
+killed test or bench leaves no node running (a stalled lockstep sim would
+otherwise spin on).
 """
 
 from __future__ import annotations
@@ -20,6 +23,17 @@ from pathlib import Path
 from types import TracebackType
 
 WORKSPACE_ROOT = Path(os.environ.get("AGRI_ROOT", Path(__file__).resolve().parents[3]))
+PARENT_DEATH_SIGNAL = "TERM"
+"""What a child gets when its parent dies (rclpy nodes shut down cleanly on SIGTERM)."""
+
+
+def die_with_parent_prefix() -> list[str]:
+    """``setpriv --pdeathsig TERM --`` (util-linux): run a command so that the kernel sends it
+    SIGTERM when the process that started it dies (``PR_SET_PDEATHSIG``, kept across exec).
+    Empty where setpriv is missing. A wrapper rather than a ``preexec_fn``: the parents are
+    often multi-threaded (DDS), where running Python between fork and exec is unsafe."""
+    path = shutil.which("setpriv")
+    return [path, "--pdeathsig", PARENT_DEATH_SIGNAL, "--"] if path else []
 
 
 def installed_executable(pkg: str, exe: str, root: Path = WORKSPACE_ROOT) -> Path:
@@ -81,7 +95,8 @@ class NodeProcess:
         log = self.log_path.open("wb")
         try:
             self.proc = subprocess.Popen(
-                self.argv, stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True
+                [*die_with_parent_prefix(), *self.argv], stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                start_new_session=True,
             )
         finally:
             log.close()

@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from agri_common.cdr import decode_header_stamp, decode_trajectory, encode_clock, encode_trajectory
+from agri_common.cdr import decode_header_stamp, decode_reference, decode_trajectory, encode_clock, encode_trajectory
 from agri_common.errors import TrajectoryError
-from agri_common.msg_convert import seconds_to_time, trajectory_from_msg, trajectory_to_msg
+from agri_common.msg_convert import duration_to_seconds, seconds_to_time, trajectory_from_msg, trajectory_to_msg
 from agri_common.trajectory import Trajectory
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 
@@ -50,6 +50,7 @@ def test_decode_equals_rclpy_deserialised_conversion(traj: Trajectory, frame: st
     data = serialize_message(trajectory_to_msg(traj, stamp, frame))
     _assert_same(decode_trajectory(data), trajectory_from_msg(deserialize_message(data, TrajectoryMsg)))
     assert decode_header_stamp(data) == (stamp.sec, stamp.nanosec)
+    assert decode_reference(data)[1] == duration_to_seconds(stamp)
 
 
 @given(sec=st.integers(-(2**31), 2**31 - 1), nanosec=st.integers(0, 2**32 - 1))

@@ -22,7 +22,6 @@ import time
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
@@ -36,6 +35,7 @@ from agri_common.cdr import (
     DroneStateRow,
     decode_drone_command,
     decode_fleet_command,
+    encode_clock,
     encode_drone_state,
     encode_fleet_state,
 )
@@ -62,9 +62,15 @@ def _row(rec: CommandRecord) -> CommandRow:
 
 
 class SimNode(Node):
-    """The simulator node (see module doc). Raises SimConfigError on bad parameters."""
+    """The simulator node (see module doc). Raises SimConfigError on bad parameters.
 
-    def __init__(self) -> None:
+    ``fleet_command_subscription`` False: no /fleet/command subscription; a process
+    that hosts the controllers too hands their commands to :meth:`on_fleet_command`
+    directly (agri_bringup's ``lockstep_fleet``). ``last_state`` holds the latest
+    published FleetState bytes and ``state_seq`` counts the publications.
+    """
+
+    def __init__(self, *, fleet_command_subscription: bool = True) -> None:
         super().__init__("sim")
         specs = {s.name: s for s in BASE_SPECS}
         vehicle_file = self._declare(specs["vehicle_file"].name, "", specs["vehicle_file"].description)
@@ -94,8 +100,10 @@ class SimNode(Node):
         for i in range(self.n):
             self.create_subscription(DroneCommand, f"/drone_{i}/command",
                                      lambda data, i=i: self._on_drone_command(i, data), STATE_QOS, raw=True)
-        self.create_subscription(FleetCommand, "/fleet/command", self._on_fleet_command, STATE_QOS, raw=True)
-        self._clock_msg = ClockMsg()
+        if fleet_command_subscription:
+            self.create_subscription(FleetCommand, "/fleet/command", self.on_fleet_command, STATE_QOS, raw=True)
+        self.last_state = b""
+        self.state_seq = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         now = time.monotonic()
         self.gate = LockstepGate(self.n, cfg.lockstep_drone_timeout_s)
@@ -155,7 +163,8 @@ class SimNode(Node):
         if self.cfg.lockstep:
             self._maybe_step(now)
 
-    def _on_fleet_command(self, data: bytes) -> None:
+    def on_fleet_command(self, data: bytes) -> None:
+        """Take a serialized FleetCommand (the /fleet/command callback); steps when the gate is full."""
         now = time.monotonic()
         for c in decode_fleet_command(data)[1]:
             self._offer(c, now)
@@ -222,9 +231,10 @@ class SimNode(Node):
             for pub, row in zip(self._state_pubs, out, strict=True):
                 pub.publish(encode_drone_state(sec, nanosec, k, row))
         if self._fleet_pub is not None:
-            self._fleet_pub.publish(encode_fleet_state(sec, nanosec, k, out))
-        self._clock_msg.clock = Time(sec=sec, nanosec=nanosec)
-        self._clock_pub.publish(self._clock_msg)
+            self.last_state = encode_fleet_state(sec, nanosec, k, out)
+            self._fleet_pub.publish(self.last_state)
+        self.state_seq += 1
+        self._clock_pub.publish(encode_clock(sec, nanosec))
         self._last_publish_s = time.monotonic()
 
 
@@ -253,7 +263,7 @@ def measure_step_cost_us(n_drones: int, transport: str, steps: int = 2000) -> fl
         for first in range(0, steps - block + 1, block):
             start = time.perf_counter()
             for blob in blobs[first:first + block]:
-                node._on_fleet_command(blob)
+                node.on_fleet_command(blob)
             costs.append((time.perf_counter() - start) / block)
         if node.sim.step_index != block * len(costs):
             raise RuntimeError(f"lockstep did not advance: {node.sim.step_index} of {steps} steps")

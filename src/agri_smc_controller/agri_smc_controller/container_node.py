@@ -13,6 +13,10 @@ Hot path: /fleet/state is taken raw (serialized bytes), decoded with the cached
 struct codec of :mod:`agri_common.cdr` straight into core states, and the answer
 is encoded into one FleetCommand and published as bytes; no rclpy message object
 is built per step. The lockstep logic is ControllerRuntime's, unchanged.
+
+References are taken raw too and decoded with one numpy structured view
+(:func:`agri_common.cdr.decode_trajectory`, the values of ``trajectory_from_msg``):
+a 30k-point reference costs milliseconds instead of seconds.
 """
 
 from __future__ import annotations
@@ -20,13 +24,13 @@ from __future__ import annotations
 import struct
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from agri_common.cdr import decode_fleet_state, encode_fleet_command
+from agri_common.cdr import decode_fleet_state, decode_reference, encode_fleet_command
 from agri_common.errors import AgriError
-from agri_common.msg_convert import duration_to_seconds, trajectory_from_msg
 from agri_common.types import ControlCommand
 from agri_msgs.msg import FleetCommand, FleetState, MissionStatus
 from agri_msgs.msg import Trajectory as TrajectoryMsg
@@ -36,9 +40,14 @@ from agri_smc_controller.runtime import ControllerRuntime
 
 
 class ControllerContainer(Node):
-    """Controllers of several drones behind /fleet/state and /fleet/command."""
+    """Controllers of several drones behind /fleet/state and /fleet/command.
 
-    def __init__(self) -> None:
+    ``state_subscription`` False: no /fleet/state subscription and no status timer;
+    a process that hosts the sim too calls :meth:`answer`, :meth:`publish_command`
+    and :meth:`publish_status` itself (agri_bringup's ``lockstep_fleet``).
+    """
+
+    def __init__(self, *, state_subscription: bool = True) -> None:
         super().__init__("controller_container")
         self.declare_parameter("drone_ids", [0, 1, 2, 3, 4], ParameterDescriptor(
             description="0-based indices of the drones this process controls", read_only=True))
@@ -57,9 +66,11 @@ class ControllerContainer(Node):
         }
         for i in ids:
             self.create_subscription(TrajectoryMsg, f"/drone_{i}/reference",
-                                     lambda msg, i=i: self._on_reference(i, msg), LATCHED_1)
-        self.create_subscription(FleetState, "/fleet/state", self._on_fleet_state, RELIABLE_10, raw=True)
-        self.create_timer(1.0 / settings.status_rate_hz, self._publish_status)
+                                     lambda data, i=i: self._on_reference(i, data), LATCHED_1, raw=True)
+        self.status_period_s = 1.0 / settings.status_rate_hz
+        if state_subscription:
+            self.create_subscription(FleetState, "/fleet/state", self._on_fleet_state, RELIABLE_10, raw=True)
+            self.create_timer(self.status_period_s, self.publish_status)
         self.get_logger().info(f"drones {ids}: method={settings.method.value}")
 
     def _settings_changed(self, settings: ControllerSettings) -> None:
@@ -67,13 +78,13 @@ class ControllerContainer(Node):
             rt.replace_controller(settings.make_controller())
         self.get_logger().info(f"controller parameters changed: method={settings.method.value}")
 
-    def _on_reference(self, drone_id: int, msg: TrajectoryMsg) -> None:
+    def _on_reference(self, drone_id: int, data: bytes) -> None:
         try:
-            traj = trajectory_from_msg(msg)
+            traj, stamp_s = decode_reference(data)
         except (AgriError, ValueError) as exc:
             self.get_logger().error(f"drone {drone_id}: reference rejected: {exc}")
             return
-        self.runtimes[drone_id].set_reference(traj, duration_to_seconds(msg.header.stamp))
+        self.runtimes[drone_id].set_reference(traj, stamp_s)
         self.get_logger().info(f"drone {drone_id}: reference with {traj.n} points, {traj.duration_s:.1f} s")
         if self._pending is not None:
             self._on_fleet_state(self._pending)
@@ -82,6 +93,10 @@ class ControllerContainer(Node):
         answer = self.answer(data)
         if answer is not None:
             self._cmd_pub.publish(answer)
+
+    def publish_command(self, data: bytes) -> None:
+        """Publish a serialized FleetCommand (an :meth:`answer`) on /fleet/command."""
+        self._cmd_pub.publish(data)
 
     def answer(self, data: bytes) -> bytes | None:
         """Serialized FleetCommand answering the serialized FleetState ``data`` (None: nobody answers)."""
@@ -108,8 +123,10 @@ class ControllerContainer(Node):
             return None
         return encode_fleet_command(sec, nanosec, step, out)
 
-    def _publish_status(self) -> None:
-        stamp = self.get_clock().now().to_msg()
+    def publish_status(self, stamp: Time | None = None) -> None:
+        """Every drone's /drone_<i>/mission_status, stamped ``stamp`` (None: this node's clock now)."""
+        if stamp is None:
+            stamp = self.get_clock().now().to_msg()
         for i, pub in self._status_pubs.items():
             pub.publish(status_msg(self.runtimes[i], stamp))
 

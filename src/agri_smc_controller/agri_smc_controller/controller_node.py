@@ -22,13 +22,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from agri_common.cdr import decode_reference
 from agri_common.errors import AgriError
-from agri_common.msg_convert import (
-    command_to_msg,
-    duration_to_seconds,
-    state_from_msg,
-    trajectory_from_msg,
-)
+from agri_common.msg_convert import command_to_msg, duration_to_seconds, state_from_msg
 from agri_msgs.msg import DroneCommand, DroneState, FleetState, MissionStatus
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 from agri_smc_controller.params import PARAMETERS, ControllerSettings, ParamValue, build_settings
@@ -109,7 +105,7 @@ class ControllerNode(Node):
         self._last_step = 0
         self._cmd_pub = self.create_publisher(DroneCommand, "command", RELIABLE_10)
         self._status_pub = self.create_publisher(MissionStatus, "mission_status", RELIABLE_10)
-        self.create_subscription(TrajectoryMsg, "reference", self._on_reference, LATCHED_1)
+        self.create_subscription(TrajectoryMsg, "reference", self._on_reference, LATCHED_1, raw=True)
         topic = str(self.get_parameter("state_topic").value)
         if topic.rstrip("/").endswith("fleet/state"):
             self.create_subscription(FleetState, topic, self._on_fleet_state, RELIABLE_10)
@@ -128,13 +124,13 @@ class ControllerNode(Node):
         self.runtime.replace_controller(settings.make_controller())
         self.get_logger().info(f"controller parameters changed: method={settings.method.value}")
 
-    def _on_reference(self, msg: TrajectoryMsg) -> None:
+    def _on_reference(self, data: bytes) -> None:
         try:
-            traj = trajectory_from_msg(msg)
+            traj, stamp_s = decode_reference(data)  # raw: one numpy view, not 30k point objects
         except (AgriError, ValueError) as exc:
             self.get_logger().error(f"reference rejected: {exc}")
             return
-        self.runtime.set_reference(traj, duration_to_seconds(msg.header.stamp))
+        self.runtime.set_reference(traj, stamp_s)
         self.get_logger().info(f"reference: {traj.n} points, {traj.duration_s:.1f} s, plan {traj.plan_id}")
         if self._pending is not None and self.params.settings.runtime.lockstep:
             self._answer(*self._pending)

@@ -50,8 +50,7 @@ def test_answers_like_the_message_path(container: ControllerContainer,
     offline = {i: ControllerRuntime(i, container.params.settings.make_controller(),
                                     container.params.settings.runtime) for i in (0, 2)}
     for i in (0, 2):
-        msg = trajectory_to_msg(traj)
-        container._on_reference(i, msg)
+        container._on_reference(i, serialize_message(trajectory_to_msg(traj)))  # references arrive raw
         offline[i].set_reference(traj, 0.0)
     for step in (0, 1, 2, 2, 3):
         state = fleet_state(step, ids)

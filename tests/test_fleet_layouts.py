@@ -1,0 +1,119 @@
+"""Process layouts of the lockstep pair, and orphan-free shutdown (fleet.sh, separate processes):
+
+- ``--layout split`` (sim_node + controller_container, the exchange over DDS) and the
+  default ``--layout composed`` (both nodes in one lockstep_fleet process, the
+  exchange handed over in-process) fly the very same states, step by step;
+- a fleet.sh killed with SIGKILL leaves no node running (PR_SET_PDEATHSIG).
+
+A small field (one pass) and a few seconds of sim time keep it short.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from agri_analysis.bag_io import BagReader
+from agri_common.cdr import decode_fleet_state
+
+pytestmark = pytest.mark.graph
+
+SMALL_FIELD = """\
+name: small-test-field
+keepout_margin_m: 1.0
+boundary: [[0, 0], [60, 0], [60, 30], [0, 30]]
+obstacles: []
+"""
+SIM_TIME_S = 4.0
+
+
+def _helpers() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("fleet_run", Path(__file__).with_name("fleet_run.py"))
+    assert spec is not None
+    assert spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["fleet_run"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+H = _helpers()
+
+
+def _states(bag: Path) -> dict[int, list[tuple[float, ...]]]:
+    """step -> every drone's 12 kinematic values, from the bag's /fleet/state."""
+    out: dict[int, list[tuple[float, ...]]] = {}
+    with BagReader(bag) as reader:
+        for _, _, _, data in reader.raw_messages(["/fleet/state"]):
+            step, recs = decode_fleet_state(data)
+            out[step] = [(*r.state.position_m, *r.state.velocity_mps, *r.state.attitude_rad,
+                          *r.state.body_rate_radps) for r in recs]
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+def test_split_and_composed_layouts_fly_the_same_states(tmp_path: Path) -> None:
+    field = tmp_path / "small.yaml"
+    field.write_text(SMALL_FIELD)
+    states = {}
+    for layout in ("split", "composed"):
+        run = H.run_fleet(tmp_path / layout, "--field", str(field), "--layout", layout,
+                          "--max-sim-time", str(SIM_TIME_S), timeout_s=240.0)
+        assert run.returncode == 0, run.output[-3000:]
+        assert run.summary()["outcome"] == "time_limit"
+        names = {p.stem for p in run.logs.glob("*.log")}
+        assert ({"sim", "controller_container"} <= names) == (layout == "split"), names
+        assert ("lockstep_fleet" in names) == (layout == "composed"), names
+        states[layout] = _states(run.bag)
+    common = sorted(set(states["split"]) & set(states["composed"]))
+    assert len(common) >= SIM_TIME_S * 100 * 0.9, "both runs recorded (nearly) every step"
+    moved = 0
+    for k in common:
+        assert states["split"][k] == states["composed"][k], f"step {k} differs between the layouts"
+        moved += states["split"][k] != states["split"][common[0]]
+    assert moved > 0, "the drones moved (take-off), so equality is not trivial"
+
+
+@pytest.mark.skipif(shutil.which("setpriv") is None, reason="util-linux setpriv not installed")
+def test_killed_fleet_script_leaves_no_node_running(tmp_path: Path) -> None:
+    field = tmp_path / "small.yaml"
+    field.write_text(SMALL_FIELD)
+    out = tmp_path / "run"
+    proc = H.start_fleet(out, "--field", str(field), "--no-exit", record=False)
+    pids: dict[str, int] = {}
+    try:
+        mission_log = out / "logs" / "mission.log"
+        deadline = time.monotonic() + 120.0
+        while not (mission_log.exists() and "progress" in mission_log.read_text(errors="replace")):
+            assert time.monotonic() < deadline, "mission_node never reported progress"
+            time.sleep(0.2)
+        pids = {p.stem: int(p.read_text()) for p in (out / "logs").glob("*.pid")}
+        assert {"lockstep_fleet", "mission", "planner", "formation"} <= set(pids), pids
+        assert all(_alive(pid) for pid in pids.values())
+        os.kill(proc.pid, signal.SIGKILL)  # fleet.sh gets no chance to stop its nodes
+        proc.wait(timeout=10.0)
+        deadline = time.monotonic() + 30.0
+        while any(_alive(pid) for pid in pids.values()) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [name for name, pid in pids.items() if _alive(pid)], "nodes outlived the killed fleet.sh"
+    finally:
+        for pid in pids.values():
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
