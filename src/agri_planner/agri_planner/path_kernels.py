@@ -113,21 +113,29 @@ def convex_excursion(ring: FloatArray, pts: FloatArray) -> FloatArray:  # pragma
     return out
 
 
-@jit("Tuple((int64, float64))(float64[:, :], float64[:, :])")
+@jit("Tuple((int64, float64))(float64[:, :], Array(float64, 2, 'A', readonly=True))")
 def keepout_scan(obs: FloatArray, pts: FloatArray) -> tuple[int, float]:  # pragma: no cover - numba
     """``(entries, least clearance)`` of the point sequence ``pts`` (N, 2) against the
     discs ``obs`` (K, 3): an entry is a point inside a disc (``|p - c| - r < 0``) whose
-    predecessor is not inside that disc; the clearance is the least ``|p - c| - r``."""
+    predecessor is not inside that disc; the clearance is the least ``|p - c| - r``
+    (``|.|`` as ``sqrt(dx^2 + dy^2)``, within an ulp of ``np.hypot``)."""
     entries = 0
     best = np.inf
     for o in range(obs.shape[0]):
         cx, cy, r = obs[o, 0], obs[o, 1], obs[o, 2]
+        near2 = np.inf
+        for i in range(pts.shape[0]):
+            dx, dy = pts[i, 0] - cx, pts[i, 1] - cy
+            near2 = min(near2, dx * dx + dy * dy)
+        d_min = math.sqrt(near2) - r  # sqrt and "- r" are monotone: the least clearance
+        best = min(best, d_min)
+        if d_min >= 0.0:
+            continue  # no point inside this disc
         was_inside = False
         for i in range(pts.shape[0]):
-            d = math.hypot(pts[i, 0] - cx, pts[i, 1] - cy) - r
-            inside = d < 0.0
+            dx, dy = pts[i, 0] - cx, pts[i, 1] - cy
+            inside = math.sqrt(dx * dx + dy * dy) - r < 0.0
             if inside and not was_inside:
                 entries += 1
             was_inside = inside
-            best = min(best, d)
     return entries, best

@@ -141,7 +141,10 @@ def keepout_entries(fld: Field, xy_m: FloatArray) -> tuple[int, float]:
     if not fld.obstacles:
         return 0, math.inf
     obs = np.array([[*ob.center_m, fld.keepout_radius_m(ob)] for ob in fld.obstacles])
-    pts = np.ascontiguousarray(xy_m, dtype=np.float64).reshape(-1, 2)
+    pts = np.asarray(xy_m, dtype=np.float64)  # any strides: no copy of a column slice
+    if pts.flags.writeable:
+        pts = pts.view()
+        pts.setflags(write=False)  # the kernel takes read-only arrays (a trajectory's are)
     entries, best = path_kernels.keepout_scan(obs, pts)
     return int(entries), float(best)
 
