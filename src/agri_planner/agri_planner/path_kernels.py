@@ -33,7 +33,8 @@ def straight_leg_points(
     Leg ``k`` has ``steps[k] = 0`` if ``|b - a| <= tol`` else
     ``min(ceil((|b - a| - tol) / delta), floor(|b - a| / delta))`` steps of ``delta``, then
     the goal itself unless the last step lands on it exactly; ``counts[k]`` points in all,
-    stored leg after leg in ``points``.
+    stored leg after leg in ``points``. ``|b - a|`` is libm's ``hypot`` (as ``np.hypot``;
+    Python's ``math.hypot`` rounds differently in about 0.5 % of cases).
     """
     n_legs = a.shape[0]
     dist = np.empty(n_legs)

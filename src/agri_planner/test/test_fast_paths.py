@@ -139,7 +139,7 @@ def test_straight_legs_are_the_per_leg_fixed_steps(pts: list[tuple[float, float]
     pieces = np.split(got, np.cumsum(counts)[:-1])
     for k in range(len(tg) - 1):
         a, b = tg[k], tg[k + 1]
-        dist = math.hypot(*(b - a))
+        dist = float(np.hypot(*(b - a)))  # libm hypot, as numba (math.hypot rounds its own way)
         n = 0 if dist <= cfg.goal_tolerance_m else min(math.ceil((dist - cfg.goal_tolerance_m) / cfg.delta_m),
                                                          math.floor(dist / cfg.delta_m))
         ref = a + np.arange(1, n + 1)[:, None] * (cfg.delta_m / max(dist, 1e-300) * (b - a))
