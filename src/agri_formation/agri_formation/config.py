@@ -5,9 +5,10 @@ Defaults: the paper's scenario (5 drones, 3 m spray radius so 6 m lane spacing,
 separation). A detouring drone may fly faster than the cruise instead of slowing
 the whole formation: ``max_speed_mps`` 7 m/s and ``max_accel_mps2`` 4 m/s^2 are
 within a 20-40 kg spraying multirotor's ability (up to ~10 m/s; 35 deg tilt gives
-~6.9 m/s^2). A detour slope of 1.4 keeps a detouring drone at 4 m/s x sqrt(1 +
-1.4^2) = 6.9 m/s, and a curvature of 0.5 1/m slows the formation only briefly.
-Transit and return at 6 m/s, 2 m/s^2; take-off and landing at 2 m/s.
+~6.9 m/s^2). Detours are steep (slope 2.5) and tight (curvature 1.5 1/m): the
+time law slows the formation briefly for them (ramping its clock at up to 0.9 per
+second), which costs less mission time than the coverage they save (see
+``detour_max_curvature_per_m``). Transit and return at 6 m/s, 2 m/s^2; take-off and landing at 2 m/s.
 """
 
 from __future__ import annotations
@@ -66,12 +67,16 @@ class FormationConfig:
             1.0 is 45 degrees). Steep, tight detours leave smaller unsprayed wedges
             beside an obstacle; the time law slows the formation for them.
         detour_min_width_m: smallest half-width of a detour's blend along the path (m).
-        detour_max_curvature_per_m: largest curvature of a detour's blend (1/m). 1.0
-            hugs a keep-out closely; with the 2 m/s^2 budget the formation slows to
-            about 1.4 m/s there (the benchmark's sweep: 0.125 left 188 m^2 unsprayed and
-            sprayed 520 m^2 twice on the paper's field, 1.0 45 and 60 m^2).
+        detour_max_curvature_per_m: largest curvature of a detour's blend (1/m). Tighter
+            detours leave less mis-sprayed beside an obstacle and slow the formation
+            longer. Planned over/under-spray and mission (with section control, warp rate
+            0.9): 1.0: 0.29/0.54 % in 221 s on the paper's simulation field, 0.07/0.09 % in
+            202 s on its field-test field; 1.5: 0.27/0.49 % in 234 s, 0.058/0.075 % in
+            223 s; 2.0: 0.26/0.52 % in 313 s (over the paper's 239 s), 0.05/0.07 %.
         warp_width_s: smallest half-width of the blend of the formation's slow-down (s).
-        warp_rate_per_s: largest rate of change of the slow-down factor (1/s).
+        warp_rate_per_s: largest rate of change of the slow-down factor (1/s); 0.9 keeps
+            every drone within ``max_accel_mps2`` on the paper's fields (3.8 m/s^2 at most),
+            1.0 does not (4.5 m/s^2).
         tracking_buffer_m: distance beyond the keep-out surface (R0 + margin) that every
             planned sample keeps (m): detours are planned around R0 + margin + buffer and
             every guarantee check demands clearance >= buffer. The default 0.25 m is about
@@ -100,9 +105,9 @@ class FormationConfig:
     max_accel_mps2: float = 4.0
     detour_slope: float = 2.5
     detour_min_width_m: float = 1.0
-    detour_max_curvature_per_m: float = 1.0
+    detour_max_curvature_per_m: float = 1.5
     warp_width_s: float = 2.0
-    warp_rate_per_s: float = 0.4
+    warp_rate_per_s: float = 0.9
     tracking_buffer_m: float = 0.25
     field_margin_m: float | None = None
     turn_margin_m: float = 20.0

@@ -11,7 +11,7 @@ formation:
     field_margin_m: -1.0     # < 0: the field's keep-out margin plus the tracking buffer (1.25 m) while spraying
     turn_margin_m: 20.0      # the planner's route turns up to 20 m outside the field
     spray_radius_m: 3.0
-    detour_max_curvature_per_m: 1.0   # tighter: less over/under-spray, longer mission
+    detour_max_curvature_per_m: 1.5   # tighter: less over/under-spray, longer mission
     section_control: true    # detouring drones switch their valve to spray less twice and miss less
     section_min_new_fraction: 0.9
     field_file: ""           # empty: take the field from /fleet/field
