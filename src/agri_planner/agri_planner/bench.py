@@ -3,9 +3,16 @@
 Plans the paper's simulation field ``--runs`` times (50) with each method (``apf``,
 ``apf_classic``, ``astar``), the whole leader trajectory with its time law, and writes
 ``{"methods": {NAME: {"median_ms", "max_ms", "path_length_m", "max_curvature_1pm",
-"keepout_entries", "reached"}}, "astar_over_apf": ..., ...}``. Times are wall clock
-(``Plan.planning_time_s``); ``cpu_median_ms`` is the thread CPU time of the same runs,
-which a loaded machine disturbs less.
+"keepout_entries", "reached", "first_plan_ms", ...}}, "astar_over_apf": ..., ...}``. Times
+are wall clock (``Plan.planning_time_s``); ``cpu_median_ms`` is the thread CPU time of the
+same calls (``plan_leader`` whole, its keep-out check of the samples included), which a
+loaded machine disturbs less.
+
+Start-up is reported apart, as a planner_node pays it: ``import_s`` is the time a fresh
+Python process takes to import the planner, which loads the numba kernels from their
+on-disk cache (or compiles them, some 10-20 s, when the cache is missing or stale);
+``first_plan_ms`` is each method's first plan in the benchmark process (not in the
+median: its first calls of each kernel and of shapely set up their dispatch).
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -23,7 +31,7 @@ from typing import Any
 
 from agri_common.errors import AgriError
 from agri_common.field import load_field
-from agri_planner.planner import Method, PlannerConfig, plan_leader
+from agri_planner.planner import Method, Plan, PlannerConfig, plan_leader
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
 PAPER_FIELDS = {"paper_sim_field": "paper_sim_field.yaml", "paper_field_test": "paper_field_test.yaml"}
@@ -40,8 +48,33 @@ def _share_field(name: str = "paper_sim_field.yaml") -> Path:
 
 
 def bench_field(field_path: Path, runs: int) -> dict[str, Any]:
-    """Every method on one field, and the A* / APF ratios (wall and CPU medians)."""
-    methods = {m.value: bench_method(field_path, m, runs) for m in Method}
+    """Every method on one field, and the A* / APF ratios (wall and CPU medians).
+
+    The methods' runs are interleaved (run ``r`` of every method, then run ``r + 1``), so
+    a change of the machine's load during the benchmark falls on all of them alike.
+    """
+    fld = load_field(field_path)
+    entries: dict[str, dict[str, Any]] = {}
+    timings: dict[Method, tuple[PlannerConfig, list[float], list[float], list[Plan]]] = {}
+    for m in Method:
+        cfg = PlannerConfig(method=m)
+        try:
+            first = plan_leader(fld, cfg)  # reported as first_plan_ms, not in the median
+        except AgriError as exc:
+            entries[m.value] = {"reached": False, "error": str(exc), "median_ms": None, "max_ms": None}
+            continue
+        entries[m.value] = {"first_plan_ms": first.planning_time_s * 1e3}
+        timings[m] = (cfg, [], [], [first])
+    for _ in range(runs):
+        for cfg, times_ms, cpu_ms, last in timings.values():
+            c0 = time.thread_time()
+            plan = plan_leader(fld, cfg)
+            cpu_ms.append((time.thread_time() - c0) * 1e3)
+            times_ms.append(plan.planning_time_s * 1e3)
+            last[0] = plan
+    for m, (_, times_ms, cpu_ms, last) in timings.items():
+        entries[m.value].update(_entry(times_ms, cpu_ms, last[0]))
+    methods = {m.value: entries[m.value] for m in Method}
     apf, astar = methods["apf"], methods["astar"]
     ok = apf["reached"] and astar["reached"]
     return {
@@ -52,27 +85,14 @@ def bench_field(field_path: Path, runs: int) -> dict[str, Any]:
     }
 
 
-def bench_method(field_path: Path, method: Method, runs: int) -> dict[str, Any]:
-    """Plan ``runs`` times with ``method``; the figures of one benchmark entry."""
-    fld = load_field(field_path)
-    cfg = PlannerConfig(method=method)
-    times_ms: list[float] = []
-    cpu_ms: list[float] = []
-    try:
-        plan_leader(fld, cfg)  # warm-up: imports and caches, not counted
-        for _ in range(runs):
-            c0 = time.thread_time()
-            plan = plan_leader(fld, cfg)
-            cpu_ms.append((time.thread_time() - c0) * 1e3)
-            times_ms.append(plan.planning_time_s * 1e3)
-    except AgriError as exc:
-        return {"reached": False, "error": str(exc), "median_ms": None, "max_ms": None}
+def _entry(times_ms: list[float], cpu_ms: list[float], plan: Plan) -> dict[str, Any]:
+    """The figures of one benchmark entry from its runs and its last plan."""
     return {
         "median_ms": statistics.median(times_ms),
         "max_ms": max(times_ms),
         "min_ms": min(times_ms),
         "cpu_median_ms": statistics.median(cpu_ms),
-        "runs": runs,
+        "runs": len(times_ms),
         "path_length_m": plan.path_length_m,
         "duration_s": plan.trajectory.duration_s,
         "max_curvature_1pm": plan.max_curvature_1pm,
@@ -80,6 +100,16 @@ def bench_method(field_path: Path, method: Method, runs: int) -> dict[str, Any]:
         "min_clearance_m": plan.min_clearance_m,
         "reached": True,
     }
+
+
+def import_seconds() -> float | None:
+    """Seconds a fresh Python process takes to import the planner (kernels included)."""
+    code = "import time; t = time.perf_counter(); import agri_planner.planner; print(time.perf_counter() - t)"
+    try:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+        return float(out.stdout.strip().splitlines()[-1])
+    except (OSError, subprocess.SubprocessError, ValueError, IndexError):
+        return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -93,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("agri bench planner: --runs must be >= 1", file=sys.stderr)
         return 2
     load_before = os.getloadavg()[0]
+    import_s = import_seconds()
     main_path = args.field or _share_field()
     fields = {name: bench_field(_share_field(file), args.runs) for name, file in PAPER_FIELDS.items()}
     main_entry = fields["paper_sim_field"] if args.field is None else bench_field(main_path, args.runs)
@@ -104,6 +135,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "machine": {"python": platform.python_version(), "processor": platform.machine(),
                     "cpus": os.cpu_count()},
         "load_average": {"before": load_before, "after": os.getloadavg()[0]},
+        "import_s": import_s,
         "methods": methods,
         "astar_over_apf": main_entry["astar_over_apf"],
         "astar_over_apf_cpu": main_entry["astar_over_apf_cpu"],
@@ -118,12 +150,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             if m["reached"]:
                 print(f"  {name:12s} median {m['median_ms']:7.2f} ms (cpu {m['cpu_median_ms']:6.2f})  "
                       f"max {m['max_ms']:7.2f} ms  {m['path_length_m']:.1f} m  "
-                      f"kappa_max {m['max_curvature_1pm']:.3f} 1/m  keep-out entries {m['keepout_entries']}")
+                      f"kappa_max {m['max_curvature_1pm']:.3f} 1/m  keep-out entries {m['keepout_entries']}  "
+                      f"first {m['first_plan_ms']:.1f} ms")
             else:
                 print(f"  {name:12s} failed: {m['error']}")
         r, rc = entry["astar_over_apf"], entry["astar_over_apf_cpu"]
         print(f"  astar / apf = {r:.1f} (cpu {rc:.1f})" if r and rc else "  astar / apf: n/a")
-    print(f"load average {out['load_average']['before']:.1f} -> {out['load_average']['after']:.1f}  -> {args.json}")
+    imp = f"{import_s:.2f} s" if import_s is not None else "n/a"
+    print(f"import (fresh process) {imp}; load average {out['load_average']['before']:.1f} -> "
+          f"{out['load_average']['after']:.1f}  -> {args.json}")
     return 0
 
 

@@ -103,14 +103,15 @@ def convex_excursion(ring: FloatArray, pts: FloatArray) -> FloatArray:  # pragma
                 break
         if inside:
             continue
-        best = np.inf
+        best2 = np.inf
         for e in range(n_edges):
             ax, ay = ring[e, 0], ring[e, 1]
             ex, ey = ring[e + 1, 0] - ax, ring[e + 1, 1] - ay
             t = ((x - ax) * ex + (y - ay) * ey) / (ex * ex + ey * ey)
             t = min(max(t, 0.0), 1.0)
-            best = min(best, math.hypot(x - ax - t * ex, y - ay - t * ey))
-        out[i] = best
+            dx, dy = x - ax - t * ex, y - ay - t * ey
+            best2 = min(best2, dx * dx + dy * dy)
+        out[i] = math.sqrt(best2)
     return out
 
 

@@ -197,7 +197,7 @@ def build_route(field: Field, config: RouteConfig) -> Route:
         strips, config.pass_target_spacing_m, config.runout_m, n_arc, float(angle),
         int(LegKind.PASS), int(LegKind.TURN),
     )
-    route = Route(world, tuple(_LEG_KINDS[k] for k in kinds.tolist()), float(angle), w, len(strips))
+    route = Route(world, tuple([_LEG_KINDS[k] for k in kinds.tolist()]), float(angle), w, len(strips))
     excursion = route_excursion_m(field, route.targets_xy_m)
     if excursion > config.turn_margin_m + 1e-6:
         raise PlannerError(
