@@ -91,12 +91,14 @@ def lateral_bounds(
         return lower, upper
     c, h, w = keepout_chords(origin_m, axis, centers, radii)
     a, b = c - h, c + h
-    with np.errstate(invalid="ignore"):
-        inside = (offsets[:, None, None] > a[None] + _INSIDE_TOL_M) & (offsets[:, None, None] < b[None] - _INSIDE_TOL_M)
     for k in range(radii.size):
-        for r0, r1 in _runs(np.any(inside[:, :, k], axis=0)):
+        cut = np.flatnonzero(np.isfinite(h[:, k]))  # the cross lines that meet keep-out k
+        inside_k = np.zeros((n, N), dtype=np.bool_)
+        tol = _INSIDE_TOL_M
+        inside_k[:, cut] = (offsets[:, None] > a[cut, k] + tol) & (offsets[:, None] < b[cut, k] - tol)
+        for r0, r1 in _runs(np.any(inside_k, axis=0)):
             ks = r0 + int(np.argmin(np.abs(w[r0:r1, k])))
-            blocked = np.any(inside[:, r0:r1, k], axis=1)
+            blocked = np.any(inside_k[:, r0:r1], axis=1)
             idx = np.flatnonzero(blocked)
             region = regions[0] if spraying[ks] else regions[1]
             lo_f, hi_f = field_limits(origin_m[ks:ks + 1], axis[ks:ks + 1], region)
@@ -118,7 +120,7 @@ def lateral_bounds(
                     fallback_cost, fallback_split = moved, m
             split = best_split if np.isfinite(best_cost) else fallback_split
             for rank, i in enumerate(idx):
-                sel = inside[i, r0:r1, k]
+                sel = inside_k[i, r0:r1]
                 if rank < split:
                     upper[i, r0:r1] = np.where(sel, np.minimum(upper[i, r0:r1], a[r0:r1, k]), upper[i, r0:r1])
                 else:

@@ -6,14 +6,14 @@ the detouring samples, window by window around the detours (merged where they
 overlap), to leave the fewest mis-sprayed cells (over- plus under-sprayed, the
 report's spray model) on a :data:`SEARCH_RESOLUTION_M` raster of the window:
 
-1. Two starting decisions: the valve on all along, and the per-sample rule
-   (:func:`fraction_rule`): a detouring sample sprays when at least
-   ``min_new_fraction`` of its disc's sprayable cells is ground that no other drone's
-   lane and no earlier detour covers.
-2. Descent, drone by drone and detour by detour: the best single off stretch of
-   the detour (or none) given everything else (:func:`best_gap`, exact on the
-   raster), taken only when it lowers the window's count.
-3. The start whose descent ends lower wins.
+1. Start: the per-sample rule (:func:`fraction_rule`): a detouring sample sprays
+   when at least ``min_new_fraction`` of its disc's sprayable cells is ground that no
+   other drone's lane and no earlier detour covers.
+2. Descent, drone by drone and detour by detour (two rounds at most): the best single
+   off stretch of the detour, or none, given everything else (:func:`best_gap`, exact
+   on the raster), taken only when it lowers the window's count. (Starting from the
+   valve on all along as well gave the same plans on both paper fields at twice the
+   cost; from that start alone the simulation field ends at 0.66/0.30 %.)
 
 Why whole stretches: with a disc sprayer a valve that goes off and on again within a
 disc diameter makes the two passes overlap (the lens between the last disc before
@@ -223,8 +223,7 @@ def _window(
     rule = fraction_rule(grid, sprayable, xy_m, [_full(sprayable, c) for c in lane_cov], cand, spray=out,
                          radius_m=radius_m, min_new_fraction=min_new_fraction,
                          cov=lambda i, f: _full(sprayable, cov(i, f) > 0))
-    starts = [out.copy(), rule]
-    return min((descend(s) for s in starts), key=lambda r: r[0])[1]
+    return descend(rule)[1]
 
 
 def _full(sprayable: BoolArray, values: BoolArray) -> BoolArray:
