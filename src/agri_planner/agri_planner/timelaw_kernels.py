@@ -58,12 +58,12 @@ def resample_kernel(
     m = 1
     acc = 0.0
     for k in range(m_in - 1):
-        dx, dy = path[k + 1, 0] - path[k, 0], path[k + 1, 1] - path[k, 1]
-        if math.sqrt(dx * dx + dy * dy) > 1e-12:
+        # libm hypot, as np.hypot: the node arc lengths are the numpy law's to the bit,
+        # so a resampled point on a node takes the same segment (and phase).
+        if math.hypot(path[k + 1, 0] - path[k, 0], path[k + 1, 1] - path[k, 1]) > 1e-12:
             p[m, 0], p[m, 1] = path[k + 1, 0], path[k + 1, 1]
             ph[m - 1] = path_ph[k]
-            dx, dy = p[m, 0] - p[m - 1, 0], p[m, 1] - p[m - 1, 1]
-            acc += math.sqrt(dx * dx + dy * dy)
+            acc += math.hypot(p[m, 0] - p[m - 1, 0], p[m, 1] - p[m - 1, 1])
             s_in[m] = acc
             m += 1
     if m < 2:
