@@ -21,7 +21,6 @@ from types import ModuleType
 
 import pytest
 
-from agri_analysis.bag_io import BagReader
 from agri_common.cdr import decode_fleet_state
 
 pytestmark = pytest.mark.graph
@@ -48,15 +47,37 @@ def _helpers() -> ModuleType:
 H = _helpers()
 
 
-def _states(bag: Path) -> dict[int, list[tuple[float, ...]]]:
-    """step -> every drone's 12 kinematic values, from the bag's /fleet/state."""
-    out: dict[int, list[tuple[float, ...]]] = {}
-    with BagReader(bag) as reader:
-        for _, _, _, data in reader.raw_messages(["/fleet/state"]):
-            step, recs = decode_fleet_state(data)
-            out[step] = [(*r.state.position_m, *r.state.velocity_mps, *r.state.attitude_rad,
-                          *r.state.body_rate_radps) for r in recs]
-    return out
+def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[int, list[tuple[float, ...]]]]:
+    """Run fleet.sh (no recorder) while this process takes every /fleet/state (raw, drained each turn):
+    step -> every drone's 12 kinematic values."""
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from agri_msgs.msg import FleetState
+
+    states: dict[int, list[tuple[float, ...]]] = {}
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("layout_watch", context=ctx)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        sub = node.create_subscription(FleetState, "/fleet/state", lambda _: None, qos, raw=True)
+        proc = H.start_fleet(out, "--field", str(field), "--layout", layout, "--max-sim-time", str(SIM_TIME_S),
+                             record=False)
+        deadline = time.monotonic() + 240.0
+        while proc.poll() is None and time.monotonic() < deadline:
+            while (got := sub.handle.take_message(sub.msg_type, True)) is not None:
+                step, recs = decode_fleet_state(got[0])
+                states[step] = [(*r.state.position_m, *r.state.velocity_mps, *r.state.attitude_rad,
+                                 *r.state.body_rate_radps) for r in recs]
+            time.sleep(0.002)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+        text, _ = proc.communicate(timeout=60.0)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    return H.FleetRun(out, proc.returncode, text), states
 
 
 def _alive(pid: int) -> bool:
@@ -72,16 +93,14 @@ def test_split_and_composed_layouts_fly_the_same_states(tmp_path: Path) -> None:
     field.write_text(SMALL_FIELD)
     states = {}
     for layout in ("split", "composed"):
-        run = H.run_fleet(tmp_path / layout, "--field", str(field), "--layout", layout,
-                          "--max-sim-time", str(SIM_TIME_S), timeout_s=240.0)
-        assert run.returncode == 0, run.output[-3000:]
-        assert run.summary()["outcome"] == "time_limit"
-        names = {p.stem for p in run.logs.glob("*.log")}
+        run, states[layout] = _fly_and_watch(tmp_path / layout, field, layout)
+        assert run.returncode == 0, run.output[-3000:]  # type: ignore[attr-defined]
+        assert run.summary()["outcome"] == "time_limit"  # type: ignore[attr-defined]
+        names = {p.stem for p in run.logs.glob("*.log")}  # type: ignore[attr-defined]
         assert ({"sim", "controller_container"} <= names) == (layout == "split"), names
         assert ("lockstep_fleet" in names) == (layout == "composed"), names
-        states[layout] = _states(run.bag)
     common = sorted(set(states["split"]) & set(states["composed"]))
-    assert len(common) >= SIM_TIME_S * 100 * 0.9, "both runs recorded (nearly) every step"
+    assert len(common) >= SIM_TIME_S * 100 * 0.9, "both runs were watched at (nearly) every step"
     moved = 0
     for k in common:
         assert states["split"][k] == states["composed"][k], f"step {k} differs between the layouts"

@@ -61,6 +61,18 @@ class Layout(enum.Enum):
     published bytes (agri_bringup.lockstep_fleet_node); both topics are still published"""
 
 
+def auto_layout(bag_path: str) -> Layout:
+    """fleet.sh's default layout: COMPOSED, or SPLIT when recording.
+
+    The recorder (rclpy executor: one message per subscription per wait, ~0.5 ms
+    per wait) keeps up with ~1000 lockstep steps per wall second; the composed
+    layout steps 1500-2500 times a second and the recorder then loses states
+    (measured: 40-56 % of /fleet/state missing from a 250 s mission). The split
+    layout (~500-700 steps/s) loses none. See agri_bringup/README.md.
+    """
+    return Layout.SPLIT if bag_path else Layout.COMPOSED
+
+
 class Group(enum.Enum):
     """Which host a process belongs to when the fleet is split across hosts."""
 
@@ -96,7 +108,7 @@ class FleetOptions:
     and the container in two processes or in one (sim backend); the default here
     is ``SPLIT`` so that Python callers that address the ``sim`` and
     ``controller_container`` processes by name keep working, while ``fleet.sh``
-    (fleet_cli) defaults to ``COMPOSED``.
+    (fleet_cli) defaults to :func:`auto_layout`.
     """
 
     backend: Backend = Backend.SIM

@@ -3,7 +3,7 @@
     python -m agri_bringup.fleet_cli [--backend sim|mavlink-sim|mavlink] [--drones N]
         [--field FILE] [--params FILE] [--fleet-file FILE] [--bag DIR] [--seed S]
         [--solo-controllers 0,3] [--summary FILE] [--measure-roundtrip] [--no-exit]
-        [--max-sim-time S] [--group all|ground|air] [--layout composed|split]
+        [--max-sim-time S] [--group all|ground|air] [--layout auto|composed|split]
 
 Each line is ``NAME PKG EXE ROS_ARGS...`` (shlex-quoted). The field file is loaded
 first: a broken field prints one line naming the file and the problem and exits 2,
@@ -26,6 +26,7 @@ from agri_bringup.fleet import (
     FleetOptions,
     Group,
     Layout,
+    auto_layout,
     build_processes,
     check_field,
 )
@@ -55,8 +56,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--group", choices=[g.value for g in Group], default=Group.ALL.value,
                    help="only the ground-station or the vehicle-side processes (several hosts)")
     p.add_argument("--max-sim-time", type=float, default=0.0, help="end the run at this sim time (s; 0: none)")
-    p.add_argument("--layout", choices=[x.value for x in Layout], default=Layout.COMPOSED.value,
-                   help="sim backend: sim and controller_container in one process (composed, default) or two")
+    p.add_argument("--layout", choices=["auto", *(x.value for x in Layout)], default="auto",
+                   help="sim backend: sim and controller_container in one process (composed) or two (split); "
+                        "auto (default): composed, split when recording (see README: the recorder keeps up "
+                        "with the split layout's rate only)")
     return p
 
 
@@ -67,7 +70,7 @@ def options_from_args(ns: argparse.Namespace) -> FleetOptions:
         params_file=ns.params.resolve(), fleet_file=ns.fleet_file.resolve(), bag_path=ns.bag, seed=ns.seed,
         solo_controllers=ns.solo_controllers, summary_file=ns.summary, measure_roundtrip=ns.measure_roundtrip,
         exit_on_complete=not ns.no_exit, max_sim_time_s=ns.max_sim_time,
-        group=Group(ns.group), layout=Layout(ns.layout),
+        group=Group(ns.group), layout=auto_layout(ns.bag) if ns.layout == "auto" else Layout(ns.layout),
     )
 
 

@@ -120,10 +120,16 @@ def test_cli_lines_round_trip_through_the_shell(capsys: pytest.CaptureFixture[st
     assert fleet_cli.main(["--drones", "3", "--solo-controllers", "2", "--summary", ""]) == 0
     lines = capsys.readouterr().out.splitlines()
     rows = [shlex.split(line) for line in lines]
-    # fleet.sh (the CLI) defaults to the composed layout; FleetOptions() to split
+    # fleet.sh (the CLI) defaults to the composed layout without a recorder; FleetOptions() to split
     expected = build_processes(FleetOptions(n_drones=3, solo_controllers=(2,), layout=Layout.COMPOSED))
     assert [(r[0], r[1], r[2], tuple(r[3:])) for r in rows] == [(p.name, p.pkg, p.exe, p.ros_args) for p in expected]
     assert "lockstep_fleet" in [r[2] for r in rows]
+    assert fleet_cli.main(["--bag", "/tmp/b"]) == 0  # recording: split (the recorder keeps up with it)
+    exes = [shlex.split(line)[2] for line in capsys.readouterr().out.splitlines()]
+    assert "lockstep_fleet" not in exes
+    assert {"sim_node", "controller_container", "recorder_node"} <= set(exes)
+    assert fleet_cli.main(["--bag", "/tmp/b", "--layout", "composed"]) == 0
+    assert "lockstep_fleet" in [shlex.split(line)[2] for line in capsys.readouterr().out.splitlines()]
 
 
 @given(st.integers(1, 24), st.sets(st.integers(0, 23), max_size=4))

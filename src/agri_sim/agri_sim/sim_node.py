@@ -50,6 +50,13 @@ from agri_sim.node_config import BASE_SPECS, StateTransport, build_config, param
 
 STATE_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.VOLATILE,
                        history=QoSHistoryPolicy.KEEP_LAST, depth=10)
+HOT_PUBLISH_DEPTH = 1000
+"""History of the /fleet/state and /drone_<i>/state writers (10 s at 100 Hz): a reliable reader
+that lags (the recorder, at a real-time factor of 10-20, 1000-2000 states per wall second) gets
+the states it missed resent instead of losing them to a 10-deep history. Depth is not part of
+QoS matching; subscribers keep depth 10."""
+STATE_PUB_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.VOLATILE,
+                           history=QoSHistoryPolicy.KEEP_LAST, depth=HOT_PUBLISH_DEPTH)
 CLOCK_QOS = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT, durability=QoSDurabilityPolicy.VOLATILE,
                        history=QoSHistoryPolicy.KEEP_LAST, depth=10)
 CHECK_PERIOD_S = 0.02
@@ -93,9 +100,9 @@ class SimNode(Node):
         self.refused_unknown = 0
         self._pub_drone = cfg.state_transport in (StateTransport.DRONE, StateTransport.BOTH)
         self._pub_fleet = cfg.state_transport in (StateTransport.FLEET, StateTransport.BOTH)
-        self._state_pubs = [self.create_publisher(DroneState, f"/drone_{i}/state", STATE_QOS)
+        self._state_pubs = [self.create_publisher(DroneState, f"/drone_{i}/state", STATE_PUB_QOS)
                             for i in range(self.n)] if self._pub_drone else []
-        self._fleet_pub = self.create_publisher(FleetState, "/fleet/state", STATE_QOS) if self._pub_fleet else None
+        self._fleet_pub = self.create_publisher(FleetState, "/fleet/state", STATE_PUB_QOS) if self._pub_fleet else None
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         for i in range(self.n):
             self.create_subscription(DroneCommand, f"/drone_{i}/command",

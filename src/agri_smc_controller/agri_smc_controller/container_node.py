@@ -28,6 +28,7 @@ from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from agri_common.cdr import decode_fleet_state, decode_reference, encode_fleet_command
 from agri_common.errors import AgriError
@@ -37,6 +38,9 @@ from agri_msgs.msg import Trajectory as TrajectoryMsg
 from agri_smc_controller.controller_node import LATCHED_1, RELIABLE_10, ControllerParameters, status_msg
 from agri_smc_controller.params import ControllerSettings
 from agri_smc_controller.runtime import ControllerRuntime
+
+COMMAND_PUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 
 class ControllerContainer(Node):
@@ -60,7 +64,9 @@ class ControllerContainer(Node):
             raise ValueError("controller_container runs in lockstep only (lockstep:=true); use controller_node")
         self.runtimes = {i: ControllerRuntime(i, settings.make_controller(), settings.runtime) for i in ids}
         self._pending: bytes | None = None
-        self._cmd_pub = self.create_publisher(FleetCommand, "/fleet/command", RELIABLE_10)
+        # a deep writer history, as the sim's /fleet/state (agri_sim.sim_node.HOT_PUBLISH_DEPTH): a
+        # lagging reliable reader (the recorder) gets missed commands resent instead of losing them
+        self._cmd_pub = self.create_publisher(FleetCommand, "/fleet/command", COMMAND_PUB_QOS)
         self._status_pubs = {
             i: self.create_publisher(MissionStatus, f"/drone_{i}/mission_status", RELIABLE_10) for i in ids
         }
