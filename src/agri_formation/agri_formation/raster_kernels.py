@@ -6,7 +6,8 @@ a disc covers the cells whose centre is within the radius, row span by row span,
 as :mod:`agri_common.coverage` rasters a capsule. A pass (one run of valve-on
 samples) is the union of the discs at its samples, stamped at most every
 ``min_step_m`` of path (and at its last sample): with the 0.2 m search raster and a
-0.2 m step the union of discs differs from the exact capsules by under 2 mm.
+0.2 m step the union of discs lies inside the exact capsules and misses only cells
+within a step of a rim (under 2 mm on a smooth detour; more at a sharp corner).
 
 Compiled with ``agri_sim.jit.njit`` (``cache=True``): the first call in a fresh
 checkout compiles (a few seconds) and caches the machine code in ``__pycache__``.

@@ -8,7 +8,9 @@ from hypothesis import strategies as st
 
 from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
 from agri_common.field import field_from_dict
-from agri_formation.section import best_gap, section_control
+from agri_formation.lateral import envelope
+from agri_formation.raster_kernels import pass_counts
+from agri_formation.section import best_gap, runs, section_control
 
 
 def _cost(other: np.ndarray, pre: np.ndarray, post: np.ndarray, first: np.ndarray, last: np.ndarray, *,
@@ -66,3 +68,47 @@ def test_an_off_stretch_over_a_pole_beats_spraying_all_along() -> None:
         return s.over_spray_m2 + s.under_spray_m2
 
     assert missed(flags) < 0.6 * missed(spray)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_stamped_passes_match_the_coverage_modules_capsules(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    fld = field_from_dict({"name": "box", "boundary": [[0, 0], [40, 0], [40, 30], [0, 30]]})
+    grid = make_grid(fld, 0.2, pad_m=4.0)
+    t = np.linspace(0.0, 1.0, 400)
+    pts = rng.uniform([5, 5], [35, 25], size=(4, 2))
+    xy = np.stack([np.interp(t, np.linspace(0, 1, 4), pts[:, k]) for k in range(2)], axis=1)
+    on = np.ones(t.size, dtype=np.bool_)
+    on[rng.integers(50, 350):][:rng.integers(0, 80)] = False  # maybe a gap: two passes
+    stamped = pass_counts(grid, xy, on, 3.0).reshape(grid.shape)
+    xs, ys = grid.centers()
+    total = np.zeros(grid.shape, dtype=np.int64)
+    for a, b in runs(on):  # pass by pass
+        one = np.zeros_like(on)
+        one[a:b] = True
+        mine = pass_counts(grid, xy, one, 3.0).reshape(grid.shape)
+        exact = coverage_counts(grid, [SprayTrack(0, xy, one, 3.0)])
+        assert np.all(mine <= exact)  # discs at samples lie inside the capsules
+        # What the stamps miss lies within one stamping step (the 0.2 m raster cell) of the rim.
+        ii, jj = np.nonzero(mine != exact)
+        gap = np.hypot(xs[jj][:, None] - xy[None, a:b, 0], ys[ii][:, None] - xy[None, a:b, 1])
+        assert np.all(np.min(gap, axis=1, initial=np.inf) >= 3.0 - 0.2)
+        total += mine
+    np.testing.assert_array_equal(stamped, total)  # a cell counts each pass that covers it once
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_envelope_is_the_max_of_its_bumps(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    coord = np.cumsum(rng.uniform(0.01, 0.2, 300))
+    req = np.where(rng.random(300) < 0.2, rng.uniform(0.0, 5.0, 300), 0.0)
+    out = envelope(req, coord, 2.5, 1.0, 1.5)
+    cols = np.flatnonzero(req > 0)
+    w = np.maximum.reduce([np.full(cols.size, 1.0), req[cols] * 1.5 / 2.5, np.sqrt(6.0 * req[cols] / 1.5)])
+    u = np.minimum(np.abs(coord[:, None] - coord[cols][None, :]) / w[None, :], 1.0)
+    ref = np.max(req[cols][None, :] * (1.0 - u * u * (3.0 - 2.0 * u)), axis=1, initial=0.0)
+    np.testing.assert_allclose(out, np.maximum(ref, req), rtol=0, atol=1e-12)
+    assert np.all(out >= req)
+    assert out.max(initial=0.0) <= req.max(initial=0.0) + 1e-12
