@@ -16,6 +16,20 @@ from agri_bringup.fleet import homes_m
 from agri_common.launch import WORKSPACE_ROOT
 
 FLEET_SH = WORKSPACE_ROOT / "src" / "agri_bringup" / "scripts" / "fleet.sh"
+SMALL_FIELD = """\
+name: small-test-field
+keepout_margin_m: 1.0
+boundary: [[0, 0], [60, 0], [60, 30], [0, 30]]
+obstacles: []
+"""
+"""A 60 x 30 m field without obstacles: one pass, so the graph tests that need no paper field stay short."""
+
+
+def small_field(directory: Path) -> Path:
+    """Write :data:`SMALL_FIELD` into ``directory``; returns the file."""
+    path = directory / "small.yaml"
+    path.write_text(SMALL_FIELD, encoding="utf-8")
+    return path
 
 
 @dataclass(frozen=True)

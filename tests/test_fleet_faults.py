@@ -10,14 +10,12 @@ The kill test flies a small field (60 x 30 m, one pass) to stay short.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import signal
-import sys
 import time
 from pathlib import Path
-from types import ModuleType
 
+import fleet_run  # tests/conftest.py puts tests/ on sys.path
 import pytest
 from rclpy.serialization import deserialize_message
 
@@ -26,33 +24,15 @@ from agri_msgs.msg import DroneCommand, FleetState
 
 pytestmark = pytest.mark.graph
 
-SMALL_FIELD = """\
-name: small-test-field
-keepout_margin_m: 1.0
-boundary: [[0, 0], [60, 0], [60, 30], [0, 30]]
-obstacles: []
-"""
 VICTIM = 4
 CONTROL_RATE_HZ = 100.0
 
-
-def _helpers() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("fleet_run", Path(__file__).with_name("fleet_run.py"))
-    assert spec is not None
-    assert spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["fleet_run"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-H = _helpers()
 
 
 def test_broken_field_file_refuses_take_off(tmp_path: Path) -> None:
     bad = tmp_path / "field.yaml"
     bad.write_text("boundary: [[0, 0], [10, 0]]\nobstacles: []\n")
-    run = H.run_fleet(tmp_path / "run", "--field", str(bad), timeout_s=60.0)
+    run = fleet_run.run_fleet(tmp_path / "run", "--field", str(bad), timeout_s=60.0)
     assert run.returncode == 2
     assert "refusing to take off" in run.output
     assert str(bad) in run.output
@@ -70,11 +50,10 @@ def _wait_for(predicate: object, timeout_s: float) -> bool:
 
 
 def test_killed_controller_holds_its_drone_and_the_others_finish(tmp_path: Path) -> None:
-    field = tmp_path / "small.yaml"
-    field.write_text(SMALL_FIELD)
+    field = fleet_run.small_field(tmp_path)
     out = tmp_path / "run"
-    proc = H.start_fleet(out, "--field", str(field), "--solo-controllers", str(VICTIM))
-    run = H.FleetRun(out, 0, "")
+    proc = fleet_run.start_fleet(out, "--field", str(field), "--solo-controllers", str(VICTIM))
+    run = fleet_run.FleetRun(out, 0, "")
     try:
         # mid-mission: the victim's controller is up and the fleet is spraying
         assert _wait_for(lambda: "SPRAYx5" in run.log("mission"), 240.0), run.log("mission")[-2000:]

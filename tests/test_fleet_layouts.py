@@ -10,41 +10,21 @@ A small field (one pass) and a few seconds of sim time keep it short.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import shutil
 import signal
-import sys
 import time
 from pathlib import Path
-from types import ModuleType
 
+import fleet_run  # tests/conftest.py puts tests/ on sys.path
 import pytest
 
 from agri_common.cdr import decode_fleet_state
 
 pytestmark = pytest.mark.graph
 
-SMALL_FIELD = """\
-name: small-test-field
-keepout_margin_m: 1.0
-boundary: [[0, 0], [60, 0], [60, 30], [0, 30]]
-obstacles: []
-"""
 SIM_TIME_S = 4.0
 
-
-def _helpers() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("fleet_run", Path(__file__).with_name("fleet_run.py"))
-    assert spec is not None
-    assert spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["fleet_run"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-H = _helpers()
 
 
 def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[int, list[tuple[float, ...]]]]:
@@ -62,7 +42,7 @@ def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[in
         node = rclpy.create_node("layout_watch", context=ctx)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         sub = node.create_subscription(FleetState, "/fleet/state", lambda _: None, qos, raw=True)
-        proc = H.start_fleet(out, "--field", str(field), "--layout", layout, "--max-sim-time", str(SIM_TIME_S),
+        proc = fleet_run.start_fleet(out, "--field", str(field), "--layout", layout, "--max-sim-time", str(SIM_TIME_S),
                              record=False)
         deadline = time.monotonic() + 240.0
         while proc.poll() is None and time.monotonic() < deadline:
@@ -77,7 +57,7 @@ def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[in
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
-    return H.FleetRun(out, proc.returncode, text), states
+    return fleet_run.FleetRun(out, proc.returncode, text), states
 
 
 def _alive(pid: int) -> bool:
@@ -89,8 +69,7 @@ def _alive(pid: int) -> bool:
 
 
 def test_split_and_composed_layouts_fly_the_same_states(tmp_path: Path) -> None:
-    field = tmp_path / "small.yaml"
-    field.write_text(SMALL_FIELD)
+    field = fleet_run.small_field(tmp_path)
     states = {}
     for layout in ("split", "composed"):
         run, states[layout] = _fly_and_watch(tmp_path / layout, field, layout)
@@ -110,10 +89,9 @@ def test_split_and_composed_layouts_fly_the_same_states(tmp_path: Path) -> None:
 
 @pytest.mark.skipif(shutil.which("setpriv") is None, reason="util-linux setpriv not installed")
 def test_killed_fleet_script_leaves_no_node_running(tmp_path: Path) -> None:
-    field = tmp_path / "small.yaml"
-    field.write_text(SMALL_FIELD)
+    field = fleet_run.small_field(tmp_path)
     out = tmp_path / "run"
-    proc = H.start_fleet(out, "--field", str(field), "--no-exit", record=False)
+    proc = fleet_run.start_fleet(out, "--field", str(field), "--no-exit", record=False)
     pids: dict[str, int] = {}
     try:
         mission_log = out / "logs" / "mission.log"

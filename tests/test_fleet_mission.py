@@ -4,11 +4,7 @@ accurate, safe mission that the offline cores reproduce to 1e-6 m."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
-
+import fleet_run  # tests/conftest.py puts tests/ on sys.path
 import numpy as np
 import pytest
 
@@ -22,22 +18,10 @@ SPRAY_RADIUS_M = 3.0
 RESOLUTION_M = 0.25
 
 
-def _helpers() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("fleet_run", Path(__file__).with_name("fleet_run.py"))
-    assert spec is not None
-    assert spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["fleet_run"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-H = _helpers()
-
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> object:
-    result = H.run_fleet(tmp_path_factory.mktemp("fleet"), "--seed", str(SEED), timeout_s=420.0)
+    result = fleet_run.run_fleet(tmp_path_factory.mktemp("fleet"), "--seed", str(SEED), timeout_s=420.0)
     assert result.returncode == 0, result.output[-3000:] + result.log("sim")[-1500:]
     return result
 
@@ -77,7 +61,7 @@ def test_ros_run_reproduces_the_offline_cores(mission: MissionData) -> None:
         refs.append((segs[0].trajectory, segs[0].t0_s))
     steps = [d.step for d in mission.drones]
     n_steps = int(min(s.max() for s in steps))
-    offline = H.replay_offline(refs, n_steps, SEED)
+    offline = fleet_run.replay_offline(refs, n_steps, SEED)
     worst = 0.0
     for i, d in enumerate(mission.drones):
         keep = d.step <= n_steps

@@ -14,41 +14,21 @@ addresses inside the namespaces created here are used (10.231.<pid % 250>.0/30).
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import shutil
 import signal
 import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
-from types import ModuleType
 
+import fleet_run  # tests/conftest.py puts tests/ on sys.path
 import pytest
 
 from agri_analysis.bag_io import BagReader
 
 pytestmark = pytest.mark.graph
 
-SMALL_FIELD = """\
-name: small-test-field
-keepout_margin_m: 1.0
-boundary: [[0, 0], [60, 0], [60, 30], [0, 30]]
-obstacles: []
-"""
 
-
-def _helpers() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("fleet_run", Path(__file__).with_name("fleet_run.py"))
-    assert spec is not None
-    assert spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["fleet_run"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-H = _helpers()
 
 
 def _ip(*args: str) -> subprocess.CompletedProcess[str]:
@@ -103,12 +83,11 @@ def _in_ns(ns: str, peer: str, argv: list[str], log: Path) -> subprocess.Popen[b
 
 def test_mission_across_two_hosts(tmp_path: Path, netns_pair: tuple[str, str, str, str]) -> None:
     ns_g, ns_a, ip_g, ip_a = netns_pair
-    field = tmp_path / "small.yaml"
-    field.write_text(SMALL_FIELD)
+    field = fleet_run.small_field(tmp_path)
     common = ["--field", str(field)]
-    air = _in_ns(ns_a, ip_g, [str(H.FLEET_SH), "--log-dir", str(tmp_path / "air"), "--group", "air", *common],
+    air = _in_ns(ns_a, ip_g, [str(fleet_run.FLEET_SH), "--log-dir", str(tmp_path / "air"), "--group", "air", *common],
                  tmp_path / "air.out")
-    ground = _in_ns(ns_g, ip_a, [str(H.FLEET_SH), "--log-dir", str(tmp_path / "ground"), "--group", "ground",
+    ground = _in_ns(ns_g, ip_a, [str(fleet_run.FLEET_SH), "--log-dir", str(tmp_path / "ground"), "--group", "ground",
                                  "--bag", str(tmp_path / "bag"), "--summary", str(tmp_path / "summary.json"),
                                  *common], tmp_path / "ground.out")
     try:
