@@ -152,7 +152,7 @@ class DisturbanceProcess:
         self.n = n_drones
         self.substeps = substeps
         self.integration_dt_s = integration_dt_s
-        self._turb_zero = np.zeros((substeps, n_drones, 3))
+        self._turb_zero = np.zeros((substeps, 3, n_drones))
         seq = np.random.SeedSequence(config.seed)
         noise_seq, *gust_seqs = seq.spawn(n_drones + 1)
         self._noise_rng = np.random.default_rng(noise_seq)
@@ -162,7 +162,7 @@ class DisturbanceProcess:
         self.gust[:, GUST_DURATION] = 1.0
         self.gust[:, GUST_START] = math.inf
         self._next_change_s = math.inf
-        self._turb_block = np.zeros((NOISE_BLOCK_STEPS, substeps, n_drones, 3))
+        self._turb_block = np.zeros((NOISE_BLOCK_STEPS, substeps, 3, n_drones))
         self._turb_first = -NOISE_BLOCK_STEPS
         self._filter: DrydenFilter | None = None
         if config.dryden:
@@ -214,7 +214,7 @@ class DisturbanceProcess:
         return row
 
     def turbulence(self, k: int) -> FloatArray:
-        """(substeps, n, 3) turbulence velocity (m/s, ENU) at the substeps of control step ``k``
+        """(substeps, 3, n) turbulence velocity (m/s, ENU) at the substeps of control step ``k``
         (zeros unless Dryden); asked for in increasing order, like :meth:`noise`."""
         f = self._filter
         if f is None:
@@ -222,7 +222,7 @@ class DisturbanceProcess:
         while k >= self._turb_first + NOISE_BLOCK_STEPS:
             steps = NOISE_BLOCK_STEPS * self.substeps
             xi = np.stack([r.standard_normal((steps, NS)) for r in self._turb_rngs], axis=1)
-            out = self._turb_block.reshape(steps, self.n, 3)
+            out = self._turb_block.reshape(steps, 3, self.n)
             run_filters(f.phi, f.chol_q, f.C, self._basis, self._turb_state, xi, out)
             self._turb_first += NOISE_BLOCK_STEPS
         if k < self._turb_first:
@@ -236,5 +236,5 @@ class DisturbanceProcess:
         w = gust_wind(t_s, self.gust, self.steady)
         if self._filter is not None:
             k = math.floor(t_s / (self.substeps * self.integration_dt_s) + 1e-9)
-            w = w + self.turbulence(max(k, self._turb_first, 0))[0]
+            w = w + self.turbulence(max(k, self._turb_first, 0))[0].T
         return w

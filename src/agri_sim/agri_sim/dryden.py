@@ -144,7 +144,7 @@ def run_filters(phi: FloatArray, chol_q: FloatArray, c: FloatArray, basis: Float
     """Step every drone's filters over ``xi.shape[0]`` samples.
 
     ``state`` (n, NS) is advanced in place; ``xi`` (steps, n, NS) unit normals;
-    ``out`` (steps, n, 3) receives the ENU turbulence velocity at each sample *before*
+    ``out`` (steps, 3, n) receives the ENU turbulence velocity at each sample *before*
     the step (the first output is the current state's); ``basis`` (3, 3) rows
     e_u, e_v, e_w in ENU; ``c`` (3, NS).
     """
@@ -156,7 +156,7 @@ def run_filters(phi: FloatArray, chol_q: FloatArray, c: FloatArray, basis: Float
             y_v = c[1, 1] * state[i, 1] + c[1, 2] * state[i, 2]
             y_w = c[2, 3] * state[i, 3] + c[2, 4] * state[i, 4]
             for a in range(3):
-                out[k, i, a] = y_u * basis[0, a] + y_v * basis[1, a] + y_w * basis[2, a]
+                out[k, a, i] = y_u * basis[0, a] + y_v * basis[1, a] + y_w * basis[2, a]
             for r in range(NS):
                 acc = 0.0
                 for s in range(NS):

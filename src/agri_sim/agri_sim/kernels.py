@@ -113,14 +113,16 @@ def _rot(w: FloatArray, a: int, lane: int, src: int) -> float:  # pragma: no cov
 
 @njit_inline
 def _trig(w: FloatArray, m: int, src: int) -> float:  # pragma: no cover - numba
-    """cos/sin of the Euler angles in rows ``src + 6..8`` into the _TC/_TS rows; returns max |d|."""
-    big = 0.0
+    """cos/sin of the Euler angles in rows ``src + 6..8`` into the _TC/_TS rows; returns how
+    many lanes have an increment beyond TRIG_DELTA_MAX (a sum, not a max: without the
+    'nnan' fast-math flag LLVM vectorises a float sum but not a max reduction)."""
+    far = 0.0
     for lane in range(m):
         d0 = _rot(w, 0, lane, src)
         d1 = _rot(w, 1, lane, src)
         d2 = _rot(w, 2, lane, src)
-        big = max(big, d0, d1, d2)
-    return big
+        far += 1.0 if (d0 > TRIG_DELTA_MAX or d1 > TRIG_DELTA_MAX or d2 > TRIG_DELTA_MAX) else 0.0
+    return far
 
 
 @njit
@@ -150,16 +152,18 @@ def _emit(w: FloatArray, a: int, lane: int, k: float, dst: int, c: float, mode: 
 
 @njit_inline
 def _stage(w: FloatArray, m: int, P: FloatArray, src: int, dst: int, c: float, mode: int) -> None:  # pragma: no cover
-    """One RK4 stage for ``m`` lanes: f(state rows ``src``), fused with the stage update."""
-    tau = P[12]
+    """One RK4 stage for ``m`` lanes: f(state rows ``src``), fused with the stage update
+    (parameters read into locals first, as in :func:`_wind`)."""
+    dry, rho, jd0, jd1, jd2, jt0, jt1, jt2 = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7]
+    c_x, c_y, c_z, flow, tau, g = P[8], P[9], P[10], P[11], P[12], P[13]
     for lane in range(m):
         s = src * CHUNK + lane
         tank = max(w[s + 12 * CHUNK], 0.0)
-        liquid = tank * P[1]
-        mass = P[0] + liquid
-        j0 = P[2] + liquid * P[5]
-        j1 = P[3] + liquid * P[6]
-        j2 = P[4] + liquid * P[7]
+        liquid = tank * rho
+        mass = dry + liquid
+        j0 = jd0 + liquid * jt0
+        j1 = jd1 + liquid * jt1
+        j2 = jd2 + liquid * jt2
         u0 = w[_U * CHUNK + lane]
         u1 = w[(_U + 1) * CHUNK + lane]
         u2 = w[(_U + 2) * CHUNK + lane]
@@ -188,9 +192,9 @@ def _stage(w: FloatArray, m: int, P: FloatArray, src: int, dst: int, c: float, m
         rz = vz - w[(_WIND + 2) * CHUNK + lane]
         speed = math.sqrt(rx * rx + ry * ry + rz * rz)
         acc = thrust / mass
-        k3 = acc * b0 + (-P[8] * rx * speed) / mass + w[_NOISE * CHUNK + lane]
-        k4 = acc * b1 + (-P[9] * ry * speed) / mass + w[(_NOISE + 1) * CHUNK + lane]
-        k5 = acc * b2 + (-P[10] * rz * speed) / mass + w[(_NOISE + 2) * CHUNK + lane] - P[13]
+        k3 = acc * b0 + (-c_x * rx * speed) / mass + w[_NOISE * CHUNK + lane]
+        k4 = acc * b1 + (-c_y * ry * speed) / mass + w[(_NOISE + 1) * CHUNK + lane]
+        k5 = acc * b2 + (-c_z * rz * speed) / mass + w[(_NOISE + 2) * CHUNK + lane] - g
         cg = cth if abs(cth) >= 1e-6 else math.copysign(1e-6, cth)
         tth = sth / cg
         p, q, r = w[s + 9 * CHUNK], w[s + 10 * CHUNK], w[s + 11 * CHUNK]
@@ -201,7 +205,7 @@ def _stage(w: FloatArray, m: int, P: FloatArray, src: int, dst: int, c: float, m
         k9 = (-(q * h2 - r * h1) + m0) / j0 + w[(_NOISE + 3) * CHUNK + lane]
         k10 = (-(r * h0 - p * h2) + m1) / j1 + w[(_NOISE + 4) * CHUNK + lane]
         k11 = (-(p * h1 - q * h0) + m2) / j2 + w[(_NOISE + 5) * CHUNK + lane]
-        k12 = -P[11] if (w[_SPRAY * CHUNK + lane] > 0.5 and w[s + 12 * CHUNK] > 0.0) else 0.0
+        k12 = -flow if (w[_SPRAY * CHUNK + lane] > 0.5 and w[s + 12 * CHUNK] > 0.0) else 0.0
         _emit(w, 0, lane, vx, dst, c, mode)
         _emit(w, 1, lane, vy, dst, c, mode)
         _emit(w, 2, lane, vz, dst, c, mode)
@@ -223,22 +227,27 @@ def _stage(w: FloatArray, m: int, P: FloatArray, src: int, dst: int, c: float, m
 
 @njit_inline
 def _trig_of(w: FloatArray, m: int, src: int) -> None:  # pragma: no cover - numba
-    if _trig(w, m, src) > TRIG_DELTA_MAX:
+    if _trig(w, m, src) > 0.0:
         _trig_exact(w, m, src)
 
 
 @njit_inline
 def _wind(w: FloatArray, m: int, c0: int, t_s: float, steady: FloatArray, turb: FloatArray, j: int,
           gust_exact: bool) -> None:  # pragma: no cover - numba
-    """Wind rows of substep ``j`` at ``t_s``: steady + 1-cos gust + turbulence sample."""
+    """Wind rows of substep ``j`` at ``t_s``: steady + 1-cos gust + turbulence sample.
+
+    Inputs from other arrays are read into locals first: LLVM cannot prove they do
+    not alias the work buffer, and the loop only vectorises without such loads."""
+    s0, s1, s2 = steady[0], steady[1], steady[2]
     for lane in range(m):
         tau_g = (t_s - w[_GSTART * CHUNK + lane]) / w[_GDUR * CHUNK + lane]
         d = TWO_PI * tau_g - w[_GPH * CHUNK + lane]
         z = d * d
         cph = w[(_GPH + 1) * CHUNK + lane] * _cos_small(z) - w[(_GPH + 2) * CHUNK + lane] * _sin_small(d, z)
         shape = 0.5 * (1.0 - cph) if (tau_g >= 0.0 and tau_g < 1.0) else 0.0
-        for a in range(3):
-            w[(_WIND + a) * CHUNK + lane] = steady[a] + shape * w[(_GAMP + a) * CHUNK + lane] + turb[j, c0 + lane, a]
+        w[_WIND * CHUNK + lane] = s0 + shape * w[_GAMP * CHUNK + lane] + turb[j, 0, c0 + lane]
+        w[(_WIND + 1) * CHUNK + lane] = s1 + shape * w[(_GAMP + 1) * CHUNK + lane] + turb[j, 1, c0 + lane]
+        w[(_WIND + 2) * CHUNK + lane] = s2 + shape * w[(_GAMP + 2) * CHUNK + lane] + turb[j, 2, c0 + lane]
     if gust_exact:
         for lane in range(m):
             if w[_GEXACT * CHUNK + lane] > 0.5:
@@ -246,7 +255,7 @@ def _wind(w: FloatArray, m: int, c0: int, t_s: float, steady: FloatArray, turb: 
                 shape = 0.5 * (1.0 - math.cos(TWO_PI * tau_g)) if (tau_g >= 0.0 and tau_g < 1.0) else 0.0
                 for a in range(3):
                     w[(_WIND + a) * CHUNK + lane] = (steady[a] + shape * w[(_GAMP + a) * CHUNK + lane]
-                                                     + turb[j, c0 + lane, a])
+                                                     + turb[j, a, c0 + lane])
 
 
 @njit_inline
@@ -342,7 +351,7 @@ def advance(
     Returns -1 (and changes nothing) when a command row holds NaN or inf, else 0.
 
     ``cmd`` (n, 5) is held (saturated here), ``gust`` (n, 5) the current 1-cos gusts,
-    ``steady`` (3,) the steady wind, ``turb`` (n_sub, n, 3) a turbulence velocity
+    ``steady`` (3,) the steady wind, ``turb`` (n_sub, 3, n) a turbulence velocity
     added to the wind at each substep (zeros without turbulence), ``noise`` (n, 6)
     [d_v, d_omega] of this period, ``work`` a buffer of ``WORK_SIZE`` floats;
     ``landed`` (n,) bool and ``contact_mps`` (n,) (largest non-landing contact

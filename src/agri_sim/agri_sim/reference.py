@@ -57,7 +57,7 @@ def advance_reference(  # noqa: PLR0917 - mirrors the kernel's signature
     u[:, U_DW] = noise[:, 3:6]
     for j in range(n_sub):
         t = t0_s + j * dt_s
-        u[:, U_WIND] = gust_wind(t, gust, steady) + turb[j]
+        u[:, U_WIND] = gust_wind(t, gust, steady) + turb[j].T
         thrust = x[:, X_THRUST] if P[P_TAU] > 0.0 else u[:, U_THRUST]
         mass, _ = mass_and_inertia(x[:, X_TANK], params)
         landed &= ~(thrust > mass * P[P_G])

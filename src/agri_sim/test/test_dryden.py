@@ -21,7 +21,7 @@ DRYDEN = DisturbanceConfig(gust_model="dryden")
 def _series(cfg: DisturbanceConfig, n: int, steps: int) -> np.ndarray:
     """(steps, n, 3) turbulence at the first substep of each control step (100 Hz)."""
     proc = DisturbanceProcess(cfg, n)
-    return np.array([proc.turbulence(k)[0].copy() for k in range(steps)])  # rows are views of a block
+    return np.array([proc.turbulence(k)[0].T.copy() for k in range(steps)])  # rows are views of a block
 
 
 def test_low_altitude_scales_follow_mil_f_8785c() -> None:

@@ -46,7 +46,7 @@ def test_kernel_matches_numpy_reference(tau_s: float, seed: int, n: int) -> None
     gust = dist.gust.copy()
     gust[:, 0] = rng.uniform(-0.5, 0.05, n)  # gusts active during the period
     noise = dist.noise(0)
-    turb = rng.normal(0.0, 1.0, (10, n, 3))  # any turbulence samples are added to the wind
+    turb = rng.normal(0.0, 1.0, (10, 3, n))  # any turbulence samples are added to the wind
     work = kernels.new_work()
     xk, lk, ck = x.copy(), landed.copy(), np.zeros(n)
     xr, lr, cr = x.copy(), landed.copy(), np.zeros(n)
@@ -78,7 +78,7 @@ def test_kernel_matches_reference_in_fast_spins_and_short_gusts(seed: int, n: in
     gust = dist.gust.copy()
     gust[:, 0] = rng.uniform(-0.01, 0.005, n)
     gust[:, 1] = rng.uniform(0.02, 0.06, n)
-    turb = np.zeros((10, n, 3))
+    turb = np.zeros((10, 3, n))
     noise = dist.noise(0)
     work = kernels.new_work()
     xk, lk, ck = x.copy(), landed.copy(), np.zeros(n)
