@@ -72,7 +72,9 @@ recorder:
     flush_period_s: 0.5
 mission:
   ros__parameters:
-    use_sim_time: true
+    # sim time from the status stamps, not /clock: a /clock subscriber runs a
+    # callback every control step (agri_bringup.fleet also sets this for the run)
+    use_sim_time: false
     n_drones: 5
     status_timeout_s: 3.0
     report_period_s: 1.0
