@@ -93,6 +93,8 @@ class CopterAutopilot:
         self._ready_flag = False
         self._brake: tuple[float, FloatArray, FloatArray] | None = None
         self.commands = CommandHandler(self)
+        self.param_generation = 0
+        """Incremented by every accepted PARAM_SET (the server then rebuilds the inner-loop gains)."""
 
     # ---- helpers ------------------------------------------------------------------------------
     def send(self, msg: Any) -> None:
@@ -257,15 +259,17 @@ class CopterAutopilot:
                 self._brake = (now_s, self.position_enu(), self._velocity_enu())
             return self._braking_target(now_s)
         if timed_out and self.submode is Submode.POSVELACCEL:
-            return GuidedTarget(TargetKind.POSITION, position_m=t.position_m, yaw_rad=t.yaw_rad)
+            # velocity and acceleration zeroed, still shaped: a jerk-limited stop at the last position target
+            return GuidedTarget(TargetKind.POSITION, position_m=t.position_m, yaw_rad=t.yaw_rad, shaped=True)
         if self.submode is Submode.POSVELACCEL:
             # ArduPilot's position controller moves the target along the velocity/acceleration between
-            # updates (input_pos_vel_accel), so a 10-20 Hz stream does not make a staircase
+            # updates (input_pos_vel_accel), so a 10-50 Hz stream does not make a staircase, and shapes
+            # its desired state towards it (jerk-limited)
             dt = max(now_s - self._target_s, 0.0)
             return GuidedTarget(TargetKind.POSITION, position_m=t.position_m + t.velocity_mps * dt
                                 + 0.5 * t.acceleration_mps2 * dt * dt, velocity_mps=t.velocity_mps
                                 + t.acceleration_mps2 * dt, acceleration_mps2=t.acceleration_mps2, yaw_rad=t.yaw_rad,
-                                max_climb_mps=t.max_climb_mps, max_descent_mps=t.max_descent_mps)
+                                max_climb_mps=t.max_climb_mps, max_descent_mps=t.max_descent_mps, shaped=True)
         if timed_out and self.submode is Submode.ANGLE:
             return GuidedTarget(TargetKind.ATTITUDE, attitude_rad=np.array([0.0, 0.0, t.attitude_rad[2]]))
         return t

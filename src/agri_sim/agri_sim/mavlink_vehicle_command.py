@@ -128,6 +128,7 @@ class CommandHandler:
             ap.params[name] = value
             try:
                 ap.copter_params()
+                ap.param_generation += 1
             except ValueError:
                 ap.params[name] = old
         ap.send(ap.param_value(name))

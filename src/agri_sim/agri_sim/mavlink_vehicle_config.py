@@ -3,6 +3,9 @@
 Defaults follow ArduCopter 4.6 (the reference SITL session of
 ``shared/reference/arducopter-guided.md``) where it shows them:
 
+- position controller: the PSC_* defaults of ArduCopter 4.6 (AC_PosControl.cpp, Copter build),
+  PSC_JERK_XY 5 m/s^3, ATC_ACCEL_R/P_MAX 110000 and ATC_ACCEL_Y_MAX 27000 cdeg/s^2 (ATC_RATE_*_MAX 0:
+  no rate limit); :data:`SPRAYER_TUNE` is the tuning this project flies the formation's references with;
 - boot timeline (s after the endpoint starts): first HEARTBEAT 0.86, "ArduPilot
   Ready" 2.30, EKF origin (home) 19.87, EKF using GPS 41.27; arming is refused
   with the STATUSTEXT lines of the recording until the EKF has a position;
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from agri_sim.errors import SimConfigError
 
@@ -66,6 +70,19 @@ class CopterParams:
     ANGLE_MAX: float = 3000.0
     RTL_ALT: float = 1500.0
     DISARM_DELAY: float = 10.0
+    PSC_POSXY_P: float = 1.0
+    PSC_VELXY_P: float = 2.0
+    PSC_VELXY_I: float = 1.0
+    PSC_VELXY_D: float = 0.5
+    PSC_VELXY_IMAX: float = 1000.0
+    PSC_VELXY_FLTE: float = 5.0
+    PSC_VELXY_FLTD: float = 5.0
+    PSC_JERK_XY: float = 5.0
+    PSC_POSZ_P: float = 1.0
+    PSC_VELZ_P: float = 5.0
+    ATC_ACCEL_R_MAX: float = 110000.0
+    ATC_ACCEL_P_MAX: float = 110000.0
+    ATC_ACCEL_Y_MAX: float = 27000.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -82,6 +99,46 @@ class CopterParams:
     def thrust_as_thrust(self) -> bool:
         """GUID_OPTIONS bit 3: SET_ATTITUDE_TARGET thrust is thrust, not a climb rate."""
         return bool(int(self.GUID_OPTIONS) & 8)
+
+
+SPRAYER_TUNE: dict[str, float] = {
+    "WPNAV_SPEED": 700.0, "WPNAV_ACCEL": 400.0,
+    "PSC_POSXY_P": 2.0, "PSC_VELXY_P": 6.0, "PSC_JERK_XY": 20.0,
+    "ATC_ACCEL_R_MAX": 180000.0, "ATC_ACCEL_P_MAX": 180000.0,
+}
+"""An integrator's tuning for the formation's references (detours up to 7 m/s and 4 m/s^2), every value
+inside ArduPilot's documented range (PSC_POSXY_P 0.5-2, PSC_VELXY_P 0.1-6, PSC_JERK_XY 1-20,
+ATC_ACCEL_R/P_MAX 0-180000 cdeg/s^2): WPNAV_SPEED/ACCEL at the formation's limits, so that the position
+corrections may use them; the position and velocity P gains at the top of their ranges; the roll/pitch
+angular acceleration at 1800 deg/s^2 (31 rad/s^2, within the simulated airframe's 52 rad/s^2), which
+lets the shaping jerk rise from 5 to 17.5 m/s^3. Measured on the mission test's window (transit, two
+passes, both detours): ArduCopter defaults 1.3 m max error, this tuning without the ATC change 0.16 m,
+this tuning 0.10 m (direct SMC 0.07 m). With the default jerk of 5 m/s^3 the shaping alone cuts 0.2 m
+off every 2 m/s^2 corner of the formation's trapezoidal speed profiles."""
+
+
+def parse_parm_file(path: str) -> dict[str, float]:
+    """An ArduPilot parameter file (``NAME VALUE`` or ``NAME,VALUE`` per line, ``#`` comments)."""
+    out: dict[str, float] = {}
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SimConfigError(f"{path}: cannot read the parameter file: {exc}") from exc
+    known = set(CopterParams().names())
+    for n, raw in enumerate(lines, 1):
+        line = raw.split("#", 1)[0].replace(",", " ").strip()
+        if not line:
+            continue
+        parts = line.split()
+        if len(parts) != 2:
+            raise SimConfigError(f"{path}:{n}: expected 'NAME VALUE', got {raw.strip()!r}")
+        if parts[0] not in known:
+            raise SimConfigError(f"{path}:{n}: unknown parameter {parts[0]!r} (known: {', '.join(sorted(known))})")
+        try:
+            out[parts[0]] = float(parts[1])
+        except ValueError:
+            raise SimConfigError(f"{path}:{n}: {parts[0]} value {parts[1]!r} is not a number") from None
+    return out
 
 
 @dataclass(frozen=True)

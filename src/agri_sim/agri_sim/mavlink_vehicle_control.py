@@ -21,7 +21,7 @@ simple (ENU/FLU, SI, one drone, scalar maths):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -29,6 +29,8 @@ import numpy as np
 from agri_common.types import GRAVITY_MPS2, ControlCommand, DroneStateCore, FloatArray
 from agri_common.vehicle import VehicleParams
 from agri_sim.dynamics import body_z_world
+from agri_sim.mavlink_vehicle_config import CopterParams
+from agri_sim.mavlink_vehicle_shaping import HorizontalShaper
 
 INTEGRATE_BELOW_MPS = 0.5
 """The velocity integrator runs only while the (filtered) velocity error is below this (m/s)."""
@@ -57,6 +59,9 @@ class GuidedTarget:
     thrust_norm: float = -1.0
     max_climb_mps: float = 2.5
     max_descent_mps: float = 1.5
+    shaped: bool = False
+    """Horizontal position/velocity/acceleration go through the kinematic input shaping first (GUIDED
+    PosVelAccel, :mod:`agri_sim.mavlink_vehicle_shaping`); otherwise they reach the cascade as given."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,7 @@ class InnerLoopGains:
     kp_yaw_rate_per_s: float = 6.0
     max_speed_xy_mps: float = 5.0
     max_accel_xy_mps2: float = 2.5
+    jerk_xy_mps3: float = 5.0
     brake_fraction: float = 0.6
     max_accel_z_mps2: float = 2.5
     max_tilt_rad: float = math.radians(30.0)
@@ -94,6 +100,26 @@ class InnerLoopGains:
     max_ang_accel_radps2: tuple[float, float, float] = (math.radians(1100.0), math.radians(1100.0),
                                                         math.radians(270.0))
     rate_feedforward: bool = True
+
+
+    @classmethod
+    def from_params(cls, p: CopterParams) -> InnerLoopGains:
+        """Gains and limits from ArduCopter parameters (cm, cm/s, cdeg converted to SI).
+
+        The shaping jerk is PSC_JERK_XY capped, as AC_PosControl does with bf feed-forward on, at
+        0.5 sqrt(WPNAV_ACCEL * g * min(ATC_ACCEL_R_MAX, ATC_ACCEL_P_MAX)) (the jerk the attitude
+        controller's angular acceleration limit allows).
+        """
+        accel = p.WPNAV_ACCEL / 100.0
+        ang_acc = tuple(math.radians(v / 100.0) for v in (p.ATC_ACCEL_R_MAX, p.ATC_ACCEL_P_MAX, p.ATC_ACCEL_Y_MAX))
+        snap = min(ang_acc[0], ang_acc[1]) * GRAVITY_MPS2
+        jerk = p.PSC_JERK_XY if snap <= 0.0 else min(p.PSC_JERK_XY, 0.5 * math.sqrt(accel * snap))
+        return cls(kp_pos_per_s=p.PSC_POSXY_P, kp_vel_per_s=p.PSC_VELXY_P, ki_vel_per_s2=p.PSC_VELXY_I,
+                   kd_vel_s=p.PSC_VELXY_D, i_max_mps2=p.PSC_VELXY_IMAX / 100.0, vel_error_filter_hz=p.PSC_VELXY_FLTE,
+                   vel_d_filter_hz=p.PSC_VELXY_FLTD, kp_z_per_s=p.PSC_POSZ_P, kp_vz_per_s=p.PSC_VELZ_P,
+                   max_speed_xy_mps=p.WPNAV_SPEED / 100.0, max_accel_xy_mps2=accel, jerk_xy_mps3=jerk,
+                   max_tilt_rad=math.radians(p.ANGLE_MAX / 100.0),
+                   max_ang_accel_radps2=(ang_acc[0], ang_acc[1], ang_acc[2]))
 
 
 def _alpha(cutoff_hz: float, dt_s: float) -> float:
@@ -113,6 +139,13 @@ class CopterInnerLoops:
         self.hover_thrust = hover_thrust
         self.reset()
 
+    def set_gains(self, gains: InnerLoopGains) -> None:
+        """New gains and limits (a PARAM_SET): the integrator and filters carry on."""
+        self.gains = gains
+        self._shaper.vel_max_mps = gains.max_speed_xy_mps
+        self._shaper.accel_max_mps2 = gains.max_accel_xy_mps2
+        self._shaper.jerk_max_mps3 = gains.jerk_xy_mps3
+
     def reset(self) -> None:
         """Forget the velocity integrator, the error filters and the previous attitude demand."""
         self._vel_integral = np.zeros(3)
@@ -123,6 +156,8 @@ class CopterInnerLoops:
         self._shaped_accel = np.zeros(3)
         self._last_vel = np.zeros(3)
         self._dt_s = 0.01
+        g = self.gains
+        self._shaper = HorizontalShaper(g.max_speed_xy_mps, g.max_accel_xy_mps2, g.jerk_xy_mps3)
 
     def _velocity_demand(self, state: DroneStateCore, target: GuidedTarget) -> FloatArray:
         """Feed-forward velocity plus the position correction (the correction limited, the sum not)."""
@@ -163,6 +198,16 @@ class CopterInnerLoops:
         self._shaped_vel = self._shaped_vel + np.array([dv[0], dv[1], 0.0])
         self._shaped_vel[2] = float(target.velocity_mps[2])
         return self._shaped_vel.copy()
+
+    def _shape(self, state: DroneStateCore, target: GuidedTarget, dt_s: float) -> GuidedTarget:
+        """The target with its horizontal part replaced by the shaped desired state."""
+        if not self._shaper.active:
+            self._shaper.reset(state.position_m, state.velocity_mps)
+        p, v, a = self._shaper.step(target.position_m, target.velocity_mps, target.acceleration_mps2, dt_s)
+        pos, vel, acc = (np.array(x, dtype=np.float64) for x in
+                         (target.position_m, target.velocity_mps, target.acceleration_mps2))
+        pos[0:2], vel[0:2], acc[0:2] = p, v, a
+        return replace(target, position_m=pos, velocity_mps=vel, acceleration_mps2=acc)
 
     def _accel_demand(self, dt_s: float, state: DroneStateCore, target: GuidedTarget, v_dem: FloatArray) -> FloatArray:
         """Feed-forward acceleration plus the velocity PID (AC_PID_2D: filtered error, D on it, I to IMAX)."""
@@ -254,6 +299,10 @@ class CopterInnerLoops:
             self._last_vel, self._dt_s = state.velocity_mps, dt_s
             if target.kind is not TargetKind.VELOCITY:
                 self._shaped_vel = None  # a later velocity leg starts from the velocity it finds
+            if target.kind is TargetKind.POSITION and target.shaped:
+                target = self._shape(state, target, dt_s)
+            else:
+                self._shaper.pos_m = None  # the next shaped leg starts from where the vehicle is
             v_dem = self._velocity_demand(state, target)
             a_dem = self._accel_demand(dt_s, state, target, v_dem)
             att, f_per_kg = self._attitude_from_accel(a_dem, yaw)

@@ -35,7 +35,7 @@ from agri_sim.errors import SimConfigError
 from agri_sim.fleet import FleetSim, SimConfig
 from agri_sim.mavlink_vehicle_autopilot import CopterAutopilot
 from agri_sim.mavlink_vehicle_config import EndpointConfig
-from agri_sim.mavlink_vehicle_control import CopterInnerLoops, TargetKind
+from agri_sim.mavlink_vehicle_control import CopterInnerLoops, InnerLoopGains, TargetKind
 
 LOG = logging.getLogger("agri_sim.mavlink_vehicle")
 MAX_CATCH_UP_STEPS = 20
@@ -88,7 +88,9 @@ class VehicleServer:
                             config=SimConfig(control_rate_hz=config.control_rate_hz))
         hover = config.endpoints[0].params.MOT_THST_HOVER
         self.autopilots = [CopterAutopilot(e, homes[i]) for i, e in enumerate(config.endpoints)]
-        self.loops = [CopterInnerLoops(config.vehicle, hover_thrust=hover) for _ in range(n)]
+        self.loops = [CopterInnerLoops(config.vehicle, InnerLoopGains.from_params(e.params), hover_thrust=hover)
+                      for e in config.endpoints]
+        self._param_generation = [0] * n
         self.counters = [EndpointCounters() for _ in range(n)]
         self._conns: list[Any] = []
         self.on_sent: Callable[[int, Any], None] | None = None
@@ -173,6 +175,9 @@ class VehicleServer:
         t = self.sim.t_s
         commands: list[ControlCommand | None] = []
         for i, ap in enumerate(self.autopilots):
+            if ap.param_generation != self._param_generation[i]:  # a PARAM_SET: the loops take the new gains
+                self._param_generation[i] = ap.param_generation
+                self.loops[i].set_gains(InnerLoopGains.from_params(ap.copter_params()))
             target = ap.target(t)
             cmd = self.loops[i].update(t, states[i], target, dt_s)
             spray = ap.spray_on and ap.armed and target.kind is not TargetKind.IDLE

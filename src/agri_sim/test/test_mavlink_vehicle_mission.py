@@ -3,22 +3,26 @@
 Planner (agri_planner.plan_leader) -> formation (agri_formation.fan_out) -> 5
 references. Direct simulation: the SMC controller (agri_smc_controller) flies
 them on the sim core in lockstep. Through MAVLink: each bridge core streams its
-reference as SET_POSITION_TARGET_LOCAL_NED (position, velocity and acceleration at 50 Hz,
-sampled ahead by the TIMESYNC-measured one-way latency) to its own
-port of one VehicleServer (the same sim core, ArduCopter-like inner loops),
-after a MAVLink arm and NAV_TAKEOFF to the spray altitude. Both runs have the
-same wind, gusts and seed.
+reference as SET_POSITION_TARGET_LOCAL_NED (position, velocity and acceleration at
+50 Hz, sampled ahead by the TIMESYNC-measured one-way latency) to its own port of
+one VehicleServer (the same sim core; ArduCopter's GUIDED PosVelAccel path: target
+moved along its velocity between updates, jerk-limited kinematic shaping, PSC_*
+cascade), after a MAVLink arm and NAV_TAKEOFF to the spray altitude. The vehicles
+carry ``SPRAYER_TUNE`` (documented ranges; with ArduCopter's defaults the shaping's
+5 m/s^3 jerk and the 5 m/s / 2.5 m/s^2 correction limits give 1.3 m here). Both
+runs have the same wind, gusts and seed.
 
-To keep CI short the window is the first WINDOW_S of the mission after the
-take-off (the 14 s transit to the first pass and 16 s of that pass, spray on:
-representative, not the whole 331 s). It is a co-simulation: one fake clock
-drives the vehicle server and the five bridge cores (real MAVLink 2 packets over
-loopback UDP), so the result does not depend on the machine's load.
+Window: the first WINDOW_S of the mission after the take-off (the 27 s transit at
+6 m/s, the first pass with drone 0's detour round the tree at 7 m/s / 4 m/s^2, the
+turn and the second pass up to and past drones 3 and 4's detours round the water
+tower): every kind of motion the mission has, at about half its length, so the test
+stays near 30 s; the rest is more of the same (the return and landing add nothing
+the metrics count but RETURN samples, like TRANSIT). It is a co-simulation: one
+fake clock drives the vehicle server and the five bridge cores (real MAVLink 2
+packets over loopback UDP), so the result does not depend on the machine's load.
 
-The issue asks for a max tracking error (TAKEOFF/LANDING samples excluded, as
-the metrics do) through MAVLink within 2x that of the direct run: that is not
-met (strict xfail, numbers printed); what is asserted is the level the MAVLink
-path reaches (RMS_BOUND_M, MAX_BOUND_M).
+The issue asks for a max tracking error (TAKEOFF/LANDING samples excluded, as the
+metrics do) through MAVLink within 2x that of the direct run.
 """
 
 from __future__ import annotations
@@ -36,16 +40,17 @@ from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
 from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.fleet import FleetSim
-from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
+from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
 
 pytest.importorskip("agri_smc_controller.bench")
 pytest.importorskip("agri_formation.fanout")
 pytestmark = pytest.mark.slow
-WINDOW_S = 30.0
+WINDOW_S = 123.0
 SEED = 3
-RMS_BOUND_M = 0.12
-MAX_BOUND_M = 0.4
+RMS_BOUND_M = 0.05
+MAX_BOUND_M = 0.2
+TUNE = CopterParams(**SPRAYER_TUNE)
 
 
 def _references() -> list[Trajectory]:
@@ -134,8 +139,8 @@ def _via_mavlink(refs: list[Trajectory], t_end: float) -> list[np.ndarray]:
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             s.bind(("127.0.0.1", 0))
             ports.append(int(s.getsockname()[1]))
-    eps = tuple(EndpointConfig(url=f"udpin:127.0.0.1:{p}", system_id=i + 1, boot=BootTimeline.quick())
-                for i, p in enumerate(ports))
+    eps = tuple(EndpointConfig(url=f"udpin:127.0.0.1:{p}", system_id=i + 1, boot=BootTimeline.quick(),
+                               params=TUNE) for i, p in enumerate(ports))
     homes = tuple(tuple(float(v) for v in r.position_m[0]) for r in refs)
     server = VehicleServer(ServerConfig(endpoints=eps, homes_enu_m=homes,  # type: ignore[arg-type]
                                         disturbance=DisturbanceConfig(seed=SEED)))
@@ -177,6 +182,7 @@ def _via_mavlink(refs: list[Trajectory], t_end: float) -> list[np.ndarray]:
             log_t.append(server.sim.t_s)  # the time of the states logged (not the fake clock)
             log_p.append(np.array([s.position_m for s in server.sim.states()]))
         assert all(b.failsafe.link_losses == 0 for b in co.bridges)
+        assert all(b.latency.replies > 0 for b in co.bridges)  # the setpoint lead is measured, not assumed
     finally:
         for b in co.bridges:
             b.close()
@@ -194,7 +200,7 @@ def flights() -> tuple[list[np.ndarray], list[np.ndarray]]:
 
 
 def test_mission_through_mavlink_tracks_the_reference(flights: tuple[list[np.ndarray], list[np.ndarray]]) -> None:
-    """What the MAVLink path achieves here: RMS under RMS_BOUND_M and no drone astray (MAX_BOUND_M)."""
+    """Every drone tracks its reference through MAVLink: RMS under RMS_BOUND_M, none astray (MAX_BOUND_M)."""
     _direct_err, mavlink = flights
     rms = [float(np.sqrt(np.mean(e ** 2))) for e in mavlink]
     print(f"via MAVLink: max {[round(float(e.max()), 3) for e in mavlink]} m, RMS {np.round(rms, 3)} m")
@@ -203,8 +209,6 @@ def test_mission_through_mavlink_tracks_the_reference(flights: tuple[list[np.nda
     assert max(float(e.max()) for e in mavlink) < MAX_BOUND_M
 
 
-@pytest.mark.xfail(strict=True, reason="not met: direct SMC max error 0.031-0.036 m; through MAVLink "
-                   "(ArduCopter PSC_* default cascade, pos+vel+accel targets at 50 Hz, same wind) 0.16-0.24 m (seed 3)")
 def test_mission_through_mavlink_within_twice_the_direct_simulation(
         flights: tuple[list[np.ndarray], list[np.ndarray]]) -> None:
     direct, mavlink = flights
