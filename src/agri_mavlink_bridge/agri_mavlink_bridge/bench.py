@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from agri_mavlink_bridge.config import BridgeConfig
+
 N_DRONES = 5
 MEASURE_S = 10.0
 BASE_PORT = 14700
@@ -172,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``./agri bench mavlink``."""
     ap = argparse.ArgumentParser(prog="agri bench mavlink", description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, required=True, help="where to write the results")
-    ap.add_argument("--setpoint-rate-hz", type=float, default=20.0)
+    ap.add_argument("--setpoint-rate-hz", type=float, default=BridgeConfig().setpoint_rate_hz,
+                    help="bridge setpoint rate (default: the bridge's, 50 Hz)")
     ap.add_argument("--measure-s", type=float, default=MEASURE_S)
     args = ap.parse_args(argv)
     r = run(args.json, args.setpoint_rate_hz, args.measure_s)

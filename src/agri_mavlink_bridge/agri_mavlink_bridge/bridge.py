@@ -18,6 +18,7 @@ from typing import Any
 
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore
+from agri_mavlink_bridge.autostart import AutoStart
 from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
 from agri_mavlink_bridge.errors import BridgeConfigError
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
@@ -96,6 +97,10 @@ class Bridge:
         self._warned_unreachable = False
         self._acks: dict[int, int] = {}
         self.latency = LatencyEstimator()
+        self.autostart: AutoStart | None = None
+        if config.auto_start:
+            p1, p2, p3 = set_mode_params(config.autopilot, config.guided_mode)
+            self.autostart = AutoStart(CommandLong(MAV_CMD_DO_SET_MODE, (p1, p2, p3, 0, 0, 0, 0)))
         self._next_timesync_s = -math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -220,7 +225,13 @@ class Bridge:
             LOG.info("link up on %s: vehicle mode %s, %s", self.config.connection_url, snap.mode,
                      "armed" if snap.armed else "disarmed")
             self._warned_unreachable = False
+        if self.autostart is not None:
+            start_cmd = self.autostart.step(now, self.snapshot(), self.config.guided_mode, self._reference, self._acks)
+            if start_cmd is not None:
+                self.link.send_command(start_cmd)
         streaming = self._vehicle_accepts_setpoints()
+        if self.autostart is not None and not self.autostart.streaming:
+            streaming = False  # the autopilot is taking off on its own: no target may cut that short
         if d.state is LinkState.HOLD:
             if d.hold_entered:
                 self._hold = None
@@ -266,10 +277,11 @@ class Bridge:
         cmd = self.failsafe.command
         if self.config.setpoint_mode is SetpointMode.ATTITUDE:
             return attitude_target(cmd, self.config) if cmd is not None else None
-        if self._reference is None:
+        if self._reference is None or (self.autostart is not None and not self.autostart.streaming):
             return None
+        start = self._reference_start_s if self.autostart is None else self.autostart.flight_start_s
         lead = setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
-        return position_target(self._reference.sample(now_s - self._reference_start_s + lead))
+        return position_target(self._reference.sample(now_s - start + lead))
 
     def _send_setpoint(self, sp: Setpoint) -> None:
         self.link.send_setpoint(sp)

@@ -65,6 +65,8 @@ _DESCRIPTIONS: dict[str, str] = {
     "retry_min_s": "first reconnection backoff (s), doubling up to retry_max_s",
     "retry_max_s": "longest reconnection backoff (s)",
     "telemetry_rate_hz": "LOCAL_POSITION_NED / ATTITUDE rate requested by SET_MESSAGE_INTERVAL (Hz)",
+    "guided_mode": "the mode setpoints are flown in (ArduPilot GUIDED or GUIDED_NOGPS, PX4 OFFBOARD)",
+    "auto_start": "simulated fleets only: GUIDED, arm, take off to the reference, fly it and land on its own",
 }
 
 

@@ -5,7 +5,8 @@ vehicle 1/1; 20 Hz setpoints (ArduPilot and PX4 both want >= 2 Hz, PX4 offboard
 drops out below 2 Hz, we require >= 10 Hz); failsafe times from the issue
 (command 0.5 s, HEARTBEAT 1.5 s); hover thrust 0.5 (normalised collective thrust at
 hover: ArduPilot MOT_THST_HOVER-like); spray on servo 9 with 1900/1100 us PWM
-(a typical pump/valve ESC channel on an agricultural frame).
+(a typical pump/valve ESC channel on an agricultural frame). ``auto_start`` (simulated fleets only):
+the bridge itself switches to GUIDED, arms, takes off and lands (:mod:`agri_mavlink_bridge.autostart`).
 """
 
 from __future__ import annotations
@@ -79,6 +80,7 @@ class BridgeConfig:
     retry_max_s: float = 8.0
     telemetry_rate_hz: float = 50.0
     guided_mode: str = "GUIDED"
+    auto_start: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "autopilot", _enum(Autopilot, self.autopilot, "autopilot"))

@@ -29,3 +29,5 @@
     retry_min_s: 0.5
     retry_max_s: 8.0
     telemetry_rate_hz: 50.0
+    guided_mode: "GUIDED"                        # ArduPilot GUIDED / GUIDED_NOGPS, PX4 OFFBOARD
+    auto_start: false                            # simulated fleets only: GUIDED, arm, take off, fly, land by itself

@@ -21,7 +21,7 @@ from agri_mavlink_bridge.errors import SigningKeyError
 from agri_mavlink_bridge.signing import load_key
 from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.errors import SimConfigError
-from agri_sim.mavlink_vehicle_config import BootTimeline, CopterParams, EndpointConfig
+from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig, parse_parm_file
 from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
 
 PARAMS: dict[str, tuple[Any, str]] = {
@@ -35,6 +35,9 @@ PARAMS: dict[str, tuple[Any, str]] = {
     "boot": ("ardupilot", "boot timeline: 'ardupilot' (as the reference SITL: arming after ~41 s) or 'quick' (2 s)"),
     "guid_options": (0, "ArduCopter GUID_OPTIONS: 8 makes SET_ATTITUDE_TARGET thrust a thrust, else a climb rate"),
     "hover_thrust": (0.5, "MOT_THST_HOVER: normalised thrust at hover"),
+    "tune": ("sprayer", "position-controller tuning: 'sprayer' (SPRAYER_TUNE, for the formation's 7 m/s and "
+                        "4 m/s^2 references) or 'arducopter' (ArduCopter 4.6 defaults)"),
+    "params_file": ("", "ArduPilot parameter file (NAME VALUE lines) applied over the tune, as SITL --defaults"),
     "disturbance": ("default", "'default' (3 m/s wind, gusts, drag) or 'calm'"),
     "seed": (0, "disturbance seed"),
     "key_file": ("", "MAVLink 2 signing key file; when set, unsigned or badly signed packets are refused"),
@@ -67,7 +70,12 @@ class MavlinkVehicleNode(Node):
         dist = {"default": DisturbanceConfig(), "calm": DisturbanceConfig.calm()}.get(str(p["disturbance"]))
         if dist is None:
             raise SimConfigError(f"disturbance={p['disturbance']!r} must be 'default' or 'calm'")
-        cp = CopterParams(GUID_OPTIONS=float(p["guid_options"]), MOT_THST_HOVER=float(p["hover_thrust"]))
+        tune = {"sprayer": SPRAYER_TUNE, "arducopter": {}}.get(str(p["tune"]))
+        if tune is None:
+            raise SimConfigError(f"tune={p['tune']!r} must be 'sprayer' or 'arducopter'")
+        overrides = parse_parm_file(str(p["params_file"])) if p["params_file"] else {}
+        cp = CopterParams(**{**tune, "GUID_OPTIONS": float(p["guid_options"]),
+                             "MOT_THST_HOVER": float(p["hover_thrust"]), **overrides})
         endpoints = tuple(
             EndpointConfig(url=f"udpin:{p['bind_address']}:{int(p['base_port']) + i * int(p['port_step'])}",
                            system_id=int(p["first_system_id"]) + i, params=cp, boot=boot)
@@ -79,7 +87,8 @@ class MavlinkVehicleNode(Node):
         self.server.start()
         self.get_logger().info(
             f"{n} simulated ArduCopter(s) on {', '.join(e.url for e in endpoints)}, speedup {p['speedup']}, "
-            f"boot {p['boot']}, signing {'on' if key else 'off'}")
+            f"boot {p['boot']}, tune {p['tune']}{' + ' + str(p['params_file']) if p['params_file'] else ''}, "
+            f"signing {'on' if key else 'off'}")
 
 
 def main(args: list[str] | None = None) -> None:

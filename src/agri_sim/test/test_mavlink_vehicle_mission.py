@@ -28,7 +28,6 @@ metrics do) through MAVLink within 2x that of the direct run.
 from __future__ import annotations
 
 import socket
-from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -41,6 +40,7 @@ from agri_mavlink_bridge.config import BridgeConfig
 from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.fleet import FleetSim
 from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig
+from agri_sim.mavlink_vehicle_cosim import CoSim
 from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
 
 pytest.importorskip("agri_smc_controller.bench")
@@ -91,45 +91,6 @@ def _direct(refs: list[Trajectory], t_end: float) -> list[np.ndarray]:
         runtimes.append(rt)
     log = run_closed_loop(sim, runtimes, int(t_end * 100) + 1)
     return [_errors(log.t_s, log.position_m[:, i], r, _first_after_takeoff(r), t_end) for i, r in enumerate(refs)]
-
-
-class CoSim:
-    """One fake clock for the vehicle server and the bridges: deterministic, load-independent.
-
-    Loopback UDP delivers a datagram into the receiver's queue during ``sendto``, so servicing the
-    server and then polling the bridges at the same fake instant passes every message.
-    """
-
-    def __init__(self, server: VehicleServer) -> None:
-        self.server = server
-        self.t = 0.0
-        self.bridges: list[Bridge] = []
-        self.next_tick: list[float] = []
-        self.feed: list[Callable[[], None] | None] = []
-        server.start(0.0)
-
-    def clock(self) -> float:
-        return self.t
-
-    def add(self, b: Bridge) -> None:
-        self.bridges.append(b)
-        self.next_tick.append(0.0)
-        self.feed.append(None)
-
-    def advance(self, dt_s: float) -> None:
-        """Move the clock by dt (in 10 ms steps): vehicle first, then every bridge."""
-        end = self.t + dt_s
-        while self.t < end - 1e-12:
-            self.t = min(self.t + 0.01, end)
-            self.server.service(self.t)
-            for i, b in enumerate(self.bridges):
-                b.poll()
-                if self.t >= self.next_tick[i]:
-                    f = self.feed[i]
-                    if f is not None:
-                        f()
-                    b.tick()
-                    self.next_tick[i] += b.config.setpoint_period_s
 
 
 def _via_mavlink(refs: list[Trajectory], t_end: float) -> list[np.ndarray]:

@@ -1,0 +1,110 @@
+"""A bridge with ``auto_start`` flies a whole (short) mission on its own against a simulated ArduCopter.
+
+Co-simulation on one fake clock (:class:`agri_sim.mavlink_vehicle_cosim.CoSim`): the bridge
+switches to GUIDED, arms (refused until the quick boot's EKF has a position), takes off with
+NAV_TAKEOFF, streams the reference only once the take-off is done, and lands at its LANDING phase.
+"""
+
+from __future__ import annotations
+
+import socket
+
+import numpy as np
+import pytest
+
+from agri_common.trajectory import Trajectory
+from agri_common.types import ControlCommand, Phase
+from agri_mavlink_bridge.autostart import Stage, takeoff_plan
+from agri_mavlink_bridge.bridge import Bridge
+from agri_mavlink_bridge.config import BridgeConfig
+from agri_mavlink_bridge.setpoints import PositionTarget
+from agri_sim.disturbance import DisturbanceConfig
+from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
+from agri_sim.mavlink_vehicle_cosim import CoSim
+from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
+
+pytestmark = pytest.mark.slow
+
+
+def _port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _short_mission(home: tuple[float, float, float] = (5.0, -10.0, 0.0), dt_s: float = 0.05) -> Trajectory:
+    """Take off to 5 m in 5 s, 20 m east (1 m/s^2 up to 4 m/s and down), hover 2 s, land at 0.5 m/s."""
+    t = np.arange(0.0, 5.0 + 24.0 + 2.0 + 10.0 + 1e-9, dt_s)
+    x, v, a = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+    z = np.zeros_like(t)
+    phase = np.full(t.shape, int(Phase.TRANSIT), dtype=np.uint8)
+    for k, tk in enumerate(t):
+        if tk < 5.0:
+            u = tk / 5.0
+            z[k], phase[k] = 5.0 * u * u * (3.0 - 2.0 * u), int(Phase.TAKEOFF)
+            continue
+        tau = tk - 5.0  # trapezoid: 4 s at +1 m/s^2, 1 s at 4 m/s, 4 s at -1 m/s^2 (8 + 4 + 8 = 20 m)
+        if tau < 4.0:
+            x[k], v[k], a[k] = 0.5 * tau * tau, tau, 1.0
+        elif tau < 5.0:
+            x[k], v[k] = 8.0 + 4.0 * (tau - 4.0), 4.0
+        elif tau < 9.0:
+            d = tau - 5.0
+            x[k], v[k], a[k] = 12.0 + 4.0 * d - 0.5 * d * d, 4.0 - d, -1.0
+        else:
+            x[k] = 20.0
+        z[k] = 5.0
+        if tau >= 11.0:
+            z[k], phase[k] = max(5.0 - 0.5 * (tau - 11.0), 0.0), int(Phase.LANDING)
+    n = t.size
+    pos = np.column_stack([home[0] + x, np.full(n, home[1]), home[2] + z])
+    vel = np.column_stack([v, np.zeros(n), np.zeros(n)])
+    acc = np.column_stack([a, np.zeros(n), np.zeros(n)])
+    return Trajectory(t, pos, vel, acc, np.zeros(n), np.zeros(n), np.zeros(n, dtype=bool), phase, drone_id=0)
+
+
+def test_auto_start_takes_off_flies_the_reference_and_lands() -> None:
+    ref = _short_mission()
+    t_first, height = takeoff_plan(ref)
+    port = _port()
+    home = tuple(float(v) for v in ref.position_m[0])
+    server = VehicleServer(ServerConfig(endpoints=(EndpointConfig(url=f"udpin:127.0.0.1:{port}",
+                                                                  boot=BootTimeline.quick()),),
+                                        homes_enu_m=(home,), disturbance=DisturbanceConfig.calm()))  # type: ignore[arg-type]
+    co = CoSim(server)
+    bridge = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{port}", auto_start=True),
+                    clock=co.clock, sleep=co.advance)
+    co.add(bridge)
+    assert bridge.autostart is not None
+    sent: list[tuple[float, Stage, PositionTarget]] = []
+    bridge.on_setpoint = lambda sp: sent.append((co.t, bridge.autostart.stage, sp))  # type: ignore[union-attr]
+    stages: list[Stage] = [Stage.WAIT]
+    go = bridge.autostart._go
+    bridge.autostart._go = lambda stage: (stages.append(stage), go(stage))[1]  # type: ignore[method-assign]
+    heights: list[float] = []
+    errors: list[float] = []
+    try:
+        bridge.on_reference(ref)
+        z = np.zeros(3)
+        co.feed[0] = lambda: bridge.on_command(ControlCommand(z, 392.0, z, z))
+        while bridge.autostart.stage is not Stage.DONE and co.t < ref.duration_s + 60.0:
+            co.advance(0.1)
+            s = server.sim.states()[0]
+            heights.append(float(s.position_m[2] - home[2]))
+            if bridge.autostart.stage is Stage.FLYING:
+                errors.append(float(np.linalg.norm(s.position_m - ref.sample(co.t - bridge.autostart.flight_start_s)
+                                                   .position_m)))
+        final_xy = server.sim.states()[0].position_m[0:2].copy()
+    finally:
+        co.close()
+    assert stages[-1] is Stage.DONE
+    assert stages == [Stage.WAIT, Stage.GUIDED, Stage.ARM, Stage.TAKEOFF, Stage.CLIMB, Stage.FLYING, Stage.LANDING,
+                      Stage.DONE]
+    assert max(heights) == pytest.approx(height, abs=0.5)
+    assert heights[-1] < 0.2  # landed
+    assert not server.autopilots[0].armed  # and disarmed
+    assert sent  # no setpoint before the take-off was done
+    assert all(stage in (Stage.FLYING, Stage.LANDING, Stage.DONE) for _t, stage, _sp in sent)
+    assert max(errors) < 0.3  # it flew the reference (calm air; ArduCopter's default tuning)
+    assert float(np.linalg.norm(final_xy - ref.position_m[-1, 0:2])) < 0.3  # and landed where it ends
+    assert t_first > 0.0
