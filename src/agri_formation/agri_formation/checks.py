@@ -111,22 +111,35 @@ def violation(
     ``clearance_min_m`` is the distance every sample keeps from every keep-out surface
     (R0 + margin): the tracking buffer.
     """
+    return checked_margins(field, positions_m, min_separation, region, clearance_min_m)[0]
+
+
+def checked_margins(
+    field: Field, positions_m: FloatArray, min_separation: float, region: Polygon | None = None,
+    clearance_min_m: float = 0.0,
+) -> tuple[str | None, float, float]:
+    """:func:`violation` and, from the same arrays, the smallest clearance and separation (m)."""
     n = positions_m.shape[0]
     if positions_m.shape[1] == 0:
-        return None
+        return None, float("inf"), float("inf")
+    clr_min = sep_min = float("inf")
     if field.obstacles:
         clr = keepout_clearance_m(field, positions_m)
-        if np.min(clr) < clearance_min_m - TOLERANCE_M:
-            i, k = np.unravel_index(int(np.argmin(clr)), clr.shape)
-            return (f"drone {i} comes within {float(clr[i, k]):.3f} m of a keep-out (tracking buffer "
-                    f"{clearance_min_m} m) at ({positions_m[i, k, 0]:.2f}, {positions_m[i, k, 1]:.2f})")
+        k_min = int(np.argmin(clr))
+        clr_min = float(clr.flat[k_min])
+        if clr_min < clearance_min_m - TOLERANCE_M:
+            i, k = np.unravel_index(k_min, clr.shape)
+            return (f"drone {i} comes within {clr_min:.3f} m of a keep-out (tracking buffer "
+                    f"{clearance_min_m} m) at ({positions_m[i, k, 0]:.2f}, {positions_m[i, k, 1]:.2f})",
+                    clr_min, sep_min)
     if n > 1:
         d = pairwise_min_distance_m(positions_m)
-        if np.min(d) < min_separation - TOLERANCE_M:
-            j = int(np.argmin(d))
-            return f"two drones come {float(d[j]):.3f} m apart (< {min_separation} m) at sample {j}"
+        j = int(np.argmin(d))
+        sep_min = float(d[j])
+        if sep_min < min_separation - TOLERANCE_M:
+            return f"two drones come {sep_min:.3f} m apart (< {min_separation} m) at sample {j}", clr_min, sep_min
     if region is not None:
         excess = max_field_excess_m(region, positions_m)
         if excess > TOLERANCE_M:
-            return f"a drone leaves the field plus margin by {excess:.3f} m"
-    return None
+            return f"a drone leaves the field plus margin by {excess:.3f} m", clr_min, sep_min
+    return None, clr_min, sep_min

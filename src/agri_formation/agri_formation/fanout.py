@@ -25,6 +25,7 @@ from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, Phase
 from agri_formation.checks import (
     TOLERANCE_M,
+    checked_margins,
     field_region,
     max_field_excess_m,
     min_clearance_m,
@@ -157,7 +158,8 @@ def fan_out(
     regions = (field_region(field, spray_margin_m), field_region(field, cfg.turn_margin_m))
     part = formation_part(leader, field, cfg, regions)
     spraying = part.leader.phase == int(Phase.SPRAY)
-    why = violation(field, part.positions_m, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)
+    why, clr_mid, sep_mid = checked_margins(field, part.positions_m, cfg.min_separation_m,
+                                            clearance_min_m=cfg.tracking_buffer_m)
     if why is not None:
         raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
     for region, sel, what in ((regions[0], spraying, "spraying"), (regions[1], ~spraying, "turning")):
@@ -216,6 +218,7 @@ def fan_out(
     )
     return FormationPlan(
         trajectories=trajs, deformed=tuple(bool(np.any(detour[i])) for i in range(n)), formation_slice=mid,
-        min_clearance_m=min_clearance_m(field, positions), min_separation_m=min_separation_m(positions),
+        min_clearance_m=min(clr_mid, min_clearance_m(field, pre_pos), min_clearance_m(field, post_pos)),
+        min_separation_m=min(sep_mid, min_separation_m(pre_pos), min_separation_m(post_pos)),
         detour_samples=detour,
     )
