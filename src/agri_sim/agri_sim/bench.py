@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from agri_common.vehicle import VehicleParams
-from agri_sim.disturbance import DisturbanceConfig
+from agri_sim.disturbance import GUST_MODELS, DisturbanceConfig
 from agri_sim.dynamics import NC
 from agri_sim.fleet import FleetSim
 from agri_sim.flight import fly_hover_track
@@ -175,7 +175,7 @@ def run() -> dict[str, Any]:
     return result
 
 
-def plot_mission(path: Path, n: int = 5, seed: int = 1) -> None:
+def plot_mission(path: Path, n: int = 5, seed: int = 1, gust_model: str = "one_minus_cos") -> None:
     """PNG of one untimed run: tracks against the references, wind at drone 0, tank levels."""
     import matplotlib
 
@@ -183,7 +183,8 @@ def plot_mission(path: Path, n: int = 5, seed: int = 1) -> None:
     import matplotlib.pyplot as plt
 
     trajs = mission_trajectories(n)
-    log = fly_hover_track(trajs, VehicleParams(), DisturbanceConfig(seed=seed), error_every=ERROR_EVERY, record=True)
+    log = fly_hover_track(trajs, VehicleParams(), DisturbanceConfig(seed=seed, gust_model=gust_model),
+                          error_every=ERROR_EVERY, record=True)
     p = log.positions_m
     t_s = np.arange(p.shape[0]) * ERROR_EVERY * 0.01
     fig, axes = plt.subplots(1, 3, figsize=(16, 5))
@@ -196,7 +197,8 @@ def plot_mission(path: Path, n: int = 5, seed: int = 1) -> None:
     axes[1].plot(t_s, log.wind_speed_mps[:, 0])
     axes[1].axhline(3.0, color="k", lw=0.5)
     axes[1].axhline(5.0, color="r", lw=0.5)
-    axes[1].set(xlabel="t (s)", ylabel="wind speed at drone 0 (m/s)", title="steady 3 m/s + 1-cos gusts to 5 m/s")
+    axes[1].set(xlabel="t (s)", ylabel="wind speed at drone 0 (m/s)",
+                title=f"steady 3 m/s + gusts to 5 m/s ({gust_model})")
     axes[2].plot(t_s, log.tank_l)
     axes[2].set(xlabel="t (s)", ylabel="tank (L)", title="tank levels (valve open on the passes)")
     fig.tight_layout()
@@ -210,10 +212,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="agri bench sim", description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, required=True, help="where to write the results")
     parser.add_argument("--plot", type=Path, default=None, help="also draw one run of the mission (PNG)")
+    parser.add_argument("--gust-model", choices=GUST_MODELS, default="one_minus_cos", help="gusts of the plotted run")
     args = parser.parse_args(argv)
     result = run()
     if args.plot is not None:
-        plot_mission(args.plot)
+        plot_mission(args.plot, gust_model=args.gust_model)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(
