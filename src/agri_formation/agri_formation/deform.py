@@ -24,7 +24,7 @@ from shapely.geometry import Polygon
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray
 from agri_formation.config import FormationConfig
-from agri_formation.lateral import envelope, field_limits, keepout_chords
+from agri_formation.lateral import bump_half_width, envelope, field_limits, keepout_chords
 
 _CLEAR_LANE_WEIGHT = 1000.0
 _INSIDE_TOL_M = 1e-9
@@ -134,6 +134,39 @@ def deform_lateral(
 ) -> FloatArray:
     """(n, N) lateral coordinates of every drone on every cross line (m)."""
     lower, upper = lateral_bounds(origin_m, axis, offsets, field, regions=regions, spraying=spraying, cfg=cfg)
+    result: FloatArray = np.repeat(offsets[:, None], origin_m.shape[0], axis=1)
+    # Only the stretches with a bound, grown by the widest bump any requirement there can
+    # make, change: elsewhere every requirement is zero (the lanes are >= min_separation_m
+    # apart) and no bump reaches.
+    excess = np.maximum(np.where(np.isfinite(lower), lower - offsets[:, None], 0.0),
+                        np.where(np.isfinite(upper), offsets[:, None] - upper, 0.0))
+    r_max = float(excess.max(initial=0.0))
+    if r_max <= 0.0:
+        return result
+    reach = float(bump_half_width(np.array([r_max]), cfg.detour_slope, cfg.detour_min_width_m,
+                                  cfg.detour_max_curvature_per_m)[0]) + 1e-6
+    for a, b in _grown_runs(np.any(excess > 0.0, axis=0), arclength_m, reach):
+        w = slice(a, b)
+        result[:, w] = _sweeps(lower[:, w], upper[:, w], arclength_m[w], offsets, cfg)
+    return result
+
+
+def _grown_runs(mask: BoolArray, coord: FloatArray, reach: float) -> list[tuple[int, int]]:
+    """The runs of ``mask`` grown by ``reach`` of ``coord`` on both sides, overlapping ones merged."""
+    out: list[tuple[int, int]] = []
+    for a, b in _runs(mask):
+        lo = int(np.searchsorted(coord, coord[a] - reach, side="left"))
+        hi = int(np.searchsorted(coord, coord[b - 1] + reach, side="right"))
+        if out and lo <= out[-1][1]:
+            out[-1] = (out[-1][0], max(hi, out[-1][1]))
+        else:
+            out.append((lo, hi))
+    return out
+
+
+def _sweeps(lower: FloatArray, upper: FloatArray, arclength_m: FloatArray, offsets: FloatArray,
+            cfg: FormationConfig) -> FloatArray:
+    """Upward and downward sweeps of the detour envelopes over one stretch (n, M)."""
     n = offsets.shape[0]
     d = cfg.min_separation_m
     up = np.zeros_like(lower)

@@ -111,6 +111,15 @@ def _bump_max(coord: FloatArray, cols: IntArray, r: FloatArray, w: FloatArray, o
             k += 1
 
 
+def bump_half_width(r: FloatArray, slope: float, min_width: float, max_curvature: float = np.inf) -> FloatArray:
+    """Half-width ``max(min_width, 1.5 r / slope, sqrt(6 r / max_curvature))`` of the bumps of :func:`envelope`."""
+    r = np.asarray(r, dtype=np.float64)
+    out: FloatArray = np.maximum.reduce([
+        np.full(r.shape, min_width), r * _KERNEL_SLOPE / slope, np.sqrt(_KERNEL_CURVATURE * r / max_curvature)
+    ])
+    return out
+
+
 def envelope(
     required: FloatArray, coord: FloatArray, slope: float, min_width: float, max_curvature: float = np.inf
 ) -> FloatArray:
@@ -131,9 +140,7 @@ def envelope(
     if support.size == 0:
         return out
     rs = r[support]
-    widths = np.maximum.reduce([
-        np.full(rs.shape, min_width), rs * _KERNEL_SLOPE / slope, np.sqrt(_KERNEL_CURVATURE * rs / max_curvature)
-    ])
+    widths = bump_half_width(rs, slope, min_width, max_curvature)
     _bump_max(np.ascontiguousarray(coord, dtype=np.float64), support, rs, widths, out)
     out[support] = np.maximum(out[support], rs)
     return out
