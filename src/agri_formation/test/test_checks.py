@@ -1,0 +1,39 @@
+"""The element-wise checks against shapely and Field.clearance_m."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shapely.geometry import Polygon
+
+from agri_common.field import field_from_dict
+from agri_formation.checks import TOLERANCE_M, contains_xy, keepout_clearance_m, pairwise_min_distance_m
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_contains_xy_is_shapelys_up_to_the_tolerance(seed: int, convex: bool) -> None:
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0.0, 2.0 * np.pi, 7))
+    radii = rng.uniform(10.0, 30.0, 7) if not convex else np.full(7, 20.0)
+    poly = Polygon(np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1))
+    if not poly.is_valid:
+        return
+    pts = rng.uniform(-35.0, 35.0, (2000, 2))
+    got = contains_xy(poly, pts[:, 0], pts[:, 1])
+    want = shapely.contains_xy(poly, pts[:, 0], pts[:, 1])
+    near_edge = shapely.distance(poly.boundary, shapely.points(pts)) <= 2 * TOLERANCE_M
+    np.testing.assert_array_equal(got[~near_edge], want[~near_edge])
+
+
+def test_keepout_clearance_and_separation_match_the_plain_forms() -> None:
+    rng = np.random.default_rng(3)
+    fld = field_from_dict({"name": "f", "boundary": [[0, 0], [50, 0], [50, 40], [0, 40]], "keepout_margin_m": 1.0,
+                           "obstacles": [{"name": "a", "center": [10, 10], "radius_m": 2.0},
+                                         {"name": "b", "center": [30, 25], "radius_m": 4.0}]})
+    pos = rng.uniform(0.0, 50.0, (4, 500, 3))
+    np.testing.assert_allclose(keepout_clearance_m(fld, pos), fld.clearance_m(pos[..., :2]), atol=1e-12)
+    plain = np.min([np.linalg.norm(pos[i] - pos[j], axis=1) for i in range(4) for j in range(i + 1, 4)], axis=0)
+    np.testing.assert_allclose(pairwise_min_distance_m(pos), plain, atol=1e-12)
