@@ -20,6 +20,7 @@ import fleet_run  # tests/conftest.py puts tests/ on sys.path
 import pytest
 
 from agri_common.cdr import decode_fleet_state
+from agri_common.launch import process_running
 
 pytestmark = pytest.mark.graph
 
@@ -60,13 +61,6 @@ def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[in
     return fleet_run.FleetRun(out, proc.returncode, text), states
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return False
-    return state != "Z"
-
 
 def test_split_and_composed_layouts_fly_the_same_states(tmp_path: Path) -> None:
     field = fleet_run.small_field(tmp_path)
@@ -101,16 +95,16 @@ def test_killed_fleet_script_leaves_no_node_running(tmp_path: Path) -> None:
             time.sleep(0.2)
         pids = {p.stem: int(p.read_text()) for p in (out / "logs").glob("*.pid")}
         assert {"lockstep_fleet", "mission", "planner", "formation"} <= set(pids), pids
-        assert all(_alive(pid) for pid in pids.values())
+        assert all(process_running(pid) for pid in pids.values())
         os.kill(proc.pid, signal.SIGKILL)  # fleet.sh gets no chance to stop its nodes
         proc.wait(timeout=10.0)
         deadline = time.monotonic() + 30.0
-        while any(_alive(pid) for pid in pids.values()) and time.monotonic() < deadline:
+        while any(process_running(pid) for pid in pids.values()) and time.monotonic() < deadline:
             time.sleep(0.1)
-        assert not [name for name, pid in pids.items() if _alive(pid)], "nodes outlived the killed fleet.sh"
+        assert not [name for name, pid in pids.items() if process_running(pid)], "nodes outlived the killed fleet.sh"
     finally:
         for pid in pids.values():
-            if _alive(pid):
+            if process_running(pid):
                 os.kill(pid, signal.SIGKILL)
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

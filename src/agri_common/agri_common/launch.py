@@ -36,6 +36,16 @@ def die_with_parent_prefix() -> list[str]:
     return [path, "--pdeathsig", PARENT_DEATH_SIGNAL, "--"] if path else []
 
 
+def process_running(pid: int) -> bool:
+    """Process ``pid`` exists and is not a zombie (Linux ``/proc``; a reaped or unknown pid is not running)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text(encoding="ascii", errors="replace")
+    except OSError:
+        return False
+    fields = stat[stat.rfind(")") + 2:].split()
+    return bool(fields) and fields[0] != "Z"
+
+
 def installed_executable(pkg: str, exe: str, root: Path = WORKSPACE_ROOT) -> Path:
     """Path of ``install/PKG/lib/PKG/EXE`` (raises FileNotFoundError when absent)."""
     path = root / "install" / pkg / "lib" / pkg / exe

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from agri_common.launch import die_with_parent_prefix
+from agri_common.launch import die_with_parent_prefix, process_running
 
 PARENT = """
 import sys, time
@@ -23,13 +23,6 @@ print(child.pid, flush=True)
 time.sleep(300)
 """
 
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return False
-    return state != "Z"
 
 
 @pytest.mark.skipif(shutil.which("setpriv") is None, reason="util-linux setpriv not installed")
@@ -45,20 +38,31 @@ def test_child_dies_when_its_parent_is_killed(tmp_path: Path) -> None:
         while Path(f"/proc/{child_pid}/cmdline").read_bytes().split(b"\0")[0] != b"sleep":
             assert time.monotonic() < deadline, "the child never started sleep"
             time.sleep(0.02)
-        assert _alive(child_pid)
+        assert process_running(child_pid)
         parent.send_signal(signal.SIGKILL)  # no chance to clean up: only the kernel can stop the child
         parent.wait(timeout=10)
         deadline = time.monotonic() + 20.0
-        while _alive(child_pid) and time.monotonic() < deadline:
+        while process_running(child_pid) and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not _alive(child_pid), "the child outlived its SIGKILLed parent"
+        assert not process_running(child_pid), "the child outlived its SIGKILLed parent"
     finally:
         if parent.poll() is None:
             parent.kill()
-        if "child_pid" in locals() and _alive(child_pid):
+        if "child_pid" in locals() and process_running(child_pid):
             os.kill(child_pid, signal.SIGKILL)
 
 
 def test_without_setpriv_nothing_is_prefixed(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(shutil, "which", lambda name: None)
     assert die_with_parent_prefix() == []
+
+
+def test_process_running_tells_live_from_gone_and_zombie() -> None:
+    assert process_running(os.getpid())
+    assert not process_running(2**22 + 54321)  # above the kernel's pid_max default
+    child = subprocess.Popen(["true"])
+    deadline = time.monotonic() + 20.0
+    while process_running(child.pid) and time.monotonic() < deadline:  # exits; unreaped it is a zombie
+        time.sleep(0.02)
+    assert not process_running(child.pid)
+    child.wait(timeout=10)
