@@ -6,7 +6,9 @@ Plans the paper's simulation field ``--runs`` times (50) with each method (``apf
 "keepout_entries", "reached", "first_plan_ms", ...}}, "astar_over_apf": ..., ...}``. Times
 are wall clock (``Plan.planning_time_s``); ``cpu_median_ms`` is the thread CPU time of the
 same calls (``plan_leader`` whole, its keep-out check of the samples included), which a
-loaded machine disturbs less.
+loaded machine disturbs less; ``minor_faults_median`` counts the fresh memory pages a
+plan touches (after another method's plan the heap has usually been trimmed, so a new
+trajectory's 1.5 MB arrive as page faults).
 
 Start-up is reported apart, as a planner_node pays it: ``import_s`` is the time a fresh
 Python process takes to import the planner, which loads the numba kernels from their
@@ -21,6 +23,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -55,7 +58,7 @@ def bench_field(field_path: Path, runs: int) -> dict[str, Any]:
     """
     fld = load_field(field_path)
     entries: dict[str, dict[str, Any]] = {}
-    timings: dict[Method, tuple[PlannerConfig, list[float], list[float], list[Plan]]] = {}
+    timings: dict[Method, tuple[PlannerConfig, list[float], list[float], list[Plan], list[int]]] = {}
     for m in Method:
         cfg = PlannerConfig(method=m)
         try:
@@ -64,16 +67,19 @@ def bench_field(field_path: Path, runs: int) -> dict[str, Any]:
             entries[m.value] = {"reached": False, "error": str(exc), "median_ms": None, "max_ms": None}
             continue
         entries[m.value] = {"first_plan_ms": first.planning_time_s * 1e3}
-        timings[m] = (cfg, [], [], [first])
+        timings[m] = (cfg, [], [], [first], [])
     for _ in range(runs):
-        for cfg, times_ms, cpu_ms, last in timings.values():
+        for cfg, times_ms, cpu_ms, last, faults in timings.values():
+            f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
             c0 = time.thread_time()
             plan = plan_leader(fld, cfg)
             cpu_ms.append((time.thread_time() - c0) * 1e3)
+            faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
             times_ms.append(plan.planning_time_s * 1e3)
             last[0] = plan
-    for m, (_, times_ms, cpu_ms, last) in timings.items():
+    for m, (_, times_ms, cpu_ms, last, faults) in timings.items():
         entries[m.value].update(_entry(times_ms, cpu_ms, last[0]))
+        entries[m.value]["minor_faults_median"] = statistics.median(faults)
     methods = {m.value: entries[m.value] for m in Method}
     apf, astar = methods["apf"], methods["astar"]
     ok = apf["reached"] and astar["reached"]
@@ -118,12 +124,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--json", type=Path, required=True, help="output JSON")
     p.add_argument("--runs", type=int, default=50)
     p.add_argument("--field", type=Path, default=None, help="field file (default: the paper's simulation field)")
+    p.add_argument("--no-import-time", action="store_true", help="do not time a fresh process's import (import_s null)")
     args = p.parse_args(argv)
     if args.runs < 1:
         print("agri bench planner: --runs must be >= 1", file=sys.stderr)
         return 2
     load_before = os.getloadavg()[0]
-    import_s = import_seconds()
+    import_s = None if args.no_import_time else import_seconds()
     main_path = args.field or _share_field()
     fields = {name: bench_field(_share_field(file), args.runs) for name, file in PAPER_FIELDS.items()}
     main_entry = fields["paper_sim_field"] if args.field is None else bench_field(main_path, args.runs)

@@ -75,12 +75,17 @@ def test_bench_writes_every_method(tmp_path: Path) -> None:
         assert entry["keepout_entries"] == 0
         assert {"median_ms", "max_ms", "path_length_m", "max_curvature_1pm"} <= set(entry)
         assert entry["max_ms"] >= entry["median_ms"] > 0
+        assert entry["runs"] == 2
+        assert entry["first_plan_ms"] > 0  # the first plan, reported apart from the median
+        assert entry["minor_faults_median"] >= 0
+    assert doc["import_s"] > 0  # a fresh process imported the planner and its kernels
 
 
 def test_bench_reports_both_paper_fields(tmp_path: Path) -> None:
     out = tmp_path / "planner.json"
-    assert bench_main(["--json", str(out), "--runs", "1"]) == 0
+    assert bench_main(["--json", str(out), "--runs", "1", "--no-import-time"]) == 0
     doc = json.loads(out.read_text())
+    assert doc["import_s"] is None
     assert set(doc["fields"]) == {"paper_sim_field", "paper_field_test"}
     assert doc["fields"]["paper_sim_field"]["methods"]["apf"]["path_length_m"] == doc["methods"]["apf"]["path_length_m"]
     for entry in doc["fields"].values():
