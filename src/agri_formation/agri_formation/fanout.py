@@ -222,3 +222,18 @@ def fan_out(
         min_separation_m=min(sep_mid, min_separation_m(pre_pos), min_separation_m(post_pos)),
         detour_samples=detour,
     )
+
+
+def warm_up() -> float:
+    """Fan out a small plan (one pole on a lane) so the numba kernels are compiled or loaded
+    from their cache before the first real plan; returns the seconds it took."""
+    import time
+
+    from agri_common.field import field_from_dict
+    from agri_formation.demo_leader import boustrophedon_leader
+
+    t0 = time.perf_counter()
+    fld = field_from_dict({"name": "warm-up", "boundary": [[0, 0], [40, 0], [40, 18], [0, 18]],
+                           "obstacles": [{"name": "pole", "center": [20, 4], "radius_m": 1.0}]})
+    fan_out(boustrophedon_leader((0.0, 40.0), (9.0,)), fld, FormationConfig(n_drones=3))
+    return time.perf_counter() - t0

@@ -28,7 +28,7 @@ from agri_common.errors import AgriError
 from agri_common.field import Field, load_field
 from agri_common.msg_convert import field_from_msg, path_msg, trajectory_from_msg, trajectory_to_msg
 from agri_common.trajectory import Trajectory
-from agri_formation.fanout import fan_out
+from agri_formation.fanout import fan_out, warm_up
 from agri_formation.node_config import PARAMS, build_configs
 from agri_msgs.msg import Field as FieldMsg
 from agri_msgs.msg import Trajectory as TrajectoryMsg
@@ -60,8 +60,10 @@ class FormationNode(Node):
             self.get_logger().info(f"field {self.field.name!r} from {field_file}")
         else:
             self.create_subscription(FieldMsg, "/fleet/field", self._on_field, LATCHED_QOS)
+        ready_s = warm_up()  # compile or load the kernels now, not on the first plan
         self.create_subscription(TrajectoryMsg, "/fleet/leader_trajectory", self._on_leader, LATCHED_QOS)
-        self.get_logger().info(f"formation of {n} drones, offsets {self.cfg.offsets_m} m, frame {self.cfg.frame.value}")
+        self.get_logger().info(f"formation of {n} drones, offsets {self.cfg.offsets_m} m, "
+                               f"frame {self.cfg.frame.value}; kernels ready in {ready_s:.2f} s")
 
     def _values(self, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
         values = {spec.name: self.get_parameter(spec.name).value for spec in PARAMS}
