@@ -7,11 +7,13 @@ import math
 import numpy as np
 import pytest
 import scipy.signal
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from agri_common.types import ControlCommand
 from agri_common.vehicle import VehicleParams
 from agri_sim.disturbance import DisturbanceConfig, DisturbanceProcess
-from agri_sim.dryden import low_altitude_scales, psd_one_sided
+from agri_sim.dryden import DrydenFilter, low_altitude_scales, psd_one_sided
 from agri_sim.errors import SimConfigError
 from agri_sim.fleet import FleetSim
 
@@ -49,6 +51,25 @@ def test_discretisation_reproduces_the_continuous_autocovariance_exactly(dt_s: f
         np.testing.assert_allclose(lag, closed, rtol=0, atol=1e-10 * float(np.max(f.sigma_mps**2)))
     # the one-step noise makes the stationary covariance invariant: P = Phi P Phi^T + Q_d
     np.testing.assert_allclose(f.phi @ cov @ f.phi.T + f.chol_q @ f.chol_q.T, cov, atol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(altitude_m=st.floats(1.0, 300.0), airspeed_mps=st.floats(0.5, 30.0), dt_s=st.floats(1e-4, 0.2),
+       sigma_mps=st.floats(0.05, 5.0))
+def test_any_discretisation_keeps_the_closed_form_variance(altitude_m: float, airspeed_mps: float, dt_s: float,
+                                                          sigma_mps: float) -> None:
+    """For any altitude, airspeed, step and intensity: the output variance is sigma^2 (the
+    spectra's integral), the one-step recursion keeps the stationary covariance, and the
+    lag-one correlation of u is exp(-V dt / L_u)."""
+    lengths, ratio = low_altitude_scales(altitude_m)
+    sigma = np.array([sigma_mps, sigma_mps, sigma_mps * ratio])
+    f = DrydenFilter.build(sigma, lengths, airspeed_mps, dt_s)
+    np.testing.assert_allclose(f.output_variance(), sigma**2, rtol=1e-8)
+    cov = f.p_inf
+    np.testing.assert_allclose(f.phi @ cov @ f.phi.T + f.chol_q @ f.chol_q.T, cov, rtol=0,
+                               atol=1e-9 * float(np.abs(cov).max()))
+    lag1 = (f.C @ f.phi @ cov @ f.C.T)[0, 0] / sigma[0] ** 2
+    assert lag1 == pytest.approx(math.exp(-airspeed_mps * dt_s / lengths[0]), rel=1e-8)
 
 
 def test_long_sample_variance_and_spectrum_match_the_closed_form() -> None:
