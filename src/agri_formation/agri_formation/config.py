@@ -91,10 +91,11 @@ class FormationConfig:
         section_control: switch the valve of detouring drones to spray less twice and
             miss less (:mod:`agri_formation.section`); False sprays every detour sample
             over the field.
-        section_min_new_fraction: the per-sample rule of one of the section control's two
-            starting decisions: a detouring sample sprays when at least this share of its
-            disc's sprayable cells is not yet covered (0.9: 0.29/0.54 % over/under on the
-            paper's simulation field, 0.8: 0.41/0.48 %, 0.95: 0.17/0.59 %).
+        section_min_new_fraction: the per-sample rule the section control's search starts
+            from: a detouring sample sprays when at least this share of its disc's
+            sprayable cells is not yet covered (planned over/under on the paper's
+            simulation field: 0.8: 0.44/0.40 %, 0.9: 0.27/0.49 %, 0.95: 0.30/0.46 %; the
+            field-test field gives 0.058/0.075 % for all three).
     """
 
     n_drones: int = 5
