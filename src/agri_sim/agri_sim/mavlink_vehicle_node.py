@@ -14,6 +14,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -101,7 +102,12 @@ def main(args: list[str] | None = None) -> None:
         executor.add_node(node)
         while rclpy.ok():
             wait_s = node.server.service(time.monotonic())
-            executor.spin_once(timeout_sec=min(wait_s, 0.002))
+            try:
+                executor.spin_once(timeout_sec=min(wait_s, 0.002))
+            except RCLError:
+                if rclpy.ok():
+                    raise
+                break  # SIGINT shut the context down between the check and the spin: a normal stop
     except (SimConfigError, SigningKeyError, OSError) as exc:
         print(f"mavlink_vehicle: {exc}", file=sys.stderr)
         sys.exit(2)
