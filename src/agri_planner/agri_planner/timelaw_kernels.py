@@ -57,15 +57,22 @@ def resample_kernel(
     s_in[0] = 0.0
     m = 1
     acc = 0.0
+    contiguous = True  # path[k] is the last kept point (no segment dropped since)
     for k in range(m_in - 1):
         # libm hypot, as np.hypot: the node arc lengths are the numpy law's to the bit,
         # so a resampled point on a node takes the same segment (and phase).
-        if math.hypot(path[k + 1, 0] - path[k, 0], path[k + 1, 1] - path[k, 1]) > 1e-12:
+        d = math.hypot(path[k + 1, 0] - path[k, 0], path[k + 1, 1] - path[k, 1])
+        if d > 1e-12:
             p[m, 0], p[m, 1] = path[k + 1, 0], path[k + 1, 1]
             ph[m - 1] = path_ph[k]
-            acc += math.hypot(p[m, 0] - p[m - 1, 0], p[m, 1] - p[m - 1, 1])
+            if not contiguous:  # the kept segment starts at an earlier point
+                d = math.hypot(p[m, 0] - p[m - 1, 0], p[m, 1] - p[m - 1, 1])
+            acc += d
             s_in[m] = acc
             m += 1
+            contiguous = True
+        else:
+            contiguous = False
     if m < 2:
         return np.empty((0, 2)), np.empty(0, dtype=np.uint8), np.empty((2, 0), dtype=np.int64), 0.0
     total = s_in[m - 1]
@@ -320,9 +327,10 @@ def sample_kernel(  # noqa: PLR0917 - numba kernels take positional arrays
             i = j
             ds = s[i + 1] - s[i]
             a_t = (v[i + 1] ** 2 - v[i] ** 2) / (2.0 * max(ds, 1e-12))
-            gx, gy = (xy[i + 1, 0] - xy[i, 0]) / ds, (xy[i + 1, 1] - xy[i, 1]) / ds
-            gtx, gty = (tangent[i + 1, 0] - tangent[i, 0]) / ds, (tangent[i + 1, 1] - tangent[i, 1]) / ds
-            gk = (kappa[i + 1] - kappa[i]) / ds
+            inv_ds = 1.0 / ds  # one division for the five slopes (an ulp from dividing each)
+            gx, gy = (xy[i + 1, 0] - xy[i, 0]) * inv_ds, (xy[i + 1, 1] - xy[i, 1]) * inv_ds
+            gtx, gty = (tangent[i + 1, 0] - tangent[i, 0]) * inv_ds, (tangent[i + 1, 1] - tangent[i, 1]) * inv_ds
+            gk = (kappa[i + 1] - kappa[i]) * inv_ds
         tau = tk - t_nodes[i]
         speed = max(v[i] + a_t * tau, 0.0)
         s_t = min(s[i] + v[i] * tau + 0.5 * a_t * tau * tau, s[i + 1])
@@ -331,9 +339,9 @@ def sample_kernel(  # noqa: PLR0917 - numba kernels take positional arrays
         y = gy * off + xy[i, 1]
         tx = gtx * off + tangent[i, 0]
         ty = gty * off + tangent[i, 1]
-        tn = math.sqrt(tx * tx + ty * ty)
-        tx /= tn
-        ty /= tn
+        inv_tn = 1.0 / math.sqrt(tx * tx + ty * ty)
+        tx *= inv_tn
+        ty *= inv_tn
         kap = gk * off + kappa[i]
         a_n = speed * speed * kap
         pos[k, 0] = x
