@@ -130,13 +130,14 @@ def refine_warp(
         return sigma, True
     speed, acc, moving = kinematics(t_j, positions_m, leader_xy_m)
     ratio = np.maximum(acc / cfg.max_accel_mps2, speed / cfg.max_speed_mps)
-    ratio = np.where(moving, ratio, 1.0)
+    ratio = np.where(moving, ratio, 0.0)  # no demand where every drone moves as the leader
     if np.all(ratio <= 1.0 + 1e-3):
         return sigma, True
-    # Back onto the leader's time: the largest excess of the new samples near each tau.
+    # Back onto the leader's time: the largest excess of the new samples near each tau,
+    # with a 2 % margin; only where a limit is exceeded (not a blanket stretch elsewhere).
     idx = np.clip(np.searchsorted(tau_j, tau_s), 0, tau_j.shape[0] - 1)
-    need = np.maximum(ratio[idx], ratio[np.maximum(idx - 1, 0)]) * 1.02
-    excess = np.where(need > 1.0 + 1e-3, sigma * need - sigma, 0.0)
+    near = np.maximum(ratio[idx], ratio[np.maximum(idx - 1, 0)])
+    excess = np.where(near > 1.0 + 1e-3, sigma * near * 1.02 - sigma, 0.0)
     return sigma + envelope(excess, tau_s, cfg.warp_rate_per_s, cfg.warp_width_s), False
 
 
