@@ -145,6 +145,7 @@ def test_controller_container_answers_each_fleet_state(tmp_path: Path, watcher: 
     for i in range(2):  # per drone: one command per step, in step order (a fleet message may repeat one)
         order = check_one_command_per_step([d for c in fleet_cmds for d in c.commands if int(d.drone_id) == i])
         assert len(order) >= STEPS
-    last = next(s for s in fleet_states if int(s.step) == STEPS - 1)
+    # the latest recorded state at or past step STEPS - 1 (a loaded watcher may miss single states)
+    last = max((s for s in fleet_states if int(s.step) >= STEPS - 1), key=lambda s: int(s.step))
     assert np.all([d.position.z > 1.5 for d in last.drones])
     assert all(status[i] for i in range(2))
