@@ -13,6 +13,11 @@
 - Durability: the open chunk is flushed every ``flush_period_s`` (wall), so SIGKILL
   loses at most that much; SIGINT/SIGTERM close the bag completely (summary,
   ``metadata.yaml``). ``./agri bag repair`` recovers a killed bag.
+- Throughput: after each executor turn (<= 50 ms) every message already queued on
+  every subscription is taken and written (:meth:`RecorderNode.drain`). The executor
+  alone takes one message per subscription per wait (~0.5 ms each here), which lost
+  5 % of ``/fleet/state`` at ~400 lockstep steps/s on a loaded machine and 40-56 %
+  at the composed layout's ~2000 steps/s.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -139,6 +144,17 @@ class RecorderNode(Node):
     def _on_message(self, topic: str, data: bytes) -> None:
         self.bag.write(topic, data, self.get_clock().now().nanoseconds, time.time_ns())
 
+    def drain(self) -> None:
+        """Write every message already queued on every subscription (the executor takes one per
+        subscription per wait, ~0.5 ms each: too slow for 1000+ lockstep steps per second)."""
+        for topic, sub in list(self._subs.items()):
+            while True:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    break
+                self._on_message(topic, got[0])
+
     def _on_flush_timer(self) -> None:
         self.bag.maybe_flush(time.monotonic())
 
@@ -156,7 +172,11 @@ def main(args: list[str] | None = None) -> None:
     node: RecorderNode | None = None
     try:
         node = RecorderNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+            node.drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RecorderError as exc:
