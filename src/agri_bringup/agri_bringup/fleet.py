@@ -187,14 +187,16 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
     homes = homes_m(n)
     ids = list(range(n))
     out: list[ProcessSpec] = []
+    lockstep = opts.backend is Backend.SIM
+    # Without the lockstep sim nothing publishes /clock: the MAVLink backends run on wall time.
+    wall_time: dict[str, object] = {} if lockstep else {"use_sim_time": False}
     if opts.bag_path:
-        out.append(_spec("recorder", "agri_bringup", "recorder_node", opts, {"bag_path": opts.bag_path}))
+        out.append(_spec("recorder", "agri_bringup", "recorder_node", opts, {"bag_path": opts.bag_path, **wall_time}))
     out.append(_spec("mission", "agri_bringup", "mission_node", opts, {
         "n_drones": n, "summary_file": opts.summary_file, "measure_roundtrip": opts.measure_roundtrip,
         "exit_on_complete": opts.exit_on_complete, "max_sim_time_s": float(opts.max_sim_time_s),
         "use_sim_time": False,  # its sim time comes from the status stamps, not from a /clock callback per step
     }))
-    lockstep = opts.backend is Backend.SIM
     shared = [i for i in ids if i not in opts.solo_controllers] if lockstep else []
     sim_params: dict[str, object] = {
         "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
@@ -216,6 +218,8 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         for i, url in enumerate(urls):
             out.append(_spec(f"bridge_{i}", "agri_mavlink_bridge", "bridge_node", opts, {
                 "drone_id": i, "connection_url": url, "target_system": i + 1,
+                # simulated vehicles only: the bridge arms, takes off and lands by itself
+                "auto_start": opts.backend is Backend.MAVLINK_SIM,
             }, namespace=f"/drone_{i}"))
     if shared and not composed:
         out.append(_spec("controller_container", "agri_smc_controller", "controller_container", opts,
@@ -223,7 +227,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
     for i in ids:
         if i in shared:
             continue
-        params: dict[str, object] = {"drone_id": i, "lockstep": lockstep}
+        params: dict[str, object] = {"drone_id": i, "lockstep": lockstep, **wall_time}
         if not lockstep:
             params["state_topic"] = "state"
         out.append(_spec(f"controller_{i}", "agri_smc_controller", "controller_node", opts, params,

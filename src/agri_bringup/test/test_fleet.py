@@ -90,6 +90,20 @@ def test_mavlink_sim_backend_has_a_bridge_per_drone_and_realtime_controllers() -
     ctrls = [p for p in procs if p.exe == "controller_node"]
     assert len(ctrls) == 3
     assert all(_arg(c.ros_args, "lockstep") == "false" for c in ctrls)
+    # no /clock without the lockstep sim: wall time, and the simulated vehicles are started by their bridges
+    assert all(_arg(c.ros_args, "use_sim_time") == "false" for c in ctrls)
+    assert all(_arg(b.ros_args, "auto_start") == "true" for b in bridges)
+
+
+def test_real_aircraft_are_never_auto_started(tmp_path: Path) -> None:
+    f = tmp_path / "fleet.yaml"
+    f.write_text("drones:\n  - {id: 0, url: 'udpin:0.0.0.0:15001'}\n")
+    procs = build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=1, fleet_file=f, bag_path="/b"))
+    bridges = [p for p in procs if p.exe == "bridge_node"]
+    assert bridges
+    assert all(_arg(b.ros_args, "auto_start") == "false" for b in bridges)
+    rec = next(p for p in procs if p.exe == "recorder_node")
+    assert _arg(rec.ros_args, "use_sim_time") == "false"
 
 
 def test_mavlink_backend_takes_urls_from_the_fleet_file(tmp_path: Path) -> None:
