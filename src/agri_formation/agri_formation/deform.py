@@ -24,7 +24,7 @@ from shapely.geometry import Polygon
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray
 from agri_formation.config import FormationConfig
-from agri_formation.lateral import bump_half_width, envelope, field_limits, keepout_chords
+from agri_formation.lateral import bump_half_width, envelope, field_limits, keepout_chords, runs
 
 _CLEAR_LANE_WEIGHT = 1000.0
 _INSIDE_TOL_M = 1e-9
@@ -37,11 +37,6 @@ def keepout_discs(field: Field, buffer_m: float) -> tuple[FloatArray, FloatArray
     centers = np.array([ob.center_m for ob in field.obstacles], dtype=np.float64)
     radii = np.array([field.keepout_radius_m(ob) + buffer_m for ob in field.obstacles])
     return centers, radii
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
 
 
 def solve_line(offsets: FloatArray, lower: FloatArray, upper: FloatArray, spacing_min_m: float) -> FloatArray:
@@ -96,7 +91,7 @@ def lateral_bounds(
         inside_k = np.zeros((n, N), dtype=np.bool_)
         tol = _INSIDE_TOL_M
         inside_k[:, cut] = (offsets[:, None] > a[cut, k] + tol) & (offsets[:, None] < b[cut, k] - tol)
-        for r0, r1 in _runs(np.any(inside_k, axis=0)):
+        for r0, r1 in runs(np.any(inside_k, axis=0)):
             ks = r0 + int(np.argmin(np.abs(w[r0:r1, k])))
             blocked = np.any(inside_k[:, r0:r1], axis=1)
             idx = np.flatnonzero(blocked)
@@ -154,7 +149,7 @@ def deform_lateral(
 def _grown_runs(mask: BoolArray, coord: FloatArray, reach: float) -> list[tuple[int, int]]:
     """The runs of ``mask`` grown by ``reach`` of ``coord`` on both sides, overlapping ones merged."""
     out: list[tuple[int, int]] = []
-    for a, b in _runs(mask):
+    for a, b in runs(mask):
         lo = int(np.searchsorted(coord, coord[a] - reach, side="left"))
         hi = int(np.searchsorted(coord, coord[b - 1] + reach, side="right"))
         if out and lo <= out[-1][1]:

@@ -33,6 +33,12 @@ def lateral_axes(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> F
     return np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)
 
 
+def runs(mask: BoolArray) -> list[tuple[int, int]]:
+    """Half-open (start, stop) index pairs of the True runs of a 1-D mask."""
+    edges = np.diff(np.concatenate(([0], np.asarray(mask).astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
+
+
 def arclength_m(xy_m: FloatArray) -> FloatArray:
     """(N,) cumulative path length of a polyline, starting at 0 (m)."""
     steps = np.linalg.norm(np.diff(xy_m, axis=0), axis=1)

@@ -34,6 +34,7 @@ from agri_common.coverage import CoverageGrid, make_grid
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray, IntArray
 from agri_formation.checks import contains_xy
+from agri_formation.lateral import runs
 from agri_formation.raster_kernels import best_gap_kernel, first_last_probe, new_share, pass_counts
 
 SEARCH_RESOLUTION_M = 0.2
@@ -52,12 +53,6 @@ def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolAr
         inside &= ~shapely.contains_xy(zone, x[sel], y[sel])
     on[sel] = inside
     return np.asarray(on, dtype=np.bool_)
-
-
-def runs(mask: BoolArray) -> list[tuple[int, int]]:
-    """Half-open (start, stop) of the True runs of a 1-D mask."""
-    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
 
 
 def detour_windows(xy_m: FloatArray, detour: BoolArray, pad_m: float) -> list[tuple[float, float, float, float]]:

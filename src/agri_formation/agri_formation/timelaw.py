@@ -24,7 +24,7 @@ import numpy as np
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, UInt8Array
 from agri_formation.config import FormationConfig
-from agri_formation.lateral import envelope
+from agri_formation.lateral import envelope, runs
 
 _ACCEL_SHARE = 0.9
 """Share of the acceleration budget a detour's own acceleration may take; the rest is
@@ -73,7 +73,7 @@ def kinematics(
     acc = np.zeros_like(speed)
     moving = np.zeros(speed.shape, dtype=np.bool_)
     pad = 3
-    for a, b in _runs(np.convolve(changing, np.ones(2 * pad + 1), mode="full")[pad:pad + speed.size] > 0):
+    for a, b in runs(np.convolve(changing, np.ones(2 * pad + 1), mode="full")[pad:pad + speed.size] > 0):
         lo, hi = max(a - pad, 0), min(b + pad, speed.size)
         w = slice(lo, hi)
         vel = np.gradient(positions_m[:, w], t_s[w], axis=1) if hi - lo > 1 else np.zeros_like(positions_m[:, w])
@@ -84,11 +84,6 @@ def kinematics(
         acc[a:b] = np.linalg.norm(acc_w[:, inner], axis=2).max(axis=0)
         moving[a:b] = np.abs(rel_vel[:, inner]).max(axis=(0, 2)) > 1e-9
     return speed, acc, moving
-
-
-def _runs(mask: BoolArray) -> list[tuple[int, int]]:
-    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
 
 
 def warp_factor(

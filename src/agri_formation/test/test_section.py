@@ -8,9 +8,9 @@ from hypothesis import strategies as st
 
 from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
 from agri_common.field import field_from_dict
-from agri_formation.lateral import envelope
+from agri_formation.lateral import envelope, runs
 from agri_formation.raster_kernels import pass_counts
-from agri_formation.section import best_gap, runs, section_control
+from agri_formation.section import best_gap, section_control
 
 
 def _cost(other: np.ndarray, pre: np.ndarray, post: np.ndarray, first: np.ndarray, last: np.ndarray, *,
