@@ -158,6 +158,7 @@ def _window(
     grid: CoverageGrid, xy_m: FloatArray, out: BoolArray, spray: BoolArray, cand: BoolArray, *, near: BoolArray,
     radius_m: float, min_new_fraction: float, min_run_m: float,
 ) -> BoolArray:
+    """Valve flags of one window's samples: the per-sample rule, then the stretch descent."""
     n = xy_m.shape[0]
     sprayable = (grid.in_field & ~grid.excluded).ravel()
     res = grid.resolution_m
@@ -184,7 +185,7 @@ def _window(
             probe_memo[i, d0, d1] = (probe_of, first[sprayable], last[sprayable], probes.shape[0])
         return probe_memo[i, d0, d1]
 
-    def descend(flags: BoolArray) -> tuple[int, BoolArray]:
+    def descend(flags: BoolArray) -> BoolArray:
         own = [cov(i, flags[i]) for i in range(n)]
         total = np.sum(own, axis=0)
         for _ in range(_DESCENT_ROUNDS):
@@ -212,13 +213,13 @@ def _window(
                         flags[i], own[i], total, changed = trial, new, others + new, True
             if not changed:
                 break
-        return int(np.count_nonzero(total != 1)), flags
+        return flags
 
     lane_cov = [cov(i, out[i] & ~cand[i]) > 0 for i in range(n)]
     rule = fraction_rule(grid, sprayable, xy_m, [_full(sprayable, c) for c in lane_cov], cand, spray=out,
                          radius_m=radius_m, min_new_fraction=min_new_fraction,
                          cov=lambda i, f: _full(sprayable, cov(i, f) > 0))
-    return descend(rule)[1]
+    return descend(rule)
 
 
 def _full(sprayable: BoolArray, values: BoolArray) -> BoolArray:
