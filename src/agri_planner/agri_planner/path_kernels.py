@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
+from agri_common.jit import jit_signature as jit
 from agri_common.types import BoolArray, FloatArray, IntArray
-from agri_planner.jit import jit
 
 
 @jit("Tuple((float64[:, :], int64[:], int64[:]))(float64[:, :], float64[:, :], float64, float64)")

@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
+from agri_common.jit import jit_signature as jit
 from agri_common.types import FloatArray, IntArray, UInt8Array
-from agri_planner.jit import jit
 
 
 @jit("Tuple((float64[:, :], int64))(float64[:, :], int64[:], float64, float64, float64)")

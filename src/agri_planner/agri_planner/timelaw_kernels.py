@@ -27,8 +27,8 @@ import math
 
 import numpy as np
 
+from agri_common.jit import jit_signature as jit
 from agri_common.types import BoolArray, FloatArray, IntArray, UInt8Array
-from agri_planner.jit import jit
 
 COLLINEAR_SINE = 1e-10
 """Consecutive input segments whose unit directions' cross product is below this (and

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from agri_common.jit import jit_fast as njit
 from agri_common.types import FloatArray
 from agri_sim.errors import SimConfigError
-from agri_sim.jit import njit
 
 FT_PER_M = 1.0 / 0.3048
 NS = 5

@@ -7,9 +7,11 @@ import math
 
 import numpy as np
 
+from agri_common.jit import jit_fast as njit
 from agri_common.types import FloatArray
-from agri_sim.jit import TWO_PI, njit
 
+TWO_PI = 2.0 * math.pi
+"""A full turn (rad)."""
 
 @njit
 def hover_track(  # noqa: PLR0917 - numba kernels take positional arrays

@@ -41,11 +41,15 @@ import math
 
 import numpy as np
 
+from agri_common.jit import jit_fast as njit
+from agri_common.jit import jit_fast_inline as njit_inline
 from agri_common.types import FloatArray
 from agri_sim.hover_kernel import hover_track
-from agri_sim.jit import TWO_PI, njit, njit_inline
 
 __all__ = ["CHUNK", "TRIG_DELTA_MAX", "WORK_SIZE", "advance", "hover_track", "new_work"]
+
+TWO_PI = 2.0 * math.pi
+"""A full turn (rad)."""
 
 CHUNK = 32
 """Drones per pass of the kernel (lanes of a work row)."""

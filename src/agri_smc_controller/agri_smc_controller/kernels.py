@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
+from agri_common.jit import jit
 from agri_common.types import FloatArray
-from agri_smc_controller.jit import jit
 
 
 @jit

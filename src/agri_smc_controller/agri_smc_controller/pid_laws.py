@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from agri_common.jit import jit
 from agri_common.types import GRAVITY_MPS2, FloatArray
-from agri_smc_controller.jit import jit
 from agri_smc_controller.kernels import (
     clip_moment,
     differentiate_setpoint,
