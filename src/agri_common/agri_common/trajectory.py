@@ -139,8 +139,10 @@ class Trajectory:
         Past the end the last position is held with zero velocity and
         acceleration and the spray off; before the start the first point is held.
         Yaw is interpolated the short way round. Spray and phase are those of the
-        sample at or before ``t_s``.
+        sample at or before ``t_s``. A NaN time raises TrajectoryError.
         """
+        if t_s != t_s:  # NaN: every comparison below would be False
+            raise TrajectoryError("cannot sample a trajectory at t_s = NaN")
         lk = self._tables()
         t = lk.t
         n = len(t)

@@ -48,6 +48,11 @@ def test_sample_interpolates_and_holds_the_end() -> None:
     np.testing.assert_allclose(start.position_m, [0.0, 0.0, 5.0])
 
 
+def test_sampling_at_nan_is_a_clear_error() -> None:
+    with pytest.raises(TrajectoryError, match="NaN"):
+        line_trajectory().sample(math.nan)
+
+
 def test_yaw_interpolation_takes_the_short_way_round() -> None:
     tr = line_trajectory(n=2, dt_s=1.0)
     tr = Trajectory(
