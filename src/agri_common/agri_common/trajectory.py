@@ -141,7 +141,7 @@ class Trajectory:
         Yaw is interpolated the short way round. Spray and phase are those of the
         sample at or before ``t_s``. A NaN time raises TrajectoryError.
         """
-        if t_s != t_s:  # NaN: every comparison below would be False
+        if math.isnan(t_s):  # every comparison below would be False
             raise TrajectoryError("cannot sample a trajectory at t_s = NaN")
         lk = self._tables()
         t = lk.t
