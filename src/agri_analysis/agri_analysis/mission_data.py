@@ -12,6 +12,13 @@ Conventions (ARCHITECTURE.md):
   command (``/drone_<i>/command`` or inside ``/fleet/command``) logged at or after
   the reference; without recorded commands, the first state logged at or after it.
   A later reference replaces the earlier one from its start time on.
+- A drone's *first* reference is the one its first command (non-hold) answered
+  with: a controller does not answer before it holds a reference (lockstep,
+  ``require_reference``). So its start is the state of that first command's step,
+  even when the recorder received the latched reference after the commands began
+  (a recorder discovers new topics every 0.5 s wall: a late transient-local
+  delivery logged the reference 1.1 s of sim time late, and its clock shifted by
+  that much made a 4.4 m tracking error out of a 0.2 m one).
 """
 
 from __future__ import annotations
@@ -123,14 +130,14 @@ def _series(drone_id: int, a: _Acc) -> DroneSeries:
     )
 
 
-def _start_time(a: _Acc, log_ns: int, stamp_ns: int) -> float | None:
+def _start_time(a: _Acc, log_ns: int, stamp_ns: int, first: bool) -> float | None:
     if stamp_ns:
         return stamp_ns / NS_PER_S
     step_time: dict[int, float] = {}
     for _, step, t_s in a.state_logs:
         step_time.setdefault(step, t_s)
     for c_log, step in a.commands:
-        if c_log >= log_ns and step in step_time:
+        if (first or c_log >= log_ns) and step in step_time:
             return step_time[step]
     for s_log, _, t_s in a.state_logs:
         if s_log >= log_ns:
@@ -140,8 +147,8 @@ def _start_time(a: _Acc, log_ns: int, stamp_ns: int) -> float | None:
 
 def _segments(drone_id: int, a: _Acc, source: Path) -> tuple[ReferenceSegment, ...]:
     out = []
-    for log_ns, stamp_ns, msg in a.refs:
-        t0 = _start_time(a, log_ns, stamp_ns)
+    for k, (log_ns, stamp_ns, msg) in enumerate(sorted(a.refs, key=lambda r: r[0])):
+        t0 = _start_time(a, log_ns, stamp_ns, first=k == 0)
         if t0 is None:
             continue  # never answered: the drone did not fly it
         try:

@@ -40,7 +40,7 @@ def _reference(n: int = 200) -> Trajectory:
     return Trajectory(t, pos, z, z, np.zeros(n), np.zeros(n), phase == Phase.SPRAY, phase, 0, 7)
 
 
-def _items(offset_m: float, fleet: bool) -> list[tuple[str, object, int]]:
+def _items(offset_m: float, fleet: bool, reference_log_ns: int = 10 * MS) -> list[tuple[str, object, int]]:
     """Step 0 is resent 3 times before the reference arrives; the first command answers step 0
     at sim time 0.5 s; the drone then tracks the reference with a lateral ``offset_m``."""
     ref = _reference()
@@ -50,7 +50,7 @@ def _items(offset_m: float, fleet: bool) -> list[tuple[str, object, int]]:
     t_first = 0.5
     for k in range(3):  # resends of the first state while nothing answers
         items.append(("/drone_0/state", bagmaker.state_msg(0, 0, t_first, ref.position_m[0]), k * MS))
-    items.append(("/drone_0/reference", trajectory_to_msg(ref), 10 * MS))
+    items.append(("/drone_0/reference", trajectory_to_msg(ref), reference_log_ns))
     for k in range(ref.n):
         t = t_first + ref.t_s[k]
         p = ref.position_m[k] + np.array([0.0, offset_m if ref.phase[k] == Phase.SPRAY else 3.0, 0.0])
@@ -81,6 +81,17 @@ def test_report_from_a_bag(tmp_path: Path, fleet: bool) -> None:
     for name in ("report.md", "paths.png", "coverage.png", "tracking_error.png"):
         assert (out / name).stat().st_size > 0
     assert "over-spray" in (out / "report.md").read_text()
+
+
+def test_a_reference_recorded_late_still_starts_at_the_first_command(tmp_path: Path) -> None:
+    """The recorder got the latched reference 1.2 s after the controller began answering
+    with it: the reference still starts at the state of the first command (0.5 s)."""
+    bag = bagmaker.write_bag(tmp_path / "bag", _items(0.25, True, reference_log_ns=1_700 * MS))
+    mission = load_mission(bag, progress=False)
+    assert mission.references[0][0].t0_s == pytest.approx(0.5)
+    out = tmp_path / "report"
+    assert report_main([str(bag), "--out", str(out), "--no-progress"]) == 0
+    assert json.loads((out / "report.json").read_text())["max_tracking_error_m"] == pytest.approx(0.25)
 
 
 def _expect_exit_2(tmp_path: Path, bag: Path, out: Path, capsys: pytest.CaptureFixture[str], what: str) -> None:
