@@ -9,7 +9,6 @@
 
   <exec_depend>agri_common</exec_depend>
   <exec_depend>agri_planner</exec_depend>
-  <exec_depend>agri_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>agri_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

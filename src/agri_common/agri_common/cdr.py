@@ -325,12 +325,8 @@ def encode_clock(sec: int, nanosec: int) -> bytes:
     return _CLOCK.pack(ENCAPSULATION, sec, nanosec)
 
 
-def decode_trajectory(data: bytes | bytearray | memoryview) -> Trajectory:
-    """Core trajectory of a serialized agri_msgs/Trajectory (the values of ``trajectory_from_msg``).
-
-    Raises TrajectoryError when the bytes are not a Trajectory (too short, bad
-    encapsulation) or the trajectory itself is malformed.
-    """
+def _trajectory_head(data: bytes | bytearray | memoryview) -> tuple[int, int, int, int]:
+    """(drone_id, plan_id, point count, offset of the first point) of a serialized agri_msgs/Trajectory."""
     base = len(ENCAPSULATION)
     if len(data) < base + 16 or bytes(data[:2]) != ENCAPSULATION[:2]:
         raise TrajectoryError(f"not a little-endian CDR agri_msgs/Trajectory ({len(data)} bytes)")
@@ -347,6 +343,23 @@ def decode_trajectory(data: bytes | bytearray | memoryview) -> Trajectory:
     off += 12
     if (off - base) % 8 != 4 or off + count * TRAJECTORY_POINT_DTYPE.itemsize - 2 > len(data):
         raise TrajectoryError(f"agri_msgs/Trajectory of {count} points does not fit its {len(data)} bytes")
+    return int(drone_id), int(plan_id), int(count), off
+
+
+def decode_trajectory_ids(data: bytes | bytearray | memoryview) -> tuple[int, int]:
+    """(drone_id, plan_id) of a serialized agri_msgs/Trajectory, without decoding its points
+    (to name a trajectory that :func:`decode_trajectory` refuses). Raises TrajectoryError."""
+    drone_id, plan_id, _, _ = _trajectory_head(data)
+    return drone_id, plan_id
+
+
+def decode_trajectory(data: bytes | bytearray | memoryview) -> Trajectory:
+    """Core trajectory of a serialized agri_msgs/Trajectory (the values of ``trajectory_from_msg``).
+
+    Raises TrajectoryError when the bytes are not a Trajectory (too short, bad
+    encapsulation) or the trajectory itself is malformed.
+    """
+    drone_id, plan_id, count, off = _trajectory_head(data)
     # The last point has no padding after it: view count - 1 whole points, then the last one.
     buf = bytes(data[off:]) + b"\x00\x00"
     pts = np.frombuffer(buf, dtype=TRAJECTORY_POINT_DTYPE, count=count)

@@ -9,7 +9,14 @@ from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from agri_common.cdr import decode_header_stamp, decode_reference, decode_trajectory, encode_clock, encode_trajectory
+from agri_common.cdr import (
+    decode_header_stamp,
+    decode_reference,
+    decode_trajectory,
+    decode_trajectory_ids,
+    encode_clock,
+    encode_trajectory,
+)
 from agri_common.errors import TrajectoryError
 from agri_common.msg_convert import duration_to_seconds, seconds_to_time, trajectory_from_msg, trajectory_to_msg
 from agri_common.trajectory import Trajectory
@@ -88,3 +95,16 @@ def test_refuses_bytes_that_are_not_a_trajectory() -> None:
     empty = serialize_message(TrajectoryMsg())
     with pytest.raises(TrajectoryError):
         decode_trajectory(empty)
+
+
+def test_ids_of_a_malformed_trajectory_are_still_readable() -> None:
+    """A leader whose time does not increase is refused, and still named by its plan."""
+    msg = TrajectoryMsg(drone_id=3, plan_id=41)
+    msg.points = [trajectory_to_msg(Trajectory(
+        t_s=np.array([0.0, 1.0]), position_m=np.zeros((2, 3)), velocity_mps=np.zeros((2, 3)),
+        acceleration_mps2=np.zeros((2, 3)), yaw_rad=np.zeros(2), yaw_rate_radps=np.zeros(2),
+        spray=np.zeros(2, dtype=np.bool_), phase=np.zeros(2, dtype=np.uint8))).points[0]] * 2
+    data = serialize_message(msg)
+    with pytest.raises(TrajectoryError, match="strictly increase"):
+        decode_trajectory(data)
+    assert decode_trajectory_ids(data) == (3, 41)

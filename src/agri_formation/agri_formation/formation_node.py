@@ -24,9 +24,10 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
+from agri_common.cdr import decode_trajectory, decode_trajectory_ids, encode_trajectory
 from agri_common.errors import AgriError
 from agri_common.field import Field, load_field
-from agri_common.msg_convert import field_from_msg, path_msg, trajectory_from_msg, trajectory_to_msg
+from agri_common.msg_convert import field_from_msg, path_msg
 from agri_common.trajectory import Trajectory
 from agri_formation.fanout import fan_out, warm_up
 from agri_formation.node_config import PARAMS, build_configs
@@ -61,7 +62,10 @@ class FormationNode(Node):
         else:
             self.create_subscription(FieldMsg, "/fleet/field", self._on_field, LATCHED_QOS)
         ready_s = warm_up()  # compile or load the kernels now, not on the first plan
-        self.create_subscription(TrajectoryMsg, "/fleet/leader_trajectory", self._on_leader, LATCHED_QOS)
+        # Raw: the leader trajectory (~15k points) and the references (~20k each) are
+        # converted by numpy views of their CDR bytes (agri_common.cdr), ~100x faster than
+        # building or reading one TrajectoryPoint object per sample.
+        self.create_subscription(TrajectoryMsg, "/fleet/leader_trajectory", self._on_leader, LATCHED_QOS, raw=True)
         self.get_logger().info(f"formation of {n} drones, offsets {self.cfg.offsets_m} m, "
                                f"frame {self.cfg.frame.value}; kernels ready in {ready_s:.2f} s")
 
@@ -91,12 +95,16 @@ class FormationNode(Node):
             leader, self.pending = self.pending, None
             self._fan_out(leader)
 
-    def _on_leader(self, msg: TrajectoryMsg) -> None:
+    def _on_leader(self, data: bytes) -> None:
         try:
-            leader = trajectory_from_msg(msg)
+            leader = decode_trajectory(data)
         except AgriError as exc:
             self.refused += 1
-            self.get_logger().error(f"refused leader trajectory (plan {msg.plan_id}): {exc}")
+            try:
+                which = f" (plan {decode_trajectory_ids(data)[1]})"
+            except AgriError:
+                which = ""
+            self.get_logger().error(f"refused leader trajectory{which}: {exc}")
             return
         if self.field is None:
             self.get_logger().info(f"plan {leader.plan_id}: waiting for /fleet/field")
@@ -114,7 +122,7 @@ class FormationNode(Node):
             self.get_logger().error(f"refused plan {leader.plan_id}: {exc}; nothing published")
             return
         t1 = time.perf_counter()
-        msgs = [trajectory_to_msg(t, frame_id=FRAME_ID) for t in plan.trajectories]
+        msgs = [encode_trajectory(t, frame_id=FRAME_ID) for t in plan.trajectories]
         paths = [path_msg(t) for t in plan.trajectories]
         for pub, m in zip(self.ref_pubs, msgs, strict=True):
             pub.publish(m)

@@ -15,9 +15,9 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from agri_common.jit import jit_fast as njit
 from agri_common.types import BoolArray, FloatArray, IntArray
 from agri_formation.config import OffsetFrame
-from agri_sim.jit import njit
 
 
 def lateral_axes(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> FloatArray:

@@ -9,7 +9,7 @@ samples) is the union of the discs at its samples, stamped at most every
 0.2 m step the union of discs lies inside the exact capsules and misses only cells
 within a step of a rim (under 2 mm on a smooth detour; more at a sharp corner).
 
-Compiled with ``agri_sim.jit.njit`` (``cache=True``): the first call in a fresh
+Compiled with ``agri_common.jit.jit_fast`` (``cache=True``): the first call in a fresh
 checkout compiles (a few seconds) and caches the machine code in ``__pycache__``.
 """
 
@@ -21,8 +21,8 @@ import math
 import numpy as np
 
 from agri_common.coverage import CoverageGrid
+from agri_common.jit import jit_fast as njit
 from agri_common.types import BoolArray, FloatArray, IntArray
-from agri_sim.jit import njit
 
 
 @njit
