@@ -79,7 +79,8 @@ def graph(tmp_path: Path) -> Iterator[tuple[Probe, NodeProcess, Path]]:
 
 def test_services_state_and_parameters_over_a_signed_link(graph: tuple[Probe, NodeProcess, Path]) -> None:
     probe, bridge, key = graph
-    assert probe.spin_until(lambda: bool(probe.states) and probe.states[-1].link_ok, 20.0), bridge.output()
+    # 60 s: a vehicle whose sim kernels are not in numba's cache compiles them first (~20 s)
+    assert probe.spin_until(lambda: bool(probe.states) and probe.states[-1].link_ok, 60.0), bridge.output()
     s = probe.states[-1]
     assert s.drone_id == 3
     assert s.mode == "STABILIZE"
