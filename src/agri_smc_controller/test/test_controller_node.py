@@ -13,7 +13,6 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -29,6 +28,8 @@ pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)  # the watcher must not drop any
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STEPS = 300
+HOVER_S = 60.0
+"""Hover of the container test's references (s): longer than a late watcher's join."""
 
 
 class Watcher:
@@ -131,7 +132,10 @@ def test_controller_container_answers_each_fleet_state(tmp_path: Path, watcher: 
     fleet_cmds = watcher.record(FleetCommand, "/fleet/command")
     fleet_states = watcher.record(FleetState, "/fleet/state")
     status = {i: watcher.record(MissionStatus, f"/drone_{i}/mission_status") for i in range(2)}
-    publish_references(watcher, [mission_traj(hover_s=5.0), mission_traj(hover_s=5.0)])
+    # A long hover: the sim does not wait for this watcher, whose /fleet/state subscription may
+    # match only ~1500 steps into the run on a loaded machine; the drones must still be seen
+    # airborne.
+    publish_references(watcher, [mission_traj(hover_s=HOVER_S), mission_traj(hover_s=HOVER_S)])
     sim = NodeProcess(node_argv("agri_sim", "sim_node", ros_args=sim_args(2, "fleet")), tmp_path / "sim.log")
     ctl = NodeProcess(node_argv("agri_smc_controller", "controller_container",
                                 ros_args=ros_param_args({"drone_ids": [0, 1], "status_rate_hz": 5.0})),
@@ -145,7 +149,12 @@ def test_controller_container_answers_each_fleet_state(tmp_path: Path, watcher: 
     for i in range(2):  # per drone: one command per step, in step order (a fleet message may repeat one)
         order = check_one_command_per_step([d for c in fleet_cmds for d in c.commands if int(d.drone_id) == i])
         assert len(order) >= STEPS
-    # the latest recorded state at or past step STEPS - 1 (a loaded watcher may miss single states)
-    last = max((s for s in fleet_states if int(s.step) >= STEPS - 1), key=lambda s: int(s.step))
-    assert np.all([d.position.z > 1.5 for d in last.drones])
+    # Airborne: every recorded state from 2 s (reference z 2 m) to the end of the hover at 3 m
+    # has both drones above 1.5 m (neither "state 299" nor "the latest state" is reliably
+    # recorded: the watcher may join late, and the sim steps on while the test stops).
+    window = (200, round(100 * (3.0 + HOVER_S)))
+    airborne = [s for s in fleet_states if window[0] <= int(s.step) <= window[1]]
+    seen = sorted({int(s.step) for s in fleet_states})
+    assert airborne, f"no state recorded in steps {window} (first recorded: {seen[:3]})"
+    assert all(d.position.z > 1.5 for s in airborne for d in s.drones)
     assert all(status[i] for i in range(2))
