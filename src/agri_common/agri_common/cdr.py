@@ -22,9 +22,10 @@ sequences as uint32 count then the elements.
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TypeVar
 
 import numpy as np
 
@@ -161,8 +162,12 @@ def decode_drone_command(data: bytes) -> CommandRecord:
     return _unpack_command(data, len(ENCAPSULATION))[0]
 
 
-def decode_fleet_command(data: bytes) -> tuple[int, list[CommandRecord]]:
-    """(step, commands) of a serialized agri_msgs/FleetCommand."""
+_R = TypeVar("_R")
+
+
+def _decode_fleet(data: bytes, unpack: Callable[[bytes, int], tuple[_R, int]]) -> tuple[int, list[_R]]:
+    """(step, items) of a serialized FleetState or FleetCommand: the header, the step, then a
+    sequence of per-drone messages, each read by ``unpack(data, offset) -> (item, next offset)``."""
     base = len(ENCAPSULATION)
     offset = base + 8
     (n,) = _U32.unpack_from(data, offset)
@@ -174,9 +179,14 @@ def decode_fleet_command(data: bytes) -> tuple[int, list[CommandRecord]]:
     offset += 4
     out = []
     for _ in range(count):
-        rec, offset = _unpack_command(data, offset)
-        out.append(rec)
+        item, offset = unpack(data, offset)
+        out.append(item)
     return int(step), out
+
+
+def decode_fleet_command(data: bytes) -> tuple[int, list[CommandRecord]]:
+    """(step, commands) of a serialized agri_msgs/FleetCommand."""
+    return _decode_fleet(data, _unpack_command)
 
 
 # ----------------------------------------------------------------- controller side
@@ -236,20 +246,7 @@ def _unpack_state(data: bytes, offset: int) -> tuple[StateRecord, int]:
 
 def decode_fleet_state(data: bytes) -> tuple[int, list[StateRecord]]:
     """(step, per-drone records) of a serialized agri_msgs/FleetState."""
-    base = len(ENCAPSULATION)
-    offset = base + 8
-    (n,) = _U32.unpack_from(data, offset)
-    offset += 4 + n
-    offset += _pad(offset - base, 8)
-    (step,) = struct.unpack_from("<Q", data, offset)
-    offset += 8
-    (count,) = _U32.unpack_from(data, offset)
-    offset += 4
-    out = []
-    for _ in range(count):
-        rec, offset = _unpack_state(data, offset)
-        out.append(rec)
-    return int(step), out
+    return _decode_fleet(data, _unpack_state)
 
 
 @lru_cache(maxsize=16)
