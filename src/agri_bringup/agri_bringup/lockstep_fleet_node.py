@@ -71,7 +71,7 @@ class LockstepFleet:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.sim)
         self.executor.add_node(self.container)
-        self._answered_seq = -1
+        self._answered_seq = 0  # state_seq counts publications: 0 until the sim publishes state 0
         self._next_status_step = 0
         self._next_status_wall_s = 0.0
         self._status_steps = max(round(self.container.status_period_s * self.sim.cfg.sim.control_rate_hz), 1)

@@ -6,7 +6,8 @@ Names: ``n_drones``, ``control_rate_hz``, ``integration_rate_hz``,
 the field at y = -10 m, 6 m apart, centred on x = 15 m like the formation's
 lanes), ``initial_yaw`` (one for all or one per drone; default 0), ``lockstep``, ``resend_period_s``,
 ``command_timeout_s``, ``lockstep_drone_timeout_s``, ``state_transport``
-(drone | fleet | both), ``touchdown_speed_mps``, ``seed``, ``vehicle_file``
+(drone | fleet | both), ``wait_for_subscribers`` and ``wait_for_subscribers_timeout_s``
+(the start gate, see :class:`SimNodeConfig`), ``touchdown_speed_mps``, ``seed``, ``vehicle_file``
 (YAML, see :func:`agri_common.vehicle.load_vehicle`), then one
 ``vehicle.<field>`` per VehicleParams field (defaults from the file when given,
 else the VehicleParams defaults) and one ``disturbance.<field>`` per
@@ -67,7 +68,16 @@ class SimNodeConfig:
     command_timeout_s: float
     lockstep_drone_timeout_s: float
     state_transport: StateTransport
+    wait_for_subscribers: tuple[str, ...] = ()
+    """Start gate: node names (``name`` or ``/ns/name``) that must subscribe to every state topic
+    before the sim publishes state 0 and starts its clock: a recorder or a test watcher then sees
+    the run from its first step, however late DDS discovery matches it."""
+    wait_for_subscribers_timeout_s: float = 30.0
+    """The gate opens anyway after this long (wall s), with a warning; 0 waits for ever."""
 
+
+START_GATE_PARAM = "wait_for_subscribers"
+"""String-array parameter of the start gate (declared by type: its default is empty)."""
 
 BASE_SPECS = (
     ParamSpec("n_drones", 5, "number of drones, namespaces /drone_0 .. /drone_<n-1>"),
@@ -78,6 +88,8 @@ BASE_SPECS = (
     ParamSpec("command_timeout_s", 0.5, "real-time: a drone with no command this long holds (wall s)"),
     ParamSpec("lockstep_drone_timeout_s", 0.5, "lockstep: a drone silent this long at a step is lost (0: never)"),
     ParamSpec("state_transport", "both", "state topics: drone (/drone_<i>/state), fleet (/fleet/state) or both"),
+    ParamSpec("wait_for_subscribers_timeout_s", 30.0,
+              "start gate: open after this long even if a wait_for_subscribers node is missing (wall s; 0: never)"),
     ParamSpec("touchdown_speed_mps", 1.0, "ground contact at or below this speed is a landing (m/s)"),
     ParamSpec("seed", 0, "seed of every random disturbance"),
     ParamSpec("vehicle_file", "", "vehicle YAML (agri_common.vehicle.load_vehicle); '' for the defaults"),
@@ -178,9 +190,36 @@ def build_config(values: Mapping[str, Any]) -> SimNodeConfig:
         raise SimConfigError(
             f"parameter state_transport={values['state_transport']!r} must be one of drone, fleet, both"
         ) from exc
+    gate_names = tuple(str(v) for v in values.get(START_GATE_PARAM) or ())
+    if any(not name.strip("/") for name in gate_names):
+        raise SimConfigError(f"parameter {START_GATE_PARAM}={list(gate_names)!r}: node names must not be empty")
+    gate_timeout_s = _number(values, "wait_for_subscribers_timeout_s")
+    if gate_timeout_s < 0.0:
+        raise SimConfigError(f"parameter wait_for_subscribers_timeout_s={gate_timeout_s!r} must be >= 0 (0: never)")
     return SimNodeConfig(
         n_drones=n, vehicle=vehicle, disturbance=disturbance, sim=sim, initial_positions_m=pos,
         initial_yaw_rad=yaw, lockstep=bool(values["lockstep"]), resend_period_s=timeouts["resend_period_s"],
         command_timeout_s=timeouts["command_timeout_s"], lockstep_drone_timeout_s=lost_s,
-        state_transport=transport,
+        state_transport=transport, wait_for_subscribers=gate_names, wait_for_subscribers_timeout_s=gate_timeout_s,
     )
+
+
+def missing_subscribers(wanted: tuple[str, ...], subscribers: Mapping[str, list[tuple[str, str]]]) -> list[str]:
+    """The start gate's test: the ``wanted`` node names not yet subscribed to every topic.
+
+    ``subscribers`` maps each state topic to its subscribers' (namespace, name). A wanted
+    name with a slash is matched against the fully qualified ``/ns/name``, else the name."""
+
+    def fqn(ns: str, name: str) -> str:
+        return f"{ns.rstrip('/')}/{name}"
+
+    missing = []
+    for want in wanted:
+        slash = "/" in want
+        target = "/" + want.lstrip("/") if slash else want
+        for subs in subscribers.values():
+            names = {fqn(ns, n) if slash else n for ns, n in subs}
+            if target not in names:
+                missing.append(want)
+                break
+    return missing

@@ -27,6 +27,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -46,7 +47,14 @@ from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
 from agri_sim.errors import SimCommandError, SimConfigError
 from agri_sim.fleet import FleetSim
 from agri_sim.lockstep import CommandRow, LockstepGate, Offer, RealtimeWatchdog
-from agri_sim.node_config import BASE_SPECS, StateTransport, build_config, parameter_specs
+from agri_sim.node_config import (
+    BASE_SPECS,
+    START_GATE_PARAM,
+    StateTransport,
+    build_config,
+    missing_subscribers,
+    parameter_specs,
+)
 
 STATE_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.VOLATILE,
                        history=QoSHistoryPolicy.KEEP_LAST, depth=10)
@@ -60,6 +68,8 @@ STATE_PUB_QOS = QoSProfile(reliability=QoSReliabilityPolicy.RELIABLE, durability
 CLOCK_QOS = QoSProfile(reliability=QoSReliabilityPolicy.BEST_EFFORT, durability=QoSDurabilityPolicy.VOLATILE,
                        history=QoSHistoryPolicy.KEEP_LAST, depth=10)
 CHECK_PERIOD_S = 0.02
+GATE_CHECK_PERIOD_S = 0.05
+"""How often the start gate looks at the state topics' subscribers (wall s)."""
 LOG_THROTTLE_S = 5.0
 
 
@@ -90,6 +100,11 @@ class SimNode(Node):
         for spec in parameter_specs(base, n if isinstance(n, int) else 1):
             if spec.name not in values:
                 values[spec.name] = self._declare(spec.name, spec.default, spec.description)
+        gate_text = ParameterDescriptor(
+            description="start gate: node names (name or /ns/name) that must subscribe to the state topics before "
+                        "state 0 is published (a recorder that must see the whole run); empty: start at once")
+        gate = self.declare_parameter(START_GATE_PARAM, Parameter.Type.STRING_ARRAY, gate_text)
+        values[START_GATE_PARAM] = gate.value
         cfg = build_config(values)
         self.cfg = cfg
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -116,17 +131,56 @@ class SimNode(Node):
         self.gate = LockstepGate(self.n, cfg.lockstep_drone_timeout_s)
         self.watchdog = RealtimeWatchdog(self.n, cfg.command_timeout_s, now)
         self._last_publish_s = now
-        self._publish_state()
-        if cfg.lockstep:
-            self.gate.begin(0, now)
-            self.create_timer(min(CHECK_PERIOD_S, cfg.resend_period_s), self._on_check, clock=steady)
+        self._gate_since_s = now
+        self._gate_timer: Any = None
+        if cfg.wait_for_subscribers:
+            self.get_logger().info(f"start gate: state 0 waits for subscribers {list(cfg.wait_for_subscribers)}")
+            self._gate_timer = self.create_timer(GATE_CHECK_PERIOD_S, self._check_start_gate, clock=steady)
         else:
-            self.create_timer(cfg.sim.control_dt_s, self._on_realtime_tick, clock=steady)
+            self._start(now)
         self.get_logger().info(
             f"sim: {self.n} drones, {'lockstep' if cfg.lockstep else 'real-time'}, control "
             f"{cfg.sim.control_rate_hz:g} Hz, RK4 {cfg.sim.integration_rate_hz:g} Hz, state on "
             f"{cfg.state_transport.value}, seed {cfg.disturbance.seed}"
         )
+
+    # ------------------------------------------------------------- start
+    def _start(self, now_s: float) -> None:
+        """Publish state 0 and start stepping (lockstep gate, or the real-time timer)."""
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.watchdog = RealtimeWatchdog(self.n, self.cfg.command_timeout_s, now_s)
+        self._publish_state()
+        if self.cfg.lockstep:
+            self.gate.begin(0, now_s)
+            self.create_timer(min(CHECK_PERIOD_S, self.cfg.resend_period_s), self._on_check, clock=steady)
+        else:
+            self.create_timer(self.cfg.sim.control_dt_s, self._on_realtime_tick, clock=steady)
+
+    def _state_topics(self) -> list[str]:
+        topics = [f"/drone_{i}/state" for i in range(self.n)] if self._pub_drone else []
+        return (["/fleet/state"] if self._pub_fleet else []) + topics
+
+    def _check_start_gate(self) -> None:
+        now = time.monotonic()
+        subs = {t: [(e.node_namespace, e.node_name) for e in self.get_subscriptions_info_by_topic(t)]
+                for t in self._state_topics()}
+        missing = missing_subscribers(self.cfg.wait_for_subscribers, subs)
+        timeout_s = self.cfg.wait_for_subscribers_timeout_s
+        timed_out = timeout_s > 0.0 and now - self._gate_since_s >= timeout_s
+        if missing and not timed_out:
+            return
+        if missing:
+            self.get_logger().warning(f"start gate: {missing} did not subscribe within {timeout_s:g} s; starting")
+        else:
+            self.get_logger().info(f"start gate open after {now - self._gate_since_s:.2f} s")
+        self._gate_timer.cancel()
+        self.destroy_timer(self._gate_timer)
+        self._start(now)
+
+    @property
+    def started(self) -> bool:
+        """State 0 is out (the start gate, if any, has opened)."""
+        return self.state_seq > 0
 
     # ------------------------------------------------------------- parameters
     def _declare(self, name: str, default: Any, description: str) -> Any:
