@@ -18,19 +18,33 @@ from pathlib import Path
 
 import fleet_run  # tests/conftest.py puts tests/ on sys.path
 import pytest
+import yaml
 
+from agri_bringup.fleet import DEFAULT_PARAMS_FILE
 from agri_common.cdr import decode_fleet_state
 from agri_common.launch import process_running
 
 pytestmark = pytest.mark.graph
 
 SIM_TIME_S = 4.0
+WATCHER = "layout_watch"
 
+
+
+def _gated_params(directory: Path) -> Path:
+    """fleet.yaml with the sim's start gate on this test's watcher: state 0 waits until it listens
+    (DDS discovery on a loaded machine has matched it ~1500 steps late, and missed whole runs)."""
+    doc = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text(encoding="utf-8"))
+    doc["sim"]["ros__parameters"]["wait_for_subscribers"] = [WATCHER]
+    doc["sim"]["ros__parameters"]["wait_for_subscribers_timeout_s"] = 120.0
+    path = directory / "fleet_gated.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    return path
 
 
 def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[int, list[tuple[float, ...]]]]:
     """Run fleet.sh (no recorder) while this process takes every /fleet/state (raw, drained each turn):
-    step -> every drone's 12 kinematic values."""
+    step -> every drone's 12 kinematic values. The sim waits for this watcher before state 0."""
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -40,11 +54,12 @@ def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[in
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
-        node = rclpy.create_node("layout_watch", context=ctx)
+        node = rclpy.create_node(WATCHER, context=ctx)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         sub = node.create_subscription(FleetState, "/fleet/state", lambda _: None, qos, raw=True)
+        out.mkdir(parents=True, exist_ok=True)
         proc = fleet_run.start_fleet(out, "--field", str(field), "--layout", layout, "--max-sim-time", str(SIM_TIME_S),
-                             record=False)
+                                     "--params", str(_gated_params(out)), record=False)
         deadline = time.monotonic() + 240.0
         while proc.poll() is None and time.monotonic() < deadline:
             while (got := sub.handle.take_message(sub.msg_type, True)) is not None:
@@ -73,10 +88,11 @@ def test_split_and_composed_layouts_fly_the_same_states(tmp_path: Path) -> None:
         assert ({"sim", "controller_container"} <= names) == (layout == "split"), names
         assert ("lockstep_fleet" in names) == (layout == "composed"), names
     common = sorted(set(states["split"]) & set(states["composed"]))
-    # A watcher in Python can fall behind the composed layout's ~2000 steps/s on a loaded
-    # machine (its reader keeps 1000 samples): compare every step both runs saw, and ask for
-    # many of them, spread over the run.
+    # The start gate makes the watcher see state 0 on; a watcher in Python can still fall behind the
+    # composed layout's ~2000 steps/s on a loaded machine (its reader keeps 1000 samples): compare
+    # every step both runs saw, and ask for many of them, spread over the run.
     steps = SIM_TIME_S * 100
+    assert common[:1] == [0], "both watchers saw state 0 (the start gate)"
     assert len(common) >= steps * 0.25, f"only {len(common)} of {steps:.0f} steps seen in both runs"
     assert common[-1] >= steps * 0.8, "steps near the end of the run were compared"
     moved = 0

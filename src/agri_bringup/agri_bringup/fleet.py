@@ -201,6 +201,8 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
     sim_params: dict[str, object] = {
         "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
     }
+    if opts.bag_path:
+        sim_params["wait_for_subscribers"] = ["recorder"]  # the bag starts at state 0, however late DDS matches
     composed = lockstep and bool(shared) and opts.layout is Layout.COMPOSED
     if composed:
         out.append(_spec("lockstep_fleet", "agri_bringup", "lockstep_fleet", opts, {**sim_params, "drone_ids": shared}))

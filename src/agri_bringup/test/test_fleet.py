@@ -77,6 +77,11 @@ def test_recorder_only_with_a_bag_and_started_first() -> None:
     procs = build_processes(FleetOptions(bag_path="/tmp/b"))
     assert procs[0].exe == "recorder_node"
     assert _arg(procs[0].ros_args, "bag_path") == "/tmp/b"
+    for layout in Layout:  # the sim's start gate waits for the recorder, so the bag starts at state 0
+        sims = [p for p in build_processes(FleetOptions(bag_path="/tmp/b", layout=layout))
+                if p.exe in ("sim_node", "lockstep_fleet")]
+        assert [_arg(p.ros_args, "wait_for_subscribers") for p in sims] == ["[recorder]"]
+    assert all("wait_for_subscribers" not in " ".join(p.ros_args) for p in build_processes(FleetOptions()))
 
 
 def test_mavlink_sim_backend_has_a_bridge_per_drone_and_realtime_controllers() -> None:

@@ -160,11 +160,17 @@ class SimNode(Node):
         topics = [f"/drone_{i}/state" for i in range(self.n)] if self._pub_drone else []
         return (["/fleet/state"] if self._pub_fleet else []) + topics
 
+    def _state_publishers(self) -> list[Any]:
+        return ([self._fleet_pub] if self._fleet_pub is not None else []) + list(self._state_pubs)
+
     def _check_start_gate(self) -> None:
         now = time.monotonic()
         subs = {t: [(e.node_namespace, e.node_name) for e in self.get_subscriptions_info_by_topic(t)]
                 for t in self._state_topics()}
         missing = missing_subscribers(self.cfg.wait_for_subscribers, subs)
+        if not missing and any(pub.get_subscription_count() < len(subs[pub.topic_name])
+                               for pub in self._state_publishers()):
+            missing = ["(DDS match pending)"]  # in the graph, not matched yet: state 0 would not reach them
         timeout_s = self.cfg.wait_for_subscribers_timeout_s
         timed_out = timeout_s > 0.0 and now - self._gate_since_s >= timeout_s
         if missing and not timed_out:
