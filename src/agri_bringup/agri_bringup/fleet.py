@@ -196,6 +196,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         "n_drones": n, "summary_file": opts.summary_file, "measure_roundtrip": opts.measure_roundtrip,
         "exit_on_complete": opts.exit_on_complete, "max_sim_time_s": float(opts.max_sim_time_s),
         "use_sim_time": False,  # its sim time comes from the status stamps, not from a /clock callback per step
+        "status_clock": "sim" if lockstep else "wall",
     }))
     shared = [i for i in ids if i not in opts.solo_controllers] if lockstep else []
     sim_params: dict[str, object] = {
@@ -232,6 +233,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         params: dict[str, object] = {"drone_id": i, "lockstep": lockstep, **wall_time}
         if not lockstep:
             params["state_topic"] = "state"
+            params["start_from_vehicle"] = True  # the bridge's reference_start: status and spray run with the flight
         out.append(_spec(f"controller_{i}", "agri_smc_controller", "controller_node", opts, params,
                          namespace=f"/drone_{i}"))
     out.append(_spec("formation", "agri_formation", "formation_node", opts, {

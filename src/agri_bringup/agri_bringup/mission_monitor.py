@@ -76,14 +76,14 @@ class FleetReport:
         """Ids of the drones whose controller died."""
         return tuple(d.drone_id for d in self.drones if d.dead)
 
-    def line(self, sim_time_s: float | None = None) -> str:
+    def line(self, sim_time_s: float | None = None, label: str = "sim") -> str:
         """One human-readable progress line."""
         counts: dict[str, int] = {}
         for d in self.drones:
             key = "DEAD" if d.dead else ("-" if d.phase is None else d.phase.name)
             counts[key] = counts.get(key, 0) + 1
         phases = " ".join(f"{k}x{v}" for k, v in sorted(counts.items()))
-        t = "" if sim_time_s is None else f" | sim {sim_time_s:7.1f} s"
+        t = "" if sim_time_s is None else f" | {label} {sim_time_s:7.1f} s"
         return f"progress {self.progress_pct:5.1f} % | {phases}{t}"
 
 

@@ -39,7 +39,10 @@ _PARAMS: dict[str, tuple[Any, str]] = {
     "measure_roundtrip": (False, "time /fleet/state step k -> /fleet/command step k (bench only)"),
     "exit_on_complete": (True, "exit when every live drone has landed"),
     "max_sim_time_s": (0.0, "end the run at this sim time, outcome 'time_limit' (0: no limit; benches)"),
+    "status_clock": ("sim", "the controllers stamp their statuses with 'sim' time (lockstep sim, from 0) or 'wall' "
+                            "time (MAVLink backends): mission time is then counted from the first status"),
 }
+CLOCKS = ("sim", "wall")
 
 
 def cdr_step(data: bytes) -> int:
@@ -66,6 +69,11 @@ class MissionNode(Node):
         self.summary_file = str(p("summary_file").value)
         self.exit_on_complete = bool(p("exit_on_complete").value)
         self.max_sim_time_s = float(p("max_sim_time_s").value)
+        self.clock = str(p("status_clock").value)
+        if self.clock not in CLOCKS:
+            raise MissionConfigError(f"parameter status_clock={self.clock!r} must be one of {', '.join(CLOCKS)}")
+        self._epoch_s: float | None = None if self.clock == "wall" else 0.0
+        """Status stamp of mission time 0: 0 on sim time, the first status's stamp on wall time."""
         self.exit_code: int | None = None
         self._wall0 = time.monotonic()
         # (sim s, wall s) of the first status with a sim time > 0 and of the latest sim time seen
@@ -93,6 +101,9 @@ class MissionNode(Node):
     def _on_status(self, drone_id: int, msg: MissionStatus) -> None:
         wall = time.monotonic()
         stamp_s = float(msg.header.stamp.sec) + float(msg.header.stamp.nanosec) * 1e-9
+        if self._epoch_s is None:
+            self._epoch_s = stamp_s
+        stamp_s -= self._epoch_s  # mission time
         if stamp_s > self._last[0]:
             self._last = (stamp_s, wall)
             if self._first is None:
@@ -123,14 +134,14 @@ class MissionNode(Node):
             self.get_logger().error(
                 f"drone {i}: controller dead (no mission status for {self.config.status_timeout_s:.1f} s, "
                 f"last phase {v.phase.name if v.phase else 'none'}, {v.progress_pct:.1f} %); its drone holds")
-        self.get_logger().info(rep.line(sim if sim > 0 else None))
+        self.get_logger().info(rep.line(sim if sim > 0 else None, label="sim" if self.clock == "sim" else "t"))
         if self.exit_code is None and rep.outcome is not Outcome.RUNNING:
             self._finish(rep, *self._last)
 
     def _finish(self, rep: FleetReport, sim_s: float, wall_s: float) -> None:
         losses = rep.outcome is Outcome.COMPLETE_WITH_LOSSES
         outcome = "time_limit" if rep.outcome is Outcome.RUNNING else rep.outcome.value
-        self.get_logger().info(f"mission {outcome}: sim {sim_s:.1f} s"
+        self.get_logger().info(f"mission {outcome}: {'sim' if self.clock == 'sim' else 'mission time'} {sim_s:.1f} s"
                                + (f", dead controllers {list(rep.dead)}" if losses else ""))
         if self.summary_file:
             self._write_summary(rep, outcome, sim_s, wall_s)
@@ -143,7 +154,8 @@ class MissionNode(Node):
             rtf = (sim_s - self._first[0]) / (wall_s - self._first[1])
         rtt_ms = np.asarray(self._rtt_s) * 1e3
         summary = {
-            "outcome": outcome, "sim_time_s": sim_s, "wall_s": wall_s - self._wall0, "rtf": rtf,
+            # sim_time_s: mission time; on the wall clock (status_clock wall) since the first status
+            "outcome": outcome, "clock": self.clock, "sim_time_s": sim_s, "wall_s": wall_s - self._wall0, "rtf": rtf,
             # time.monotonic() (shared by the processes of one host) and sim time of the first
             # status with a sim time > 0, and of the last one: the bench splits start-up from flying
             "flight_start_monotonic_s": self._first[1] if self._first else None,

@@ -98,6 +98,13 @@ def test_mavlink_sim_backend_has_a_bridge_per_drone_and_realtime_controllers() -
     # no /clock without the lockstep sim: wall time, and the simulated vehicles are started by their bridges
     assert all(_arg(c.ros_args, "use_sim_time") == "false" for c in ctrls)
     assert all(_arg(b.ros_args, "auto_start") == "true" for b in bridges)
+    # one reference clock: the controllers start theirs at the bridge's reference_start (after the
+    # autopilot's take-off), and mission_node counts mission time from the first (wall-stamped) status
+    assert all(_arg(c.ros_args, "start_from_vehicle") == "true" for c in ctrls)
+    mission = next(p for p in procs if p.exe == "mission_node")
+    assert _arg(mission.ros_args, "status_clock") == "wall"
+    lockstep = build_processes(FleetOptions())
+    assert _arg(next(p for p in lockstep if p.exe == "mission_node").ros_args, "status_clock") == "sim"
 
 
 def test_real_aircraft_are_never_auto_started(tmp_path: Path) -> None:

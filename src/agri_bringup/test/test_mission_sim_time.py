@@ -55,3 +55,37 @@ def test_sim_time_follows_the_status_stamps_and_the_limit_ends_the_run(node: Mis
     wall = summary["end_monotonic_s"] - summary["flight_start_monotonic_s"]
     assert wall > 0.0
     assert summary["rtf"] == pytest.approx((3.0 - 0.5) / wall)
+
+
+def test_wall_clock_statuses_count_mission_time_from_the_first(tmp_path: Path) -> None:
+    """MAVLink backends: the controllers stamp statuses with wall time (~1.8e9 s since 1970)."""
+    rclpy.init(args=["--ros-args", "-p", "n_drones:=1", "-p", f"summary_file:={tmp_path / 'w.json'}",
+                     "-p", "max_sim_time_s:=30.0", "-p", "status_clock:=wall"])
+    try:
+        n = MissionNode()
+        try:
+            epoch = 1_797_500_000.25
+            n._on_status(0, status(0, epoch, MissionStatus.PHASE_IDLE))
+            assert n._sim_s() == 0.0
+            n._on_status(0, status(0, epoch + 12.5))
+            assert n._sim_s() == pytest.approx(12.5)
+            n._on_status(0, status(0, epoch + 30.0))
+            summary = json.loads((tmp_path / "w.json").read_text())
+            assert summary["clock"] == "wall"
+            assert summary["sim_time_s"] == pytest.approx(30.0)
+            assert summary["outcome"] == "time_limit"
+        finally:
+            n.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+
+
+def test_unknown_status_clock_is_refused() -> None:
+    from agri_bringup.errors import MissionConfigError
+
+    rclpy.init(args=["--ros-args", "-p", "status_clock:=gps"])
+    try:
+        with pytest.raises(MissionConfigError, match="status_clock"):
+            MissionNode()
+    finally:
+        rclpy.try_shutdown()

@@ -116,6 +116,17 @@ class Bridge:
         self._reference = traj
         self._reference_start_s = self.clock() if start_s is None else start_s
 
+    @property
+    def reference_start_s(self) -> float | None:
+        """Monotonic time of the streamed reference's t = 0: with ``auto_start`` once the autopilot's own
+        take-off is done (None before), else when the reference came (or its stamp); None without one."""
+        if self._reference is None:
+            return None
+        if self.autostart is not None:
+            start = self.autostart.flight_start_s
+            return None if math.isnan(start) else start
+        return self._reference_start_s
+
     # ---- outputs ------------------------------------------------------------------------------
     def snapshot(self) -> VehicleSnapshot:
         """Latest telemetry (ENU/FLU)."""

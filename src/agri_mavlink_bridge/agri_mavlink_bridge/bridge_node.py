@@ -1,8 +1,11 @@
 """bridge_node: one drone's MAVLink bridge under /drone_<i> (thin ROS wrapper of :class:`Bridge`).
 
 Publishes ``state`` (agri_msgs/DroneState, ENU/FLU) on every LOCAL_POSITION_NED
-(ATTITUDE before the EKF has a position) and at 2 Hz while the link is down;
-subscribes ``command`` and ``reference``; serves ``arm``, ``disarm``, ``land``,
+(ATTITUDE before the EKF has a position) and at 2 Hz while the link is down, and
+``reference_start`` (builtin_interfaces/Time, transient local: this node's clock
+time of the streamed reference's t = 0, once known; the controller's
+``start_from_vehicle`` runs its reference clock from it); subscribes
+``command`` and ``reference``; serves ``arm``, ``disarm``, ``land``,
 ``return`` (agri_msgs/Trigger), ``set_mode`` (SetMode) and ``takeoff`` (Takeoff).
 The signing key is read from ``key_file``; only the path is a parameter.
 """
@@ -15,6 +18,7 @@ import time
 from typing import Any
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -95,6 +99,8 @@ class BridgeNode(Node):
         self.bridge.on_telemetry = self._on_telemetry
         self.add_on_set_parameters_callback(self._on_set)
         self.pub = self.create_publisher(DroneState, "state", STATE_QOS)
+        self._start_pub = self.create_publisher(Time, "reference_start", REFERENCE_QOS)
+        self._start_sent: float | None = None
         self.create_subscription(DroneCommand, "command", self._on_command, STATE_QOS)
         self.create_subscription(TrajectoryMsg, "reference", self._on_reference, REFERENCE_QOS)
         self.create_service(Trigger, "arm", lambda rq, rs: self._reply(rs, self.bridge.arm()))
@@ -185,6 +191,18 @@ class BridgeNode(Node):
             return
         if d.link_lost or d.link_restored or time.monotonic() - self._last_pub_s > 0.5:
             self._publish()
+        self._publish_reference_start()
+
+    def _publish_reference_start(self) -> None:
+        """``reference_start`` (latched): this node's clock time of the reference's t = 0, when it changes,
+        so that the controller's reference clock (status, spray) runs with the setpoints streamed here."""
+        start = self.bridge.reference_start_s
+        if start is None or start == self._start_sent:
+            return
+        self._start_sent = start
+        ns = self.get_clock().now().nanoseconds - round((time.monotonic() - start) * 1e9)
+        self._start_pub.publish(Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
+        self.get_logger().info(f"reference clock started ({time.monotonic() - start:.2f} s ago)")
 
     @staticmethod
     def _reply(response: Any, result: Any) -> Any:

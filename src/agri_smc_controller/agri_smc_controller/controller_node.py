@@ -2,9 +2,11 @@
 
 Subscribes ``reference`` (agri_msgs/Trajectory, transient local) and the state
 (``state`` as agri_msgs/DroneState, or ``/fleet/state`` as FleetState picking
-``drone_id``, by the ``state_topic`` parameter); publishes ``command`` and
-``mission_status``. All the logic is :class:`ControllerRuntime` (shared with
-controller_container); this module converts messages and wires parameters.
+``drone_id``, by the ``state_topic`` parameter), and with ``start_from_vehicle``
+``reference_start`` (builtin_interfaces/Time, transient local: the MAVLink bridge's
+time of the reference's t = 0); publishes ``command`` and ``mission_status``.
+All the logic is :class:`ControllerRuntime` (shared with controller_container);
+this module converts messages and wires parameters.
 
 Also home of :class:`ControllerParameters`, the parameter binding that
 controller_container reuses.
@@ -16,6 +18,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -106,6 +109,8 @@ class ControllerNode(Node):
         self._cmd_pub = self.create_publisher(DroneCommand, "command", RELIABLE_10)
         self._status_pub = self.create_publisher(MissionStatus, "mission_status", RELIABLE_10)
         self.create_subscription(TrajectoryMsg, "reference", self._on_reference, LATCHED_1, raw=True)
+        if settings.runtime.start_from_vehicle:
+            self.create_subscription(Time, "reference_start", self._on_reference_start, LATCHED_1)
         topic = str(self.get_parameter("state_topic").value)
         if topic.rstrip("/").endswith("fleet/state"):
             self.create_subscription(FleetState, topic, self._on_fleet_state, RELIABLE_10)
@@ -134,6 +139,11 @@ class ControllerNode(Node):
         self.get_logger().info(f"reference: {traj.n} points, {traj.duration_s:.1f} s, plan {traj.plan_id}")
         if self._pending is not None and self.params.settings.runtime.lockstep:
             self._answer(*self._pending)
+
+    def _on_reference_start(self, msg: Time) -> None:
+        start_s = duration_to_seconds(msg)
+        self.runtime.set_start(start_s)
+        self.get_logger().info(f"reference clock: t = 0 at {start_s:.3f} s (from the vehicle side)")
 
     def _on_fleet_state(self, msg: FleetState) -> None:
         for st in msg.drones:

@@ -65,6 +65,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("require_reference", True, "in lockstep, do not answer before a reference arrives"),
     ParamSpec("state_timeout_s", 0.5, "real-time mode: a state older than this makes the controller hold (s)"),
     ParamSpec("landing_speed_mps", 0.5, "descent speed to touchdown after a trajectory ending in LANDING (m/s)"),
+    ParamSpec("start_from_vehicle", False, "start the reference clock at the time on 'reference_start' (the MAVLink "
+              "bridge, once its vehicle flies the reference); false: at the first state answered"),
     ParamSpec("status_rate_hz", 2.0, "rate of /drone_<i>/mission_status (Hz), > 0"),
 )
 PARAMETER_NAMES = frozenset(p.name for p in PARAMETERS)
@@ -136,5 +138,6 @@ def build_settings(values: Mapping[str, ParamValue], vehicle: VehicleParams | No
     runtime = RuntimeConfig(
         lockstep=bool(merged["lockstep"]), require_reference=bool(merged["require_reference"]),
         state_timeout_s=_float(merged, "state_timeout_s"), landing_speed_mps=_float(merged, "landing_speed_mps"),
+        start_from_vehicle=bool(merged["start_from_vehicle"]),
     )
     return ControllerSettings(method=method, smc=smc, pid=pid, runtime=runtime, status_rate_hz=status_rate)

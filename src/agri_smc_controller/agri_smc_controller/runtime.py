@@ -8,6 +8,11 @@ and the lockstep bookkeeping of ARCHITECTURE.md "Lockstep protocol":
 - with ``require_reference`` nothing is answered before a reference arrives;
 - a reference with a zero stamp starts at the time of the first state answered
   with it, else at its stamp (absolute sim time of time_from_start = 0);
+- with ``start_from_vehicle`` it starts at the time the vehicle side gives
+  (:meth:`ControllerRuntime.set_start`: the MAVLink bridge's ``reference_start``,
+  once its autopilot has taken off and the reference is being flown); until then
+  the drone waits: zero thrust on the ground, a hold where it is in the air, spray
+  off, status IDLE or TAKEOFF at 0 %;
 - without a reference a landed drone stays on the ground (zero thrust, no spray)
   and an airborne one holds where it is;
 - past the end the last point is held; if the last phase is LANDING the drone
@@ -42,6 +47,9 @@ class RuntimeConfig:
     state_timeout_s: float = 0.5
     landing_speed_mps: float = 0.5
     """Descent speed after the end of a trajectory whose last phase is LANDING (m/s)."""
+    start_from_vehicle: bool = False
+    """The reference clock starts at :meth:`ControllerRuntime.set_start` (the vehicle side), not at
+    the first state answered: a MAVLink autopilot takes off on its own first."""
 
     def __post_init__(self) -> None:
         for name in ("state_timeout_s", "landing_speed_mps"):
@@ -83,6 +91,7 @@ class ControllerRuntime:
         self._traj: Trajectory | None = None
         self._stamp_s: float | None = None
         self._start_s: float | None = None
+        self._vehicle_start_s: float | None = None
         self._last_step = -1
         self._last_cmd: ControlCommand | None = None
         self._status = StatusReport(Phase.IDLE, 0.0, "no reference")
@@ -113,9 +122,17 @@ class ControllerRuntime:
         """Take a new reference; ``stamp_s`` 0 means "start at the next answered state"."""
         self._traj = trajectory
         self._stamp_s = stamp_s if stamp_s > 0.0 else None
-        self._start_s = self._stamp_s
+        self._start_s = self._vehicle_start_s if self.config.start_from_vehicle else self._stamp_s
         self._hover_target = None
         self.controller.reset()
+
+    def set_start(self, start_s: float) -> None:
+        """With ``start_from_vehicle``: the absolute time of the reference's t = 0, from the vehicle side
+        (it holds for the next reference too, until a new one comes). Ignored otherwise."""
+        if not self.config.start_from_vehicle:
+            return
+        self._vehicle_start_s = float(start_s)
+        self._start_s = self._vehicle_start_s
 
     # ------------------------------------------------------------- lockstep
     @property
@@ -182,6 +199,8 @@ class ControllerRuntime:
         if traj is None:
             return self._no_reference(t_s, state)
         if self._start_s is None:
+            if self.config.start_from_vehicle:
+                return self._wait_for_start(t_s, state)
             self._start_s = t_s
         tau = t_s - self._start_s
         progress = 100.0 * min(max(tau / traj.duration_s, 0.0), 1.0) if traj.duration_s > 0 else 100.0
@@ -211,6 +230,13 @@ class ControllerRuntime:
                              yaw_rad=float(traj.yaw_rad[-1]), phase=Phase.LANDING)
         self._status = StatusReport(Phase.LANDING, progress, "descending to touchdown")
         return self._track(t_s, state, ref)
+
+    def _wait_for_start(self, t_s: float, state: DroneStateCore) -> ControlCommand:
+        """A reference is held but the vehicle has not started it: idle on the ground, hold in the air."""
+        cmd = self._no_reference(t_s, state)
+        phase = Phase.IDLE if state.landed else Phase.TAKEOFF
+        self._status = StatusReport(phase, 0.0, "waiting for the vehicle to start the reference")
+        return cmd
 
     def _no_reference(self, t_s: float, state: DroneStateCore) -> ControlCommand:
         if state.landed:

@@ -78,6 +78,37 @@ def test_nonzero_stamp_is_the_absolute_start(line_traj: Callable[..., Trajectory
     assert np.allclose(ctrl.calls[0][1].position_m, traj.sample(3.0).position_m)
 
 
+def test_start_from_vehicle_waits_for_the_vehicle_clock(line_traj: Callable[..., Trajectory]) -> None:
+    ctrl = Recorder()
+    rt = ControllerRuntime(0, ctrl, RuntimeConfig(lockstep=False, start_from_vehicle=True))
+    traj = line_traj(speed_mps=4.0, spray=True)
+    rt.set_reference(traj, stamp_s=1.0)  # the stamp does not start it: the vehicle does
+    ground = rt.compute(2.0, state(z=0.0, landed=True))
+    assert ground.collective_thrust_n == 0.0
+    assert not ground.spray
+    assert rt.status().phase is Phase.IDLE
+    assert rt.status().progress_pct == 0.0
+    assert rt.start_time_s is None
+    climbing = rt.compute(3.0, state(z=2.0))  # the autopilot's own take-off: hold where it is, spray off
+    assert not climbing.spray
+    assert rt.status().phase is Phase.TAKEOFF
+    assert "waiting" in rt.status().detail
+    assert np.allclose(ctrl.calls[-1][1].position_m, [1.0, 2.0, 2.0])
+    rt.set_start(4.5)
+    cmd = rt.compute(6.0, state())
+    assert rt.start_time_s == 4.5
+    assert np.allclose(ctrl.calls[-1][1].position_m, traj.sample(1.5).position_m)
+    assert cmd.spray
+    assert rt.status().progress_pct == pytest.approx(100.0 * 1.5 / traj.duration_s)
+    rt.set_reference(line_traj(speed_mps=2.0))  # a new plan keeps the vehicle's clock until a new start comes
+    assert rt.start_time_s == 4.5
+    plain = ControllerRuntime(0, Recorder())
+    plain.set_reference(traj)
+    plain.set_start(100.0)  # without start_from_vehicle the vehicle's clock is ignored
+    plain.compute(2.0, state())
+    assert plain.start_time_s == 2.0
+
+
 def test_without_reference_stays_on_the_ground_or_holds_in_place() -> None:
     ctrl = Recorder()
     rt = ControllerRuntime(0, ctrl, RuntimeConfig(require_reference=False))
