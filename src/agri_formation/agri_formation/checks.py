@@ -19,6 +19,7 @@ from shapely.geometry.polygon import orient
 
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray
+from agri_formation.check_kernels import clearance_min_kernel, inside_convex_kernel, separation_min_kernel
 
 TOLERANCE_M = 1e-6
 
@@ -32,6 +33,17 @@ def field_region(field: Field, margin_m: float | None) -> Polygon:
     return region if isinstance(region, Polygon) else field.boundary
 
 
+def convex_ring(region: Polygon) -> tuple[FloatArray, FloatArray] | None:
+    """The counter-clockwise ring of a convex region without holes and, per edge, the
+    slack ``TOLERANCE_M * length`` of its half-plane test; None for any other region."""
+    hull = region.convex_hull
+    if region.interiors or not isinstance(hull, Polygon) or hull.area - region.area > 1e-9 * max(hull.area, 1.0):
+        return None
+    ring = np.ascontiguousarray(orient(hull, 1.0).exterior.coords, dtype=np.float64)  # inside is on the left
+    d = np.diff(ring, axis=0)
+    return ring, TOLERANCE_M * np.hypot(d[:, 0], d[:, 1])
+
+
 def contains_xy(region: Polygon, x: FloatArray, y: FloatArray) -> BoolArray:
     """Points inside ``region`` or within ``TOLERANCE_M`` of its edge.
 
@@ -39,15 +51,14 @@ def contains_xy(region: Polygon, x: FloatArray, y: FloatArray) -> BoolArray:
     (half-planes, element-wise); any other goes to ``shapely.contains_xy`` on the
     region grown by the tolerance.
     """
-    hull = region.convex_hull
-    if region.interiors or not isinstance(hull, Polygon) or hull.area - region.area > 1e-9 * max(hull.area, 1.0):
+    convex = convex_ring(region)
+    if convex is None:
         return np.asarray(shapely.contains_xy(region.buffer(TOLERANCE_M), x, y))
-    ring = np.asarray(orient(hull, 1.0).exterior.coords)  # counter-clockwise: inside is on the left
+    ring, slack = convex
     inside = np.ones(np.shape(x), dtype=np.bool_)
-    for (ax, ay), (bx, by) in itertools.pairwise(ring):
-        length = float(np.hypot(bx - ax, by - ay))
-        if length > 0.0:
-            inside &= (bx - ax) * (y - ay) - (by - ay) * (x - ax) >= -TOLERANCE_M * length
+    for e, ((ax, ay), (bx, by)) in enumerate(itertools.pairwise(ring)):
+        if slack[e] > 0.0:
+            inside &= (bx - ax) * (y - ay) - (by - ay) * (x - ax) >= -slack[e]
     return inside
 
 
@@ -65,11 +76,17 @@ def keepout_clearance_m(field: Field, positions_m: FloatArray) -> FloatArray:
     return best
 
 
+def _keepouts(field: Field) -> tuple[FloatArray, FloatArray]:
+    centers = np.array([ob.center_m for ob in field.obstacles], dtype=np.float64).reshape(-1, 2)
+    radii = np.array([field.keepout_radius_m(ob) for ob in field.obstacles], dtype=np.float64)
+    return centers, radii
+
+
 def min_clearance_m(field: Field, positions_m: FloatArray) -> float:
     """Smallest distance of any sample to any keep-out surface (R0 + margin) (m); inf without obstacles."""
     if not field.obstacles or positions_m.size == 0:
         return float("inf")
-    return float(np.min(keepout_clearance_m(field, positions_m)))
+    return float(clearance_min_kernel(np.ascontiguousarray(positions_m, dtype=np.float64), *_keepouts(field))[0])
 
 
 def pairwise_min_distance_m(positions_m: FloatArray) -> FloatArray:
@@ -88,18 +105,30 @@ def pairwise_min_distance_m(positions_m: FloatArray) -> FloatArray:
 
 def min_separation_m(positions_m: FloatArray) -> float:
     """Smallest distance between any two drones at equal time (m)."""
-    d = pairwise_min_distance_m(positions_m)
-    return float(np.min(d)) if d.size else float("inf")
+    if positions_m.shape[0] < 2 or positions_m.shape[1] == 0:
+        return float("inf")
+    return float(separation_min_kernel(np.ascontiguousarray(positions_m, dtype=np.float64))[0])
 
 
-def max_field_excess_m(region: Polygon, positions_m: FloatArray) -> float:
-    """Largest distance by which a sample lies outside ``region`` (m); 0 when all are inside."""
-    xy = positions_m[..., :2].reshape(-1, 2)
-    inside = contains_xy(region, xy[:, 0], xy[:, 1])
-    if np.all(inside):
+def max_field_excess_m(region: Polygon, positions_m: FloatArray, sel: BoolArray | None = None) -> float:
+    """Largest distance by which a sample (of the samples ``sel`` when given) lies outside
+    ``region`` (m); 0 when all are inside."""
+    convex = convex_ring(region)
+    if convex is not None and positions_m.shape[1] > 0:
+        pos = np.ascontiguousarray(positions_m, dtype=np.float64)
+        chosen = np.ones(pos.shape[1], dtype=np.bool_) if sel is None else np.ascontiguousarray(sel, dtype=np.bool_)
+        inside = np.empty(pos.shape[:2], dtype=np.bool_)
+        if inside_convex_kernel(pos, chosen, convex[0], convex[1], inside) == 0:
+            return 0.0
+        out = pos[..., :2][~inside & chosen[None, :]]
+        return float(np.max(shapely.distance(region, shapely.points(out))))
+    xy = (positions_m if sel is None else positions_m[:, sel])[..., :2].reshape(-1, 2)
+    if xy.shape[0] == 0:
         return 0.0
-    out = xy[~inside]
-    return float(np.max(shapely.distance(region, shapely.points(out))))
+    ok = contains_xy(region, xy[:, 0], xy[:, 1])
+    if np.all(ok):
+        return 0.0
+    return float(np.max(shapely.distance(region, shapely.points(xy[~ok]))))
 
 
 def violation(
@@ -123,23 +152,19 @@ def checked_margins(
     if positions_m.shape[1] == 0:
         return None, float("inf"), float("inf")
     clr_min = sep_min = float("inf")
+    pos = np.ascontiguousarray(positions_m, dtype=np.float64)
     if field.obstacles:
-        clr = keepout_clearance_m(field, positions_m)
-        k_min = int(np.argmin(clr))
-        clr_min = float(clr.flat[k_min])
+        clr_min, i, k = clearance_min_kernel(pos, *_keepouts(field))
         if clr_min < clearance_min_m - TOLERANCE_M:
-            i, k = np.unravel_index(k_min, clr.shape)
             return (f"drone {i} comes within {clr_min:.3f} m of a keep-out (tracking buffer "
                     f"{clearance_min_m} m) at ({positions_m[i, k, 0]:.2f}, {positions_m[i, k, 1]:.2f})",
                     clr_min, sep_min)
     if n > 1:
-        d = pairwise_min_distance_m(positions_m)
-        j = int(np.argmin(d))
-        sep_min = float(d[j])
+        sep_min, j = separation_min_kernel(pos)
         if sep_min < min_separation - TOLERANCE_M:
             return f"two drones come {sep_min:.3f} m apart (< {min_separation} m) at sample {j}", clr_min, sep_min
     if region is not None:
-        excess = max_field_excess_m(region, positions_m)
+        excess = max_field_excess_m(region, pos)
         if excess > TOLERANCE_M:
             return f"a drone leaves the field plus margin by {excess:.3f} m", clr_min, sep_min
     return None, clr_min, sep_min

@@ -24,7 +24,8 @@ from shapely.geometry import Polygon
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray
 from agri_formation.config import FormationConfig
-from agri_formation.lateral import bump_half_width, envelope, field_limits, keepout_chords, runs
+from agri_formation.kernels import inside_runs_kernel, keepout_chords_kernel, sweeps_kernel
+from agri_formation.lateral import bump_half_width, field_limits, runs
 
 _CLEAR_LANE_WEIGHT = 1000.0
 _INSIDE_TOL_M = 1e-9
@@ -72,8 +73,9 @@ def _split_cost(
 def lateral_bounds(
     origin_m: FloatArray, axis: FloatArray, offsets: FloatArray, field: Field, *,
     regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
-) -> tuple[FloatArray, FloatArray]:
-    """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N).
+) -> tuple[FloatArray, FloatArray, list[tuple[int, int]]]:
+    """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N), and the
+    half-open runs of samples where some bound is set (everywhere else they are -inf/inf).
 
     ``regions`` is (field plus margin while spraying, field plus turn margin); the
     region of a sample follows ``spraying``.
@@ -83,44 +85,48 @@ def lateral_bounds(
     upper = np.full((n, N), np.inf)
     centers, radii = keepout_discs(field, cfg.tracking_buffer_m)
     if radii.size == 0:
-        return lower, upper
-    c, h, w = keepout_chords(origin_m, axis, centers, radii)
+        return lower, upper, []
+    c = np.empty((N, radii.size))
+    h = np.empty_like(c)
+    w = np.empty_like(c)
+    keepout_chords_kernel(np.ascontiguousarray(origin_m), np.ascontiguousarray(axis), centers, radii, c, h, w)
     a, b = c - h, c + h
-    for k in range(radii.size):
-        cut = np.flatnonzero(np.isfinite(h[:, k]))  # the cross lines that meet keep-out k
-        inside_k = np.zeros((n, N), dtype=np.bool_)
-        tol = _INSIDE_TOL_M
-        inside_k[:, cut] = (offsets[:, None] > a[cut, k] + tol) & (offsets[:, None] < b[cut, k] - tol)
-        for r0, r1 in runs(np.any(inside_k, axis=0)):
-            ks = r0 + int(np.argmin(np.abs(w[r0:r1, k])))
-            blocked = np.any(inside_k[:, r0:r1], axis=1)
-            idx = np.flatnonzero(blocked)
-            region = regions[0] if spraying[ks] else regions[1]
-            lo_f, hi_f = field_limits(origin_m[ks:ks + 1], axis[ks:ks + 1], region)
-            chords = [(float(a[ks, j]), float(b[ks, j])) for j in range(radii.size) if np.isfinite(h[ks, j])]
-            best_cost, best_split = np.inf, 0
-            fallback_cost, fallback_split = np.inf, 0
-            for m in range(idx.size + 1):
-                lo_b = np.full(n, -np.inf)
-                up_b = np.full(n, np.inf)
-                up_b[idx[:m]] = a[ks, k]
-                lo_b[idx[m:]] = b[ks, k]
-                s = solve_line(offsets, lo_b, up_b, cfg.min_separation_m)
-                cost = _split_cost(s, offsets, blocked, lo_f=float(lo_f[0]), hi_f=float(hi_f[0]), chords=chords,
-                                   spacing_min_m=cfg.min_separation_m)
-                moved = float(np.sum(np.abs(s - offsets)))
-                if cost < best_cost:
-                    best_cost, best_split = cost, m
-                if moved < fallback_cost:
-                    fallback_cost, fallback_split = moved, m
-            split = best_split if np.isfinite(best_cost) else fallback_split
-            for rank, i in enumerate(idx):
-                sel = inside_k[i, r0:r1]
-                if rank < split:
-                    upper[i, r0:r1] = np.where(sel, np.minimum(upper[i, r0:r1], a[r0:r1, k]), upper[i, r0:r1])
-                else:
-                    lower[i, r0:r1] = np.where(sel, np.maximum(lower[i, r0:r1], b[r0:r1, k]), lower[i, r0:r1])
-    return lower, upper
+    touched: list[tuple[int, int]] = []
+    for k, r0, r1 in inside_runs_kernel(a, b, h, np.ascontiguousarray(offsets, dtype=np.float64),
+                                        _INSIDE_TOL_M).tolist():
+        cut = np.isfinite(h[r0:r1, k])
+        inside_k = cut[None, :] & (offsets[:, None] > a[r0:r1, k] + _INSIDE_TOL_M) & (
+            offsets[:, None] < b[r0:r1, k] - _INSIDE_TOL_M)
+        ks = r0 + int(np.argmin(np.abs(w[r0:r1, k])))
+        blocked = np.any(inside_k, axis=1)
+        idx = np.flatnonzero(blocked)
+        region = regions[0] if spraying[ks] else regions[1]
+        lo_f, hi_f = field_limits(origin_m[ks:ks + 1], axis[ks:ks + 1], region)
+        chords = [(float(a[ks, j]), float(b[ks, j])) for j in range(radii.size) if np.isfinite(h[ks, j])]
+        best_cost, best_split = np.inf, 0
+        fallback_cost, fallback_split = np.inf, 0
+        for m in range(idx.size + 1):
+            lo_b = np.full(n, -np.inf)
+            up_b = np.full(n, np.inf)
+            up_b[idx[:m]] = a[ks, k]
+            lo_b[idx[m:]] = b[ks, k]
+            s = solve_line(offsets, lo_b, up_b, cfg.min_separation_m)
+            cost = _split_cost(s, offsets, blocked, lo_f=float(lo_f[0]), hi_f=float(hi_f[0]), chords=chords,
+                               spacing_min_m=cfg.min_separation_m)
+            moved = float(np.sum(np.abs(s - offsets)))
+            if cost < best_cost:
+                best_cost, best_split = cost, m
+            if moved < fallback_cost:
+                fallback_cost, fallback_split = moved, m
+        split = best_split if np.isfinite(best_cost) else fallback_split
+        for rank, i in enumerate(idx):
+            sel = inside_k[i]
+            if rank < split:
+                upper[i, r0:r1] = np.where(sel, np.minimum(upper[i, r0:r1], a[r0:r1, k]), upper[i, r0:r1])
+            else:
+                lower[i, r0:r1] = np.where(sel, np.maximum(lower[i, r0:r1], b[r0:r1, k]), lower[i, r0:r1])
+        touched.append((r0, r1))
+    return lower, upper, touched
 
 
 def deform_lateral(
@@ -128,21 +134,31 @@ def deform_lateral(
     field: Field, regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
 ) -> FloatArray:
     """(n, N) lateral coordinates of every drone on every cross line (m)."""
-    lower, upper = lateral_bounds(origin_m, axis, offsets, field, regions=regions, spraying=spraying, cfg=cfg)
+    lower, upper, touched = lateral_bounds(origin_m, axis, offsets, field, regions=regions, spraying=spraying,
+                                           cfg=cfg)
     result: FloatArray = np.repeat(offsets[:, None], origin_m.shape[0], axis=1)
     # Only the stretches with a bound, grown by the widest bump any requirement there can
     # make, change: elsewhere every requirement is zero (the lanes are >= min_separation_m
     # apart) and no bump reaches.
-    excess = np.maximum(np.where(np.isfinite(lower), lower - offsets[:, None], 0.0),
-                        np.where(np.isfinite(upper), offsets[:, None] - upper, 0.0))
-    r_max = float(excess.max(initial=0.0))
+    active = np.zeros(origin_m.shape[0], dtype=np.bool_)
+    r_max = 0.0
+    for r0, r1 in touched:
+        lo, up = lower[:, r0:r1], upper[:, r0:r1]
+        excess = np.maximum(np.where(np.isfinite(lo), lo - offsets[:, None], 0.0),
+                            np.where(np.isfinite(up), offsets[:, None] - up, 0.0))
+        r_max = max(r_max, float(excess.max(initial=0.0)))
+        active[r0:r1] |= np.any(excess > 0.0, axis=0)
     if r_max <= 0.0:
         return result
     reach = float(bump_half_width(np.array([r_max]), cfg.detour_slope, cfg.detour_min_width_m,
                                   cfg.detour_max_curvature_per_m)[0]) + 1e-6
-    for a, b in _grown_runs(np.any(excess > 0.0, axis=0), arclength_m, reach):
-        w = slice(a, b)
-        result[:, w] = _sweeps(lower[:, w], upper[:, w], arclength_m[w], offsets, cfg)
+    off = np.ascontiguousarray(offsets, dtype=np.float64)
+    for a, b in _grown_runs(active, arclength_m, reach):
+        out = np.empty((offsets.shape[0], b - a))
+        sweeps_kernel(np.ascontiguousarray(lower[:, a:b]), np.ascontiguousarray(upper[:, a:b]),
+                      np.ascontiguousarray(arclength_m[a:b]), off, cfg.min_separation_m, cfg.detour_slope,
+                      cfg.detour_min_width_m, cfg.detour_max_curvature_per_m, out)
+        result[:, a:b] = out
     return result
 
 
@@ -157,26 +173,3 @@ def _grown_runs(mask: BoolArray, coord: FloatArray, reach: float) -> list[tuple[
         else:
             out.append((lo, hi))
     return out
-
-
-def _sweeps(lower: FloatArray, upper: FloatArray, arclength_m: FloatArray, offsets: FloatArray,
-            cfg: FormationConfig) -> FloatArray:
-    """Upward and downward sweeps of the detour envelopes over one stretch (n, M)."""
-    n = offsets.shape[0]
-    d = cfg.min_separation_m
-    up = np.zeros_like(lower)
-    down = np.zeros_like(lower)
-    prev: FloatArray | None = None
-    for i in range(n):
-        req = lower[i] if prev is None else np.maximum(lower[i], prev + d)
-        r = np.where(np.isfinite(req), np.maximum(req - offsets[i], 0.0), 0.0)
-        up[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m, cfg.detour_max_curvature_per_m)
-        prev = offsets[i] + up[i]
-    prev = None
-    for i in range(n - 1, -1, -1):
-        req = upper[i] if prev is None else np.minimum(upper[i], prev - d)
-        r = np.where(np.isfinite(req), np.maximum(offsets[i] - req, 0.0), 0.0)
-        down[i] = envelope(r, arclength_m, cfg.detour_slope, cfg.detour_min_width_m, cfg.detour_max_curvature_per_m)
-        prev = offsets[i] - down[i]
-    result: FloatArray = offsets[:, None] + up - down
-    return result

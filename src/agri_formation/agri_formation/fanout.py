@@ -163,7 +163,7 @@ def fan_out(
     if why is not None:
         raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
     for region, sel, what in ((regions[0], spraying, "spraying"), (regions[1], ~spraying, "turning")):
-        excess = max_field_excess_m(region, part.positions_m[:, sel]) if np.any(sel) else 0.0
+        excess = max_field_excess_m(region, part.positions_m, sel) if np.any(sel) else 0.0
         if excess > TOLERANCE_M:
             raise FormationError(
                 f"formation part of plan {leader.plan_id} ({what}): a drone leaves the field plus margin "

@@ -21,6 +21,9 @@ import math
 import numpy as np
 
 from agri_common.coverage import CoverageGrid
+from agri_common.errors import CoverageError
+from agri_common.field import Field
+from agri_common.jit import jit
 from agri_common.jit import jit_fast as njit
 from agri_common.types import BoolArray, FloatArray, IntArray
 
@@ -45,11 +48,30 @@ def _row_span(x0: float, y0: float, res: float, nx: int, px: float, py: float, r
 
 
 @njit
+def _flush(nx: int, i: int, lo: int, hi: int, counts: IntArray, mark: IntArray, pid: int) -> None:
+    for j in range(lo, hi + 1):
+        c = i * nx + j
+        if mark[c] != pid:
+            mark[c] = pid
+            counts[c] += 1
+
+
+@njit
 def _stamp_passes(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, on: BoolArray, r: float,
     min_step: float, counts: IntArray, mark: IntArray, pid: int,
 ) -> int:
+    """Add one to each cell that a pass (a run of ``on`` samples) covers, once per pass.
+
+    Per raster row, the row spans of a pass's successive discs are merged while they
+    overlap or adjoin (they do along a path: discs ``min_step`` apart), and a merged run
+    is marked cell by cell only when the next span leaves it or the pass ends; ``mark``
+    (the pass id per cell) keeps a cell that two runs of one pass cover counted once.
+    The cells counted are exactly those of the discs' spans, each visited about once
+    instead of once per disc."""
     n = xy.shape[0]
+    run_lo = np.zeros(ny, dtype=np.int64)
+    run_hi = np.full(ny, -1, dtype=np.int64)
     k = 0
     while k < n:
         if not on[k]:
@@ -57,20 +79,32 @@ def _stamp_passes(
             continue
         pid += 1
         lx, ly = np.inf, np.inf
+        row_min, row_max = ny, -1
         while k < n and on[k]:
             px, py = xy[k, 0], xy[k, 1]
             last = k + 1 == n or not on[k + 1]
             if last or (px - lx) ** 2 + (py - ly) ** 2 >= min_step * min_step:
                 lx, ly = px, py
                 i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
+                row_min = min(row_min, i_lo)
+                row_max = max(row_max, i_hi)
                 for i in range(i_lo, i_hi + 1):
                     j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
-                    for j in range(j_lo, j_hi + 1):
-                        c = i * nx + j
-                        if mark[c] != pid:
-                            mark[c] = pid
-                            counts[c] += 1
+                    if j_lo > j_hi:
+                        continue
+                    if run_hi[i] < run_lo[i]:
+                        run_lo[i], run_hi[i] = j_lo, j_hi
+                    elif j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:
+                        run_lo[i] = min(run_lo[i], j_lo)
+                        run_hi[i] = max(run_hi[i], j_hi)
+                    else:
+                        _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid)
+                        run_lo[i], run_hi[i] = j_lo, j_hi
             k += 1
+        for i in range(max(row_min, 0), min(row_max, ny - 1) + 1):
+            if run_hi[i] >= run_lo[i]:
+                _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid)
+            run_lo[i], run_hi[i] = 0, -1
     return pid
 
 
@@ -79,15 +113,40 @@ def _first_last(
     x0: float, y0: float, res: float, ny: int, nx: int, probes: FloatArray, r: float, first: IntArray,
     last: IntArray,
 ) -> None:
-    for k in range(probes.shape[0]):
-        px, py = probes[k, 0], probes[k, 1]
-        i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
-        for i in range(i_lo, i_hi + 1):
-            j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
-            for j in range(j_lo, j_hi + 1):
-                c = i * nx + j
-                first[c] = min(first[c], k)
-                last[c] = max(last[c], k)
+    """``first[c] = min k``, ``last[c] = max k`` over the probes ``k`` whose disc covers cell c.
+
+    Probes in order (reverse order for ``last``): per row, the span of each disc is
+    merged into the row's current run while they overlap or adjoin; only the cells a
+    span adds to the run can get a new extreme (every other cell of the run was reached
+    by an earlier probe of the run), so each cell is visited about once per run."""
+    m = probes.shape[0]
+    run_lo = np.zeros(ny, dtype=np.int64)
+    run_hi = np.full(ny, -1, dtype=np.int64)
+    for direction in range(2):
+        out = first if direction == 0 else last
+        run_lo[:] = 0
+        run_hi[:] = -1
+        for step in range(m):
+            k = step if direction == 0 else m - 1 - step
+            px, py = probes[k, 0], probes[k, 1]
+            i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
+            for i in range(i_lo, i_hi + 1):
+                j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
+                if j_lo > j_hi:
+                    continue
+                if run_hi[i] >= run_lo[i] and j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:
+                    a, b = run_lo[i], run_hi[i]
+                    run_lo[i] = min(a, j_lo)
+                    run_hi[i] = max(b, j_hi)
+                else:
+                    a, b = j_hi + 1, j_hi  # the whole span is new
+                    run_lo[i], run_hi[i] = j_lo, j_hi
+                for j in range(j_lo, min(a, j_hi + 1)):
+                    c = i * nx + j
+                    out[c] = min(out[c], k) if direction == 0 else max(out[c], k)
+                for j in range(max(b + 1, j_lo), j_hi + 1):
+                    c = i * nx + j
+                    out[c] = min(out[c], k) if direction == 0 else max(out[c], k)
 
 
 @njit
@@ -95,6 +154,15 @@ def _new_share(
     x0: float, y0: float, res: float, ny: int, nx: int, probes: FloatArray, r: float, sprayable: BoolArray,
     covered: BoolArray, out: FloatArray,
 ) -> None:
+    """Per probe, the share of its disc's sprayable cells that are not covered: row prefix
+    sums of both counts, so a disc costs one lookup per row."""
+    p_sp = np.zeros((ny, nx + 1), dtype=np.int64)
+    p_new = np.zeros((ny, nx + 1), dtype=np.int64)
+    for i in range(ny):
+        for j in range(nx):
+            c = i * nx + j
+            p_sp[i, j + 1] = p_sp[i, j] + (1 if sprayable[c] else 0)
+            p_new[i, j + 1] = p_new[i, j] + (1 if sprayable[c] and not covered[c] else 0)
     for k in range(probes.shape[0]):
         px, py = probes[k, 0], probes[k, 1]
         n_sp = 0
@@ -102,12 +170,9 @@ def _new_share(
         i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
         for i in range(i_lo, i_hi + 1):
             j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
-            for j in range(j_lo, j_hi + 1):
-                c = i * nx + j
-                if sprayable[c]:
-                    n_sp += 1
-                    if not covered[c]:
-                        n_new += 1
+            if j_lo <= j_hi:
+                n_sp += p_sp[i, j_hi + 1] - p_sp[i, j_lo]
+                n_new += p_new[i, j_hi + 1] - p_new[i, j_lo]
         out[k] = n_new / n_sp if n_sp > 0 else 0.0
 
 
@@ -200,3 +265,89 @@ def best_gap_kernel(
             if cost < best:
                 best, best_a, best_b = cost, a, b
     return best_a, best_b
+
+
+@jit
+def _ring_mask(ring: FloatArray, xs: FloatArray, ys: FloatArray, mask: BoolArray) -> None:
+    """``mask ^=`` the cells whose centre is inside the closed ``ring`` by the even-odd rule:
+    :func:`agri_common.coverage.polygon_mask`'s scanline, crossing for crossing."""
+    n_e = ring.shape[0] - 1
+    xc = np.empty(n_e)
+    for i in range(ys.shape[0]):
+        yy = ys[i]
+        m = 0
+        for e in range(n_e):
+            ax, ay, bx, by = ring[e, 0], ring[e, 1], ring[e + 1, 0], ring[e + 1, 1]
+            if (ay <= yy < by) or (by <= yy < ay):
+                xc[m] = ax + (yy - ay) * (bx - ax) / (by - ay)
+                m += 1
+        if m == 0:
+            continue
+        row = np.sort(xc[:m])
+        t = 0
+        for j in range(xs.shape[0]):
+            while t < m and row[t] <= xs[j]:
+                t += 1
+            if t % 2 == 1:
+                mask[i, j] = not mask[i, j]
+
+
+@jit
+def _disc_mask(cx: float, cy: float, r: float, xs: FloatArray, ys: FloatArray, mask: BoolArray) -> None:
+    """``mask |=`` cells whose centre is within ``r`` of (cx, cy), over the cells
+    :func:`agri_common.coverage.make_grid` visits (``searchsorted`` of the disc's box)."""
+    j0, j1 = np.searchsorted(xs, cx - r), np.searchsorted(xs, cx + r)
+    i0, i1 = np.searchsorted(ys, cy - r), np.searchsorted(ys, cy + r)
+    for i in range(i0, i1):
+        dy = ys[i] - cy
+        for j in range(j0, j1):
+            dx = xs[j] - cx
+            if dx * dx + dy * dy <= r * r:
+                mask[i, j] = True
+
+
+def window_grid(field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float]) -> CoverageGrid:
+    """``agri_common.coverage.make_grid(field, resolution_m, bounds_m=bounds_m)``, cell for
+    cell, with the scanline and the discs in numba (the numpy form walks rows in Python)."""
+    minx, miny = field.bounds_m[0], field.bounds_m[1]
+    pad_m = 10.0  # make_grid's default
+    x0, y0 = minx - pad_m, miny - pad_m
+    bx0, by0, bx1, by1 = (float(v) for v in bounds_m)
+    if not (np.all(np.isfinite([bx0, by0, bx1, by1])) and bx1 > bx0 and by1 > by0):
+        raise CoverageError(f"bounds_m must be a finite (min_x, min_y, max_x, max_y), got {bounds_m}")
+    j0 = int(np.floor((bx0 - x0) / resolution_m))
+    i0 = int(np.floor((by0 - y0) / resolution_m))
+    nx = int(np.ceil((bx1 - x0) / resolution_m)) - j0
+    ny = int(np.ceil((by1 - y0) / resolution_m)) - i0
+    x0 += j0 * resolution_m
+    y0 += i0 * resolution_m
+    xs = (x0 + (np.arange(nx) + 0.5) * resolution_m).astype(np.float64)
+    ys = (y0 + (np.arange(ny) + 0.5) * resolution_m).astype(np.float64)
+    in_field = np.zeros((ny, nx), dtype=np.bool_)
+    for ring in (field.boundary.exterior, *field.boundary.interiors):
+        _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, in_field)
+    excluded = np.zeros_like(in_field)
+    for ob in field.obstacles:
+        _disc_mask(float(ob.center_m[0]), float(ob.center_m[1]), float(ob.radius_m), xs, ys, excluded)
+    for zone in field.no_spray_zones:
+        zmask = np.zeros_like(in_field)
+        for ring in (zone.exterior, *zone.interiors):
+            _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, zmask)
+        excluded |= zmask
+    return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
+
+
+@jit
+def box_columns(xy: FloatArray, x_lo: float, y_lo: float, x_hi: float, y_hi: float) -> tuple[int, int]:
+    """The first and one past the last sample k at which some drone of (n, N, >=2) ``xy`` is
+    inside the closed box; (0, 0) when none is."""
+    first, stop = -1, 0
+    for k in range(xy.shape[1]):
+        for i in range(xy.shape[0]):
+            x, y = xy[i, k, 0], xy[i, k, 1]
+            if x >= x_lo and x <= x_hi and y >= y_lo and y <= y_hi:
+                if first < 0:
+                    first = k
+                stop = k + 1
+                break
+    return max(first, 0), stop

@@ -30,12 +30,20 @@ from collections.abc import Callable
 import numpy as np
 import shapely
 
-from agri_common.coverage import CoverageGrid, make_grid
+from agri_common.coverage import CoverageGrid
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray, IntArray
-from agri_formation.checks import contains_xy
+from agri_formation.check_kernels import inside_convex_kernel
+from agri_formation.checks import contains_xy, convex_ring
 from agri_formation.lateral import runs
-from agri_formation.raster_kernels import best_gap_kernel, first_last_probe, new_share, pass_counts
+from agri_formation.raster_kernels import (
+    best_gap_kernel,
+    box_columns,
+    first_last_probe,
+    new_share,
+    pass_counts,
+    window_grid,
+)
 
 SEARCH_RESOLUTION_M = 0.2
 """Raster of the section-control search (m); the coverage report uses 0.1 m."""
@@ -46,7 +54,13 @@ _DESCENT_ROUNDS = 2
 def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolArray:
     """(n, N) valve on: spray phase and centre over the field outside no-spray zones."""
     x, y = xy_m[..., 0], xy_m[..., 1]
-    on = np.array(np.broadcast_to(spray_phase, x.shape))
+    phase = np.asarray(spray_phase, dtype=np.bool_)
+    convex = convex_ring(field.boundary)
+    if convex is not None and not field.no_spray_zones and (phase.ndim == 1 or phase.shape[0] == 1):
+        out = np.empty(x.shape, dtype=np.bool_)
+        inside_convex_kernel(xy_m, np.ascontiguousarray(phase.reshape(-1)), convex[0], convex[1], out)
+        return out
+    on = np.array(np.broadcast_to(phase, x.shape))
     sel = np.nonzero(on)
     inside = contains_xy(field.boundary, x[sel], y[sel])
     for zone in field.no_spray_zones:
@@ -142,14 +156,14 @@ def section_control(
     res = SEARCH_RESOLUTION_M
     x, y = xy_m[..., 0], xy_m[..., 1]
     for box in detour_windows(xy_m, cand_all, 2.0 * radius_m + res):
-        grid = make_grid(field, res, bounds_m=box)
-        near = (x >= box[0] - radius_m) & (x <= box[2] + radius_m) & (y >= box[1] - radius_m) & (y <= box[3] + radius_m)
-        cols = np.flatnonzero(np.any(near, axis=0))
-        w = slice(int(cols[0]), int(cols[-1]) + 1)  # the samples of the window, all drones
+        grid = window_grid(field, res, box)
+        lo_x, lo_y, hi_x, hi_y = box[0] - radius_m, box[1] - radius_m, box[2] + radius_m, box[3] + radius_m
+        w = slice(*box_columns(xy_m, lo_x, lo_y, hi_x, hi_y))  # the samples of the window, all drones
         xw, yw = x[:, w], y[:, w]
+        near = (xw >= lo_x) & (xw <= hi_x) & (yw >= lo_y) & (yw <= hi_y)
         cand = cand_all[:, w] & (xw >= box[0]) & (xw <= box[2]) & (yw >= box[1]) & (yw <= box[3])
-        out[:, w] = _window(grid, np.ascontiguousarray(xy_m[:, w, :2]), out[:, w], spray[:, w] & near[:, w], cand,
-                            near=near[:, w], radius_m=radius_m, min_new_fraction=min_new_fraction,
+        out[:, w] = _window(grid, np.ascontiguousarray(xy_m[:, w, :2]), out[:, w], spray[:, w] & near, cand,
+                            near=near, radius_m=radius_m, min_new_fraction=min_new_fraction,
                             min_run_m=min_run_m)
     return out
 

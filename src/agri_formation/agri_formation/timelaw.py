@@ -24,7 +24,8 @@ import numpy as np
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, UInt8Array
 from agri_formation.config import FormationConfig
-from agri_formation.lateral import envelope, runs
+from agri_formation.kernels import derivatives_kernel, kinematics_kernel
+from agri_formation.lateral import envelope
 
 _ACCEL_SHARE = 0.9
 """Share of the acceleration budget a detour's own acceleration may take; the rest is
@@ -61,28 +62,19 @@ def kinematics(
     t_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """(N,) largest speed and acceleration over the drones, and where some drone moves
-    relative to the leader (finite differences over ``t_s``).
+    relative to the leader (finite differences over ``t_s``, ``np.gradient``'s).
 
     Only the stretches where a drone's offset from the leader changes (padded by a few
     samples) are differenced per drone; elsewhere every drone moves as the leader does,
-    so its speed is the leader's and nothing moves relative to it.
+    so its speed is the leader's and nothing moves relative to it
+    (:func:`agri_formation.kernels.kinematics_kernel`).
     """
-    rel = positions_m - leader_xy_m[None]
-    changing = np.any(rel[:, 1:] != rel[:, :-1], axis=(0, 2))
-    speed = np.linalg.norm(np.gradient(leader_xy_m, t_s, axis=0), axis=1)
-    acc = np.zeros_like(speed)
-    moving = np.zeros(speed.shape, dtype=np.bool_)
-    pad = 3
-    for a, b in runs(np.convolve(changing, np.ones(2 * pad + 1), mode="full")[pad:pad + speed.size] > 0):
-        lo, hi = max(a - pad, 0), min(b + pad, speed.size)
-        w = slice(lo, hi)
-        vel = np.gradient(positions_m[:, w], t_s[w], axis=1) if hi - lo > 1 else np.zeros_like(positions_m[:, w])
-        acc_w = np.gradient(vel, t_s[w], axis=1) if hi - lo > 1 else vel
-        rel_vel = np.gradient(rel[:, w], t_s[w], axis=1) if hi - lo > 1 else vel
-        inner = slice(a - lo, b - lo)  # drop the padded ends (one-sided differences)
-        speed[a:b] = np.linalg.norm(vel[:, inner], axis=2).max(axis=0)
-        acc[a:b] = np.linalg.norm(acc_w[:, inner], axis=2).max(axis=0)
-        moving[a:b] = np.abs(rel_vel[:, inner]).max(axis=(0, 2)) > 1e-9
+    n = t_s.shape[0]
+    speed, acc = np.empty(n), np.empty(n)
+    moving = np.empty(n, dtype=np.bool_)
+    kinematics_kernel(np.ascontiguousarray(t_s, dtype=np.float64),
+                      np.ascontiguousarray(positions_m[..., :2], dtype=np.float64),
+                      np.ascontiguousarray(leader_xy_m, dtype=np.float64), speed, acc, moving)
     return speed, acc, moving
 
 
@@ -160,16 +152,18 @@ def retime(leader: LeaderSamples, sigma: FloatArray, dt_s: float) -> tuple[Leade
 
 
 def derivatives(t_s: FloatArray, positions_m: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Velocity and acceleration (n, N, 3) by second-order finite differences.
+    """Velocity and acceleration (n, N, 3) by second-order finite differences (``np.gradient``).
 
     Uniform sample times (every reference of the fan-out) take the constant-step
-    formula, about 3x faster than the general one and equal to it to rounding.
+    formula, equal to the general one to rounding
+    (:func:`agri_formation.kernels.derivatives_kernel`).
     """
     if t_s.shape[0] < 3:
         z = np.zeros_like(positions_m)
         return z, z.copy()
     dt = np.diff(t_s)
-    step: float | FloatArray = float(dt[0]) if np.ptp(dt) <= 1e-9 * float(dt[0]) else t_s
-    vel = np.gradient(positions_m, step, axis=1)
-    acc = np.gradient(vel, step, axis=1)
+    step = float(dt[0]) if np.ptp(dt) <= 1e-9 * float(dt[0]) else 0.0
+    pos = np.ascontiguousarray(positions_m, dtype=np.float64)
+    vel, acc = np.empty_like(pos), np.empty_like(pos)
+    derivatives_kernel(np.ascontiguousarray(t_s, dtype=np.float64), pos, step, vel, acc)
     return vel, acc

@@ -1,0 +1,262 @@
+"""numba kernels of the fan-out's geometry and time law (keep-out chords, detour sweeps,
+finite differences).
+
+Each kernel computes exactly what the numpy formulation it replaces computed, in the
+same order of operations (IEEE arithmetic, :func:`agri_common.jit.jit`), so the plans
+are bit-identical to those of the numpy code: ``np.gradient``'s formulas (uniform and
+non-uniform spacing, first-order edges), ``np.linalg.norm`` of 2- and 3-vectors as
+``sqrt(x*x + y*y (+ z*z))``. The bumps of the detour envelopes are
+:func:`agri_formation.lateral._bump_max` itself (``jit_fast``), called from the sweep
+kernel. The kernels only visit the samples where something can happen (the cross
+lines that meet a keep-out, the stretches where a drone moves relative to the
+leader); everywhere else the lanes are the offsets exactly.
+
+All kernels are cached (``cache=True``); :func:`agri_formation.fanout.warm_up`
+compiles them at build time (``tools/warm_numba_caches.py``).
+"""
+
+# ruff: noqa: PLR0917  (numba kernels take positional arguments only)
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agri_common.jit import jit
+from agri_common.types import BoolArray, FloatArray, IntArray
+from agri_formation.lateral import _bump_max
+
+KINEMATICS_PAD = 3
+"""Samples each stretch where a drone moves relative to the leader is padded by."""
+
+
+@jit
+def keepout_chords_kernel(
+    origin: FloatArray, axis: FloatArray, centers: FloatArray, radii: FloatArray, c: FloatArray, h: FloatArray,
+    w: FloatArray,
+) -> None:
+    """:func:`agri_formation.lateral.keepout_chords` into ``c``, ``h``, ``w`` (N, K)."""
+    for k in range(origin.shape[0]):
+        ax, ay = axis[k, 0], axis[k, 1]
+        for j in range(centers.shape[0]):
+            rx = centers[j, 0] - origin[k, 0]
+            ry = centers[j, 1] - origin[k, 1]
+            c[k, j] = rx * ax + ry * ay
+            wj = rx * ay - ry * ax
+            w[k, j] = wj
+            h2 = radii[j] * radii[j] - wj * wj
+            h[k, j] = math.sqrt(h2) if h2 > 0.0 else np.nan
+
+
+@jit
+def inside_runs_kernel(a: FloatArray, b: FloatArray, h: FloatArray, offsets: FloatArray, tol: float) -> IntArray:
+    """Half-open runs (start, stop) of the cross lines on which keep-out ``k`` (the columns
+    of ``a``, ``b``, ``h``) has some lane strictly inside its chord, as rows (k, start, stop)."""
+    n_lines, n_k = h.shape
+    out = np.empty((n_lines + n_k, 3), dtype=np.int64)
+    m = 0
+    for k in range(n_k):
+        start = -1
+        for j in range(n_lines + 1):
+            hit = False
+            if j < n_lines and not math.isnan(h[j, k]):
+                for i in range(offsets.shape[0]):
+                    if offsets[i] > a[j, k] + tol and offsets[i] < b[j, k] - tol:
+                        hit = True
+                        break
+            if hit and start < 0:
+                start = j
+            elif not hit and start >= 0:
+                if m == out.shape[0]:
+                    grown = np.empty((2 * m, 3), dtype=np.int64)
+                    grown[:m] = out
+                    out = grown
+                out[m, 0], out[m, 1], out[m, 2] = k, start, j
+                m += 1
+                start = -1
+    return out[:m]
+
+
+@jit
+def _widths(r: float, slope: float, min_width: float, max_curvature: float) -> float:
+    """:func:`agri_formation.lateral.bump_half_width` of one bump."""
+    return max(max(min_width, r * 1.5 / slope), math.sqrt(6.0 * r / max_curvature))  # noqa: PLW3301 (numpy's order)
+
+
+@jit
+def envelope_kernel(
+    r: FloatArray, coord: FloatArray, slope: float, min_width: float, max_curvature: float, out: FloatArray
+) -> None:
+    """:func:`agri_formation.lateral.envelope` of ``r`` into ``out`` (zeroed here)."""
+    n = r.shape[0]
+    out[:] = 0.0
+    m = 0
+    for k in range(n):
+        if r[k] > 0.0:
+            m += 1
+    if m == 0:
+        return
+    cols = np.empty(m, dtype=np.int64)
+    rs = np.empty(m)
+    ws = np.empty(m)
+    m = 0
+    for k in range(n):
+        if r[k] > 0.0:
+            cols[m] = k
+            rs[m] = r[k]
+            ws[m] = _widths(r[k], slope, min_width, max_curvature)
+            m += 1
+    _bump_max(coord, cols, rs, ws, out)
+    for t in range(m):
+        out[cols[t]] = max(out[cols[t]], rs[t])
+
+
+@jit
+def sweeps_kernel(
+    lower: FloatArray, upper: FloatArray, coord: FloatArray, offsets: FloatArray, spacing_min_m: float,
+    slope: float, min_width: float, max_curvature: float, result: FloatArray,
+) -> None:
+    """:func:`agri_formation.deform._sweeps` of one stretch into ``result`` (n, M)."""
+    n, m = lower.shape
+    up = np.zeros((n, m))
+    down = np.zeros((n, m))
+    r = np.empty(m)
+    for i in range(n):
+        for k in range(m):
+            req = lower[i, k] if i == 0 else max(lower[i, k], offsets[i - 1] + up[i - 1, k] + spacing_min_m)
+            r[k] = max(req - offsets[i], 0.0) if math.isfinite(req) else 0.0
+        envelope_kernel(r, coord, slope, min_width, max_curvature, up[i])
+    for i in range(n - 1, -1, -1):
+        for k in range(m):
+            req = upper[i, k] if i == n - 1 else min(upper[i, k], offsets[i + 1] - down[i + 1, k] - spacing_min_m)
+            r[k] = max(offsets[i] - req, 0.0) if math.isfinite(req) else 0.0
+        envelope_kernel(r, coord, slope, min_width, max_curvature, down[i])
+    for i in range(n):
+        for k in range(m):
+            result[i, k] = offsets[i] + up[i, k] - down[i, k]
+
+
+@jit
+def _uniform(t: FloatArray, lo: int, hi: int) -> bool:
+    """Whether the spacing of ``t[lo:hi]`` is constant (``np.gradient``'s test)."""
+    d0 = t[lo + 1] - t[lo]
+    for k in range(lo + 1, hi - 1):  # noqa: SIM110 (a numba loop)
+        if t[k + 1] - t[k] != d0:
+            return False
+    return True
+
+
+@jit
+def _diff_row(f: FloatArray, t: FloatArray, uni: bool, dxu: float, out: FloatArray) -> None:
+    """``np.gradient(f, t)`` (or with the constant spacing ``dxu`` when ``uni``) into ``out``."""
+    m = f.shape[0]
+    if uni:
+        two = 2.0 * dxu
+        for k in range(1, m - 1):
+            out[k] = (f[k + 1] - f[k - 1]) / two
+        out[0] = (f[1] - f[0]) / dxu
+        out[m - 1] = (f[m - 1] - f[m - 2]) / dxu
+        return
+    for k in range(1, m - 1):
+        dx1 = t[k] - t[k - 1]
+        dx2 = t[k + 1] - t[k]
+        out[k] = (-dx2 / (dx1 * (dx1 + dx2))) * f[k - 1] + ((dx2 - dx1) / (dx1 * dx2)) * f[k] + (
+            dx1 / (dx2 * (dx1 + dx2))) * f[k + 1]
+    out[0] = (f[1] - f[0]) / (t[1] - t[0])
+    out[m - 1] = (f[m - 1] - f[m - 2]) / (t[m - 1] - t[m - 2])
+
+
+@jit
+def kinematics_kernel(
+    t: FloatArray, positions: FloatArray, leader: FloatArray, speed: FloatArray, acc: FloatArray,
+    moving: BoolArray,
+) -> None:
+    """:func:`agri_formation.timelaw.kinematics` into ``speed``, ``acc``, ``moving`` (N,)."""
+    n, big_n = positions.shape[0], positions.shape[1]
+    pad = KINEMATICS_PAD
+    vx, vy = np.empty(big_n), np.empty(big_n)
+    uni = _uniform(t, 0, big_n)
+    _diff_row(leader[:, 0].copy(), t, uni, t[1] - t[0], vx)
+    _diff_row(leader[:, 1].copy(), t, uni, t[1] - t[0], vy)
+    for k in range(big_n):
+        speed[k] = math.sqrt(vx[k] * vx[k] + vy[k] * vy[k])
+        acc[k] = 0.0
+        moving[k] = False
+    mask = np.zeros(big_n, dtype=np.bool_)
+    for k in range(big_n - 1):
+        changing = False
+        for i in range(n):
+            for c in range(2):
+                if positions[i, k + 1, c] - leader[k + 1, c] != positions[i, k, c] - leader[k, c]:
+                    changing = True
+        if changing:
+            for j in range(max(k - pad, 0), min(k + pad + 1, big_n)):
+                mask[j] = True
+    a = 0
+    while a < big_n:
+        if not mask[a]:
+            a += 1
+            continue
+        b = a
+        while b < big_n and mask[b]:
+            b += 1
+        lo, hi = max(a - pad, 0), min(b + pad, big_n)
+        if hi - lo > 1:
+            _window_kinematics(t, positions, leader, lo, hi, a, b, speed, acc, moving)
+        else:
+            for k in range(a, b):
+                speed[k] = 0.0
+        a = b
+
+
+@jit
+def _window_kinematics(
+    t: FloatArray, positions: FloatArray, leader: FloatArray, lo: int, hi: int, a: int, b: int,
+    speed: FloatArray, acc: FloatArray, moving: BoolArray,
+) -> None:
+    """One padded stretch ``[lo, hi)`` of :func:`kinematics_kernel`; writes ``[a, b)``."""
+    n, width = positions.shape[0], hi - lo
+    tw = t[lo:hi]
+    uni = _uniform(tw, 0, width)
+    dxu = tw[1] - tw[0]
+    f, v, g = np.empty(width), np.empty((2, width)), np.empty((2, width))
+    for k in range(a, b):
+        speed[k] = 0.0
+        acc[k] = 0.0
+    for i in range(n):
+        for c in range(2):
+            for k in range(width):
+                f[k] = positions[i, lo + k, c]
+            _diff_row(f, tw, uni, dxu, v[c])
+            _diff_row(v[c], tw, uni, dxu, g[c])
+            for k in range(width):
+                f[k] = positions[i, lo + k, c] - leader[lo + k, c]
+            rel_v = np.empty(width)
+            _diff_row(f, tw, uni, dxu, rel_v)
+            for k in range(a - lo, b - lo):
+                if abs(rel_v[k]) > 1e-9:
+                    moving[lo + k] = True
+        for k in range(a - lo, b - lo):
+            speed[lo + k] = max(speed[lo + k], math.sqrt(v[0, k] * v[0, k] + v[1, k] * v[1, k]))
+            acc[lo + k] = max(acc[lo + k], math.sqrt(g[0, k] * g[0, k] + g[1, k] * g[1, k]))
+
+
+@jit
+def derivatives_kernel(t: FloatArray, positions: FloatArray, step: float, vel: FloatArray, acc: FloatArray) -> None:
+    """``np.gradient`` twice along the samples of (n, N, 3) positions: with the constant
+    ``step`` when it is > 0 (numpy's scalar-spacing formula), else over the times ``t``."""
+    n, big_n = positions.shape[0], positions.shape[1]
+    uni = step > 0.0 or _uniform(t, 0, big_n)
+    dxu = step if step > 0.0 else t[1] - t[0]
+    f = np.empty(big_n)
+    v = np.empty(big_n)
+    g = np.empty(big_n)
+    for i in range(n):
+        for c in range(3):
+            for k in range(big_n):
+                f[k] = positions[i, k, c]
+            _diff_row(f, t, uni, dxu, v)
+            _diff_row(v, t, uni, dxu, g)
+            for k in range(big_n):
+                vel[i, k, c] = v[k]
+                acc[i, k, c] = g[k]
