@@ -13,7 +13,9 @@ read on later ticks, so the setpoint stream and the failsafes keep running):
    (above its first sample, the home), until ACCEPTED (back to ARM if the vehicle disarmed);
 5. CLIMB until within ``climb_tolerance_m`` of that height; then the reference clock starts so
    that its first post-take-off sample is *now* (position targets before this would cut the
-   autopilot's own take-off short);
+   autopilot's own take-off short). A climb that stalls below it (no ``climb_stall_m`` of height
+   gained for ``climb_stall_s``: the take-off was cut short, say by a hold target) starts the
+   reference anyway, with a warning: its position targets then bring the vehicle up;
 6. FLYING: the bridge streams the reference; when it reaches its LANDING phase (or its end),
    MAV_CMD_NAV_LAND, repeated until ACCEPTED; DONE once the vehicle has disarmed.
 """
@@ -68,12 +70,16 @@ def landing_time_s(traj: Trajectory) -> float:
 class AutoStart:
     """The automatic start's state machine (times in monotonic s)."""
 
-    def __init__(self, set_mode: CommandLong, retry_s: float = 1.0, arm_retry_s: float = 2.0,
-                 climb_tolerance_m: float = 0.3) -> None:
+    def __init__(self, set_mode: CommandLong, *, retry_s: float = 1.0, arm_retry_s: float = 2.0,
+                 climb_tolerance_m: float = 0.3, climb_stall_s: float = 5.0, climb_stall_m: float = 0.1) -> None:
         self.set_mode_cmd = set_mode
         self.retry_s = retry_s
         self.arm_retry_s = arm_retry_s
         self.climb_tolerance_m = climb_tolerance_m
+        self.climb_stall_s = climb_stall_s
+        self.climb_stall_m = climb_stall_m
+        self._climb_best = (-math.inf, math.nan)
+        """(highest height of the climb so far (m), monotonic time it was reached (s))."""
         self.stage = Stage.WAIT
         self.flight_start_s = math.nan
         """Monotonic time of the reference's t = 0 once FLYING (NaN before)."""
@@ -95,6 +101,7 @@ class AutoStart:
         LOG.info("auto start: %s -> %s", self.stage.value, stage.value)
         self.stage = stage
         self._next_s = -math.inf
+        self._climb_best = (-math.inf, math.nan)
 
     def step(self, now_s: float, snap: VehicleSnapshot, guided_mode: str, traj: Trajectory | None,
              acks: dict[int, int]) -> CommandLong | None:
@@ -124,7 +131,14 @@ class AutoStart:
             elif self._due(now_s, self.retry_s):
                 return CommandLong(CMD_NAV_TAKEOFF, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, height))
         if self.stage is Stage.CLIMB:
-            if snap.position_m[2] - float(traj.position_m[0, 2]) >= height - self.climb_tolerance_m:
+            climbed = float(snap.position_m[2] - traj.position_m[0, 2])
+            if climbed > self._climb_best[0] + self.climb_stall_m or math.isnan(self._climb_best[1]):
+                self._climb_best = (climbed, now_s)
+            stalled = now_s - self._climb_best[1] >= self.climb_stall_s
+            if climbed >= height - self.climb_tolerance_m or (stalled and snap.armed):
+                if stalled and climbed < height - self.climb_tolerance_m:
+                    LOG.warning("auto start: the climb stalled at %.2f m of %.2f m for %.1f s: flying the reference "
+                                "from here", climbed, height, self.climb_stall_s)
                 self.flight_start_s = now_s - t_first
                 self._go(Stage.FLYING)
             elif not snap.armed:

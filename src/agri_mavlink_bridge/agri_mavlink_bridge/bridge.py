@@ -222,8 +222,11 @@ class Bridge:
             self._hold = None
         if not d.link_ok:
             self._check_unreachable(now)
-            if self.failsafe.link_losses and self._vehicle_accepts_setpoints():
-                sp = self._hold_setpoint()  # best effort: the uplink may still work
+            taking_off = self.autostart is not None and not self.autostart.streaming
+            if self.failsafe.link_losses and self._vehicle_accepts_setpoints() and not taking_off:
+                # best effort: the uplink may still work (never during the autopilot's own take-off,
+                # whose climb a position target would cut short)
+                sp = self._hold_setpoint()
                 if sp is not None:
                     self._send_setpoint(sp)
                     self.counters.holds_sent += 1

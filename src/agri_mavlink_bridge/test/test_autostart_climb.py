@@ -1,0 +1,75 @@
+"""The automatic start's climb: it waits for the take-off height, and a stalled climb does not hang it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agri_common.trajectory import Trajectory
+from agri_common.types import Phase
+from agri_mavlink_bridge.autostart import CMD_NAV_TAKEOFF, MAV_RESULT_ACCEPTED, AutoStart, Stage
+from agri_mavlink_bridge.setpoints import CommandLong
+
+
+@dataclass
+class Snap:
+    """The VehicleSnapshot fields the automatic start reads."""
+
+    z_m: float = 0.0
+    armed: bool = True
+    mode: str = "GUIDED"
+    have_position: bool = True
+    heartbeat_count: int = 10
+    position_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def at(self, z_m: float) -> Snap:
+        self.position_m = np.array([0.0, 0.0, z_m])
+        return self
+
+
+def _ref() -> Trajectory:
+    t = np.arange(0.0, 20.0, 0.1)
+    n = t.size
+    z = np.minimum(t, 5.0)
+    phase = np.where(t < 5.0, int(Phase.TAKEOFF), int(Phase.SPRAY)).astype(np.uint8)
+    pos = np.column_stack([np.zeros(n), np.zeros(n), z])
+    return Trajectory(t, pos, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n),
+                      np.zeros(n, dtype=bool), phase, drone_id=0)
+
+
+def _climbing(a: AutoStart, ref: Trajectory) -> None:
+    snap = Snap().at(0.0)
+    a.step(0.0, snap, "GUIDED", ref, {})  # WAIT -> GUIDED -> ARM -> TAKEOFF (sends NAV_TAKEOFF)
+    assert a.stage is Stage.TAKEOFF
+    a.step(0.1, snap, "GUIDED", ref, {CMD_NAV_TAKEOFF: MAV_RESULT_ACCEPTED})
+    assert a.stage is Stage.CLIMB
+
+
+def test_climb_waits_for_the_height_then_starts_the_reference_clock() -> None:
+    ref = _ref()
+    a = AutoStart(CommandLong(176, (1.0, 4.0, 0, 0, 0, 0, 0)))
+    _climbing(a, ref)
+    for k in range(40):  # 1 m/s: not there before 4.7 m
+        now = 0.2 + 0.1 * k
+        a.step(now, Snap().at(min(0.1 * k, 4.6)), "GUIDED", ref, {})
+        assert a.stage is Stage.CLIMB
+    a.step(10.0, Snap().at(4.75), "GUIDED", ref, {})
+    assert a.stage is Stage.FLYING
+    first_after_takeoff_s = float(ref.t_s[np.flatnonzero(ref.phase != int(Phase.TAKEOFF))[0]])
+    assert a.flight_start_s == 10.0 - first_after_takeoff_s
+
+
+def test_a_stalled_climb_flies_the_reference_from_where_it_is() -> None:
+    ref = _ref()
+    a = AutoStart(CommandLong(176, (1.0, 4.0, 0, 0, 0, 0, 0)), climb_stall_s=5.0)
+    _climbing(a, ref)
+    for k in range(30):  # climbs to 4.4 m in 3 s, then stops there (a hold target cut the take-off short)
+        a.step(0.2 + 0.1 * k, Snap().at(min(0.15 * k, 4.4)), "GUIDED", ref, {})
+    t = 3.2
+    while a.stage is Stage.CLIMB and t < 20.0:
+        t += 0.1
+        a.step(t, Snap().at(4.4 + 0.01 * np.sin(t)), "GUIDED", ref, {})  # a little noise is no progress
+    assert a.stage is Stage.FLYING
+    stalled_since = 0.2 + 0.1 * 29  # ~4.4 m first reached
+    assert 5.0 - 0.3 <= t - stalled_since <= 5.0 + 0.3
