@@ -19,6 +19,11 @@ Conventions (ARCHITECTURE.md):
   (a recorder discovers new topics every 0.5 s wall: a late transient-local
   delivery logged the reference 1.1 s of sim time late, and its clock shifted by
   that much made a 4.4 m tracking error out of a 0.2 m one).
+- MAVLink backends: a bridge announces the time of its reference's t = 0 on
+  ``/drone_<i>/reference_start`` (after the autopilot's own take-off; the
+  controllers start their clock there too). Where a drone has announcements, a
+  reference starts at the first one logged at or after it (else the last before it),
+  whatever its stamp and commands.
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ FIELD_TOPIC = "/fleet/field"
 PLAN_INFO_TOPIC = "/fleet/plan_info"
 FLEET_STATE_TOPIC = "/fleet/state"
 FLEET_COMMAND_TOPIC = "/fleet/command"
-_DRONE_TOPIC = re.compile(r"^/drone_(\d+)/(state|reference|command)$")
+_DRONE_TOPIC = re.compile(r"^/drone_(\d+)/(state|reference|command|reference_start)$")
 PROGRESS_MIN_MESSAGES = 20_000
 """Bags with at least this many relevant messages show a progress bar (on a terminal)."""
 
@@ -102,6 +107,7 @@ class _Acc:
     refs: list[tuple[int, int, Any]] = field(default_factory=list)  # (log ns, stamp ns, msg)
     commands: list[tuple[int, int]] = field(default_factory=list)  # (log ns, step), hold excluded
     state_logs: list[tuple[int, int, float]] = field(default_factory=list)  # (log ns, step, t_s)
+    starts: list[tuple[int, float]] = field(default_factory=list)  # (log ns, announced t0 s): reference_start
 
 
 def _add_state(acc: dict[int, _Acc], msg: Any, log_ns: int) -> None:
@@ -131,6 +137,9 @@ def _series(drone_id: int, a: _Acc) -> DroneSeries:
 
 
 def _start_time(a: _Acc, log_ns: int, stamp_ns: int, first: bool) -> float | None:
+    if a.starts:
+        later = [t0 for s_log, t0 in sorted(a.starts) if s_log >= log_ns]
+        return later[0] if later else max(a.starts)[1]
     if stamp_ns:
         return stamp_ns / NS_PER_S
     step_time: dict[int, float] = {}
@@ -184,6 +193,8 @@ def load_mission(path: str | Path, progress: bool | None = None) -> MissionData:
                     _add_state(acc, msg, log_ns)
                 elif kind == "command":
                     _add_command(acc, msg, log_ns)
+                elif kind == "reference_start":
+                    acc.setdefault(int(m.group(1)), _Acc()).starts.append((log_ns, time_to_ns(msg) / NS_PER_S))
                 else:
                     acc.setdefault(int(m.group(1)), _Acc()).refs.append(
                         (log_ns, time_to_ns(msg.header.stamp), msg)

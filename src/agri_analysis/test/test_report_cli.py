@@ -94,6 +94,31 @@ def test_a_reference_recorded_late_still_starts_at_the_first_command(tmp_path: P
     assert json.loads((out / "report.json").read_text())["max_tracking_error_m"] == pytest.approx(0.25)
 
 
+def test_a_vehicle_announced_start_is_the_reference_clock(tmp_path: Path) -> None:
+    """MAVLink backends: the bridge's /drone_<i>/reference_start (t = 0 after the autopilot's own
+    take-off) wins over the first command; the drone here started the reference 2.0 s late."""
+    from builtin_interfaces.msg import Time
+
+    late_s = 2.0
+    items = []
+    for topic, msg, log_ns in _items(0.25, False):
+        log = log_ns
+        if topic in ("/drone_0/state", "/drone_0/command") and log > 15 * MS:
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 if topic == "/drone_0/state" else 0.0
+            if topic == "/drone_0/state":
+                t += late_s
+                msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1.0) * 1e9)
+            log += round(late_s * 1e9)
+        items.append((topic, msg, log))
+    items.append(("/drone_0/reference_start", Time(sec=2, nanosec=500_000_000), 2_400 * MS))
+    bag = bagmaker.write_bag(tmp_path / "bag", sorted(items, key=lambda it: it[2]))
+    mission = load_mission(bag, progress=False)
+    assert mission.references[0][0].t0_s == pytest.approx(0.5 + late_s)
+    out = tmp_path / "report"
+    assert report_main([str(bag), "--out", str(out), "--no-progress"]) == 0
+    assert json.loads((out / "report.json").read_text())["max_tracking_error_m"] == pytest.approx(0.25)
+
+
 def _expect_exit_2(tmp_path: Path, bag: Path, out: Path, capsys: pytest.CaptureFixture[str], what: str) -> None:
     before = sorted(p.name for p in tmp_path.rglob("*"))
     assert report_main([str(bag), "--out", str(out), "--no-progress"]) == 2

@@ -26,6 +26,7 @@ import struct
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -151,6 +152,9 @@ def main(args: list[str] | None = None) -> None:
     except (AgriError, ValueError) as exc:
         print(f"controller_container: {exc}", flush=True)
         raise SystemExit(2) from exc
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure; else SIGINT shut the context down under a timer's publish: a normal stop
     finally:
         if node is not None:
             node.destroy_node()

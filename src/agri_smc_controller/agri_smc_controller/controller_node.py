@@ -20,6 +20,7 @@ from typing import Any
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -206,6 +207,9 @@ def main(args: list[str] | None = None) -> None:
     except (AgriError, ValueError) as exc:
         print(f"controller_node: {exc}", flush=True)
         raise SystemExit(2) from exc
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure; else SIGINT shut the context down under a timer's publish: a normal stop
     finally:
         if node is not None:
             node.destroy_node()
