@@ -1,0 +1,91 @@
+"""The ``mavlink-sim`` backend end to end (fleet.sh, separate processes, real time):
+
+planner -> formation -> 3 controller_nodes -> 3 bridge_nodes -> MAVLink 2 over UDP ->
+mavlink_vehicle (3 simulated ArduCopters) -> recorder -> report. Each bridge's auto
+start switches to GUIDED, arms, lets the autopilot take off, streams the reference, and
+lands. Asserted from the bag and the run's summary:
+
+- every drone completes and lands; mission time counts from the first status (wall clock),
+  not the wall epoch;
+- one reference clock: each bridge announces ``reference_start`` once its take-off is
+  done, and its controller reports 0 % and keeps the valve shut before that, so the
+  spray follows the flight (the coverage from the bag) instead of running ahead by the
+  take-off;
+- the report reads the flight against the announced clock: tracking within 2 m. This is
+  a real-time loop of 11 processes on 2 cores: with helpers loading the machine the state
+  stream had 1.4 s gaps and the worst error was 1.1 m (the drones ahead of the reference
+  while braking into the pass: the TIMESYNC lead grows with the load); the MAVLink
+  tracking itself is measured on a fake clock (agri_sim test_mavlink_vehicle_mission,
+  <= 0.1 m). Against the first command's clock the same bag read 83 m.
+
+A one-pass field (60 x 18 m, 3 drones) keeps it near 90 s of wall time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import fleet_run  # tests/conftest.py puts tests/ on sys.path
+import numpy as np
+import pytest
+
+from agri_analysis.bag_io import BagReader
+from agri_analysis.mission_data import load_mission
+from agri_analysis.report import build_report
+from agri_common.msg_convert import time_to_ns
+
+pytestmark = pytest.mark.graph
+
+N_DRONES = 3
+FIELD = """\
+name: one-pass-mavlink-field
+keepout_margin_m: 1.0
+boundary: [[0, 0], [60, 0], [60, 18], [0, 18]]
+obstacles: []
+"""
+
+
+def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Path) -> None:
+    field = tmp_path / "field.yaml"
+    field.write_text(FIELD, encoding="utf-8")
+    run = fleet_run.run_fleet(tmp_path / "run", "--backend", "mavlink-sim", "--drones", str(N_DRONES),
+                              "--field", str(field), timeout_s=400.0)
+    assert run.returncode == 0, run.output[-3000:]
+    summary = run.summary()
+    assert summary["outcome"] == "complete", summary
+    assert summary["phases"] == ["LANDED"] * N_DRONES
+    assert summary["clock"] == "wall"
+    assert 30.0 < summary["sim_time_s"] < 300.0  # mission time, not seconds since 1970
+
+    starts: dict[int, list[float]] = {}
+    statuses: dict[int, list[tuple[float, float]]] = {}
+    with BagReader(run.bag) as bag:
+        topics = bag.topics()
+        wanted = [t for t in topics if t.endswith(("/reference_start", "/mission_status"))]
+        for topic, _log_ns, msg in bag.messages(wanted):
+            i = int(topic.split("/")[1].removeprefix("drone_"))
+            if topic.endswith("/reference_start"):
+                starts.setdefault(i, []).append(time_to_ns(msg) * 1e-9)
+            else:
+                statuses.setdefault(i, []).append((time_to_ns(msg.header.stamp) * 1e-9, float(msg.progress_pct)))
+    assert sorted(starts) == list(range(N_DRONES)), f"every bridge announced its start: {starts}"
+    for i in range(N_DRONES):
+        (t0,) = starts[i]  # once: one reference, one take-off
+        before = [pct for t, pct in statuses[i] if t < t0 - 0.05]
+        assert before, f"drone {i}: statuses before its take-off was done"
+        assert max(before) == 0.0, f"drone {i}: progress ran ahead of the flight"
+        assert max(pct for _t, pct in statuses[i]) == pytest.approx(100.0)
+
+    mission = load_mission(run.bag, progress=False)
+    for i, segs in enumerate(mission.references):
+        assert [s.t0_s for s in segs] == pytest.approx(starts[i])
+    data = build_report(mission)
+    rep = data.report
+    # spray follows the flight: the one pass is sprayed end to end (planned: ~0 % missed)
+    assert rep.under_spray_pct <= 1.0, rep
+    assert rep.over_spray_pct <= 1.0, rep
+    assert rep.max_tracking_error_m <= 2.0, rep
+    assert rep.keepout_entries == 0
+    assert rep.min_separation_m >= 4.0
+    sprayed = [d.spraying for d in mission.drones]
+    assert all(np.any(s) for s in sprayed)
