@@ -13,8 +13,11 @@ times (after one warm-up) and writes::
      "field_test": {the same keys on the paper's field-test field (three poles)}}
 
 ``fanout_*`` (wall clock; ``fanout_cpu_median_ms`` the thread's CPU time, less
-sensitive to a loaded machine) is the core fan-out (detours, time law, mission wrap, spray flags and
-section control, checks), not the message conversion. Coverage uses
+sensitive to a loaded machine; ``minor_faults_median`` the fresh memory pages a fan-out
+touches) is the core fan-out (detours, time law, mission wrap, spray flags and
+section control, checks), not the message conversion. The process keeps freed heap
+memory as ``formation_node`` does (:mod:`agri_formation.heap`; ``heap_kept``);
+``--default-heap`` leaves glibc's trimming on (then each fan-out faults in ~20 MB afresh). Coverage uses
 :mod:`agri_common.coverage` with the 0.1 m raster, the report's spray model.
 """
 
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import sys
 import time
@@ -37,6 +41,7 @@ from agri_common.field import load_field
 from agri_common.types import Phase
 from agri_formation.config import FormationConfig
 from agri_formation.fanout import fan_out
+from agri_formation.heap import keep_freed_heap
 
 TARGETS = {"fanout_median_ms": 10.0, "planned_over_spray_pct": 0.05, "planned_under_spray_pct": 0.05,
            "min_separation_m": 4.0, "mission_duration_s": 239.0}
@@ -51,7 +56,7 @@ def _field_path(name: str = "paper_sim_field.yaml") -> Path:
     return Path(get_package_share_directory("agri_planner")) / "config" / name
 
 
-def run(runs: int, field_path: Path) -> dict[str, Any]:
+def run(runs: int, field_path: Path, heap_kept: bool = False) -> dict[str, Any]:
     """The benchmark figures (see the module docstring)."""
     from agri_planner.planner import plan_leader
 
@@ -59,12 +64,14 @@ def run(runs: int, field_path: Path) -> dict[str, Any]:
     leader = plan_leader(fld).trajectory
     cfg = FormationConfig()
     plan = fan_out(leader, fld, cfg)  # warm-up
-    times_ms, cpu_ms = [], []
+    times_ms, cpu_ms, faults = [], [], []
     for _ in range(runs):
+        f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         t0, c0 = time.perf_counter(), time.thread_time()
         plan = fan_out(leader, fld, cfg)
         times_ms.append(1e3 * (time.perf_counter() - t0))
         cpu_ms.append(1e3 * (time.thread_time() - c0))
+        faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
     t0 = time.perf_counter()
     grid = make_grid(fld)
     counts = coverage_counts(grid, [SprayTrack(t.drone_id, t.position_m, t.spray, cfg.spray_radius_m)
@@ -76,6 +83,9 @@ def run(runs: int, field_path: Path) -> dict[str, Any]:
         "fanout_median_ms": statistics.median(times_ms),
         "fanout_max_ms": max(times_ms),
         "fanout_cpu_median_ms": statistics.median(cpu_ms),
+        "fanout_cpu_min_ms": min(cpu_ms),
+        "minor_faults_median": statistics.median(faults),
+        "heap_kept": heap_kept,
         "runs": runs,
         "leader_samples": leader.n,
         "n_samples": plan.trajectories[0].n,
@@ -106,14 +116,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--json", required=True, type=Path, help="output JSON file")
     ap.add_argument("--runs", type=int, default=11, help="timed fan-outs (default 11)")
     ap.add_argument("--field", type=Path, default=None, help="field file (default: the paper's simulation field)")
+    ap.add_argument("--default-heap", action="store_true",
+                    help="leave glibc's heap trimming as it is (formation_node keeps freed memory; see heap.py)")
     args = ap.parse_args(argv)
     if args.runs < 1:
         print("agri bench formation: --runs must be >= 1", file=sys.stderr)
         return 2
+    heap_kept = not args.default_heap and keep_freed_heap()  # as formation_node does
     try:
-        result = run(args.runs, args.field or _field_path())
+        result = run(args.runs, args.field or _field_path(), heap_kept)
         if args.field is None:
-            result["field_test"] = run(max(args.runs // 3, 1), _field_path("paper_field_test.yaml"))
+            result["field_test"] = run(max(args.runs // 3, 1), _field_path("paper_field_test.yaml"), heap_kept)
     except AgriError as exc:
         print(f"agri bench formation: {exc}", file=sys.stderr)
         return 2

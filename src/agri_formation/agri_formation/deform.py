@@ -24,7 +24,7 @@ from shapely.geometry import Polygon
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray
 from agri_formation.config import FormationConfig
-from agri_formation.kernels import inside_runs_kernel, keepout_chords_kernel, sweeps_kernel
+from agri_formation.kernels import best_split_kernel, inside_runs_kernel, keepout_chords_kernel, sweeps_kernel
 from agri_formation.lateral import bump_half_width, field_limits, runs
 
 _CLEAR_LANE_WEIGHT = 1000.0
@@ -102,23 +102,10 @@ def lateral_bounds(
         idx = np.flatnonzero(blocked)
         region = regions[0] if spraying[ks] else regions[1]
         lo_f, hi_f = field_limits(origin_m[ks:ks + 1], axis[ks:ks + 1], region)
-        chords = [(float(a[ks, j]), float(b[ks, j])) for j in range(radii.size) if np.isfinite(h[ks, j])]
-        best_cost, best_split = np.inf, 0
-        fallback_cost, fallback_split = np.inf, 0
-        for m in range(idx.size + 1):
-            lo_b = np.full(n, -np.inf)
-            up_b = np.full(n, np.inf)
-            up_b[idx[:m]] = a[ks, k]
-            lo_b[idx[m:]] = b[ks, k]
-            s = solve_line(offsets, lo_b, up_b, cfg.min_separation_m)
-            cost = _split_cost(s, offsets, blocked, lo_f=float(lo_f[0]), hi_f=float(hi_f[0]), chords=chords,
-                               spacing_min_m=cfg.min_separation_m)
-            moved = float(np.sum(np.abs(s - offsets)))
-            if cost < best_cost:
-                best_cost, best_split = cost, m
-            if moved < fallback_cost:
-                fallback_cost, fallback_split = moved, m
-        split = best_split if np.isfinite(best_cost) else fallback_split
+        chords = np.array([(a[ks, j], b[ks, j]) for j in range(radii.size) if np.isfinite(h[ks, j])],
+                          dtype=np.float64).reshape(-1, 2)
+        split = best_split_kernel(offsets, idx, float(a[ks, k]), float(b[ks, k]), float(lo_f[0]), float(hi_f[0]),
+                                  chords, blocked, cfg.min_separation_m, _CLEAR_LANE_WEIGHT)
         for rank, i in enumerate(idx):
             sel = inside_k[i]
             if rank < split:

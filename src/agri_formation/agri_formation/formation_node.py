@@ -30,6 +30,7 @@ from agri_common.field import Field, load_field
 from agri_common.msg_convert import field_from_msg, path_msg
 from agri_common.trajectory import Trajectory
 from agri_formation.fanout import fan_out, warm_up
+from agri_formation.heap import keep_freed_heap
 from agri_formation.node_config import PARAMS, build_configs
 from agri_msgs.msg import Field as FieldMsg
 from agri_msgs.msg import Trajectory as TrajectoryMsg
@@ -138,6 +139,7 @@ class FormationNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point (``ros2 run agri_formation formation_node``)."""
+    keep_freed_heap()  # re-planning reuses the last plan's memory instead of faulting it in afresh
     rclpy.init(args=args)
     node: FormationNode | None = None
     try:

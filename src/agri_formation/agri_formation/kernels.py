@@ -185,10 +185,12 @@ def kinematics_kernel(
     mask = np.zeros(big_n, dtype=np.bool_)
     for k in range(big_n - 1):
         changing = False
+        lx0, ly0, lx1, ly1 = leader[k, 0], leader[k, 1], leader[k + 1, 0], leader[k + 1, 1]
         for i in range(n):
-            for c in range(2):
-                if positions[i, k + 1, c] - leader[k + 1, c] != positions[i, k, c] - leader[k, c]:
-                    changing = True
+            if positions[i, k + 1, 0] - lx1 != positions[i, k, 0] - lx0 or (
+                    positions[i, k + 1, 1] - ly1 != positions[i, k, 1] - ly0):
+                changing = True
+                break
         if changing:
             for j in range(max(k - pad, 0), min(k + pad + 1, big_n)):
                 mask[j] = True
@@ -248,6 +250,19 @@ def derivatives_kernel(t: FloatArray, positions: FloatArray, step: float, vel: F
     n, big_n = positions.shape[0], positions.shape[1]
     uni = step > 0.0 or _uniform(t, 0, big_n)
     dxu = step if step > 0.0 else t[1] - t[0]
+    if uni:
+        two = 2.0 * dxu
+        for i in range(n):
+            for c in range(3):
+                for k in range(1, big_n - 1):
+                    vel[i, k, c] = (positions[i, k + 1, c] - positions[i, k - 1, c]) / two
+                vel[i, 0, c] = (positions[i, 1, c] - positions[i, 0, c]) / dxu
+                vel[i, big_n - 1, c] = (positions[i, big_n - 1, c] - positions[i, big_n - 2, c]) / dxu
+                for k in range(1, big_n - 1):
+                    acc[i, k, c] = (vel[i, k + 1, c] - vel[i, k - 1, c]) / two
+                acc[i, 0, c] = (vel[i, 1, c] - vel[i, 0, c]) / dxu
+                acc[i, big_n - 1, c] = (vel[i, big_n - 1, c] - vel[i, big_n - 2, c]) / dxu
+        return
     f = np.empty(big_n)
     v = np.empty(big_n)
     g = np.empty(big_n)
@@ -260,3 +275,61 @@ def derivatives_kernel(t: FloatArray, positions: FloatArray, step: float, vel: F
             for k in range(big_n):
                 vel[i, k, c] = v[k]
                 acc[i, k, c] = g[k]
+
+
+@jit
+def _solve_line(offsets: FloatArray, lower: FloatArray, upper: FloatArray, d: float, s: FloatArray) -> None:
+    """:func:`agri_formation.deform.solve_line` into ``s``."""
+    n = offsets.shape[0]
+    up = offsets.copy()
+    down = offsets.copy()
+    for i in range(n):
+        up[i] = max(offsets[i], lower[i], up[i - 1] + d if i else -np.inf)
+    for i in range(n - 1, -1, -1):
+        down[i] = min(offsets[i], upper[i], down[i + 1] - d if i < n - 1 else np.inf)
+    for i in range(n):
+        s[i] = up[i] + down[i] - offsets[i]
+
+
+@jit
+def best_split_kernel(
+    offsets: FloatArray, idx: IntArray, a_k: float, b_k: float, lo_f: float, hi_f: float, chords: FloatArray,
+    blocked: BoolArray, d: float, clear_weight: float,
+) -> int:
+    """The split of :func:`agri_formation.deform.lateral_bounds`: the blocked drones ``idx[:m]``
+    pass below the chord ``[a_k, b_k]``, the others above; the feasible split that moves
+    the lanes least (clear lanes weighted), else the one that moves them least at all."""
+    n = offsets.shape[0]
+    lo_b, up_b, s = np.empty(n), np.empty(n), np.empty(n)
+    best_cost, best_split = np.inf, 0
+    fallback_cost, fallback_split = np.inf, 0
+    for m in range(idx.shape[0] + 1):
+        lo_b[:] = -np.inf
+        up_b[:] = np.inf
+        for t in range(idx.shape[0]):
+            if t < m:
+                up_b[idx[t]] = a_k
+            else:
+                lo_b[idx[t]] = b_k
+        _solve_line(offsets, lo_b, up_b, d, s)
+        cost = 0.0
+        moved = 0.0
+        for i in range(n):
+            if s[i] < lo_f - 1e-9 or s[i] > hi_f + 1e-9:
+                cost = np.inf
+            if i > 0 and s[i] - s[i - 1] < d - 1e-9:
+                cost = np.inf
+            for j in range(chords.shape[0]):
+                if s[i] > chords[j, 0] + 1e-9 and s[i] < chords[j, 1] - 1e-9:
+                    cost = np.inf
+        if cost == 0.0:
+            for i in range(n):
+                mv = abs(s[i] - offsets[i])
+                cost += mv if blocked[i] else clear_weight * mv
+        for i in range(n):
+            moved += abs(s[i] - offsets[i])
+        if cost < best_cost:
+            best_cost, best_split = cost, m
+        if moved < fallback_cost:
+            fallback_cost, fallback_split = moved, m
+    return best_split if math.isfinite(best_cost) else fallback_split

@@ -21,9 +21,6 @@ import math
 import numpy as np
 
 from agri_common.coverage import CoverageGrid
-from agri_common.errors import CoverageError
-from agri_common.field import Field
-from agri_common.jit import jit
 from agri_common.jit import jit_fast as njit
 from agri_common.types import BoolArray, FloatArray, IntArray
 
@@ -48,20 +45,22 @@ def _row_span(x0: float, y0: float, res: float, nx: int, px: float, py: float, r
 
 
 @njit
-def _flush(nx: int, i: int, lo: int, hi: int, counts: IntArray, mark: IntArray, pid: int) -> None:
+def _flush(nx: int, i: int, lo: int, hi: int, counts: IntArray, mark: IntArray, pid: int, index: IntArray) -> None:
     for j in range(lo, hi + 1):
         c = i * nx + j
-        if mark[c] != pid:
+        ci = index[c]
+        if ci >= 0 and mark[c] != pid:
             mark[c] = pid
-            counts[c] += 1
+            counts[ci] += 1
 
 
 @njit
 def _stamp_passes(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, on: BoolArray, r: float,
-    min_step: float, counts: IntArray, mark: IntArray, pid: int,
+    min_step: float, counts: IntArray, mark: IntArray, pid: int, index: IntArray,
 ) -> int:
-    """Add one to each cell that a pass (a run of ``on`` samples) covers, once per pass.
+    """Add one to ``counts[index[c]]`` (cells with ``index[c] < 0`` are skipped) for each
+    cell c that a pass (a run of ``on`` samples) covers, once per pass.
 
     Per raster row, the row spans of a pass's successive discs are merged while they
     overlap or adjoin (they do along a path: discs ``min_step`` apart), and a merged run
@@ -98,12 +97,12 @@ def _stamp_passes(
                         run_lo[i] = min(run_lo[i], j_lo)
                         run_hi[i] = max(run_hi[i], j_hi)
                     else:
-                        _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid)
+                        _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
                         run_lo[i], run_hi[i] = j_lo, j_hi
             k += 1
         for i in range(max(row_min, 0), min(row_max, ny - 1) + 1):
             if run_hi[i] >= run_lo[i]:
-                _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid)
+                _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
             run_lo[i], run_hi[i] = 0, -1
     return pid
 
@@ -111,9 +110,10 @@ def _stamp_passes(
 @njit
 def _first_last(
     x0: float, y0: float, res: float, ny: int, nx: int, probes: FloatArray, r: float, first: IntArray,
-    last: IntArray,
+    last: IntArray, index: IntArray,
 ) -> None:
-    """``first[c] = min k``, ``last[c] = max k`` over the probes ``k`` whose disc covers cell c.
+    """``first[index[c]] = min k``, ``last[index[c]] = max k`` (cells with ``index[c] < 0``
+    skipped) over the probes ``k`` whose disc covers cell c.
 
     Probes in order (reverse order for ``last``): per row, the span of each disc is
     merged into the row's current run while they overlap or adjoin; only the cells a
@@ -142,11 +142,13 @@ def _first_last(
                     a, b = j_hi + 1, j_hi  # the whole span is new
                     run_lo[i], run_hi[i] = j_lo, j_hi
                 for j in range(j_lo, min(a, j_hi + 1)):
-                    c = i * nx + j
-                    out[c] = min(out[c], k) if direction == 0 else max(out[c], k)
+                    c = index[i * nx + j]
+                    if c >= 0:
+                        out[c] = min(out[c], k) if direction == 0 else max(out[c], k)
                 for j in range(max(b + 1, j_lo), j_hi + 1):
-                    c = i * nx + j
-                    out[c] = min(out[c], k) if direction == 0 else max(out[c], k)
+                    c = index[i * nx + j]
+                    if c >= 0:
+                        out[c] = min(out[c], k) if direction == 0 else max(out[c], k)
 
 
 @njit
@@ -180,21 +182,41 @@ def _geometry(grid: CoverageGrid) -> tuple[float, float, float, int, int]:
     return grid.x0_m, grid.y0_m, grid.resolution_m, grid.shape[0], grid.shape[1]
 
 
-def pass_counts(grid: CoverageGrid, xy_m: FloatArray, on: BoolArray, radius_m: float) -> IntArray:
-    """(flat) number of passes (valve-on runs) of one track covering each cell."""
-    counts = np.zeros(grid.shape[0] * grid.shape[1], dtype=np.int64)
-    mark = np.zeros_like(counts)
+def pass_counts(
+    grid: CoverageGrid, xy_m: FloatArray, on: BoolArray, radius_m: float, index: IntArray | None = None,
+    mark: IntArray | None = None, pid: int = 0, size: int | None = None,
+) -> IntArray:
+    """Number of passes (valve-on runs) of one track covering each cell (flat), or, with a
+    cell ``index`` (-1: not counted), each counted cell (``size`` of them). A caller
+    stamping many tracks on one raster passes its ``mark`` array (one int per cell, all
+    below ``pid``) and a ``pid`` above every earlier call's, so nothing is reallocated."""
+    n_cells = grid.shape[0] * grid.shape[1]
+    if index is None:
+        index = np.arange(n_cells, dtype=np.int64)
+        size = n_cells
+    counts = np.zeros(n_cells if size is None else size, dtype=np.int64)
+    if mark is None:
+        mark = np.zeros(n_cells, dtype=np.int64)
     _stamp_passes(*_geometry(grid), np.ascontiguousarray(xy_m[:, :2], dtype=np.float64),
-                  np.ascontiguousarray(on, dtype=np.bool_), radius_m, grid.resolution_m, counts, mark, 0)
+                  np.ascontiguousarray(on, dtype=np.bool_), radius_m, grid.resolution_m, counts, mark, pid, index)
     return counts
 
 
-def first_last_probe(grid: CoverageGrid, probes_xy_m: FloatArray, radius_m: float) -> tuple[IntArray, IntArray]:
-    """(flat) first and last probe whose disc covers each cell (``M`` and -1 for none)."""
+def first_last_probe(
+    grid: CoverageGrid, probes_xy_m: FloatArray, radius_m: float, index: IntArray | None = None,
+    size: int | None = None,
+) -> tuple[IntArray, IntArray]:
+    """First and last probe whose disc covers each cell (flat; or each cell of ``index``, as
+    :func:`pass_counts`) (``M`` and -1 for none)."""
     m = probes_xy_m.shape[0]
-    first = np.full(grid.shape[0] * grid.shape[1], m, dtype=np.int64)
-    last = np.full(grid.shape[0] * grid.shape[1], -1, dtype=np.int64)
-    _first_last(*_geometry(grid), np.ascontiguousarray(probes_xy_m[:, :2], dtype=np.float64), radius_m, first, last)
+    n_cells = grid.shape[0] * grid.shape[1]
+    if index is None:
+        index = np.arange(n_cells, dtype=np.int64)
+        size = n_cells
+    first = np.full(n_cells if size is None else size, m, dtype=np.int64)
+    last = np.full(first.shape[0], -1, dtype=np.int64)
+    _first_last(*_geometry(grid), np.ascontiguousarray(probes_xy_m[:, :2], dtype=np.float64), radius_m, first, last,
+                index)
     return first, last
 
 
@@ -217,6 +239,31 @@ def _cumsum2(h: IntArray) -> None:
     for i in range(1, n0):
         for j in range(n1):
             h[i, j] += h[i - 1, j]
+
+
+@njit
+def _best_stretch(
+    c0: IntArray, c1: IntArray, n1: int, n2: int, no_gap: int, m: int, min_gap: int, min_piece_start: int,
+    min_piece_end: int,
+) -> tuple[int, int]:
+    _cumsum2(c0)  # c[F, L] = #{f <= F, lp <= L}
+    _cumsum2(c1)
+    top = m + 1
+    best = no_gap
+    best_a, best_b = 0, 0
+    for a in range(m + 1):
+        if a != 0 and a < min_piece_start:
+            continue
+        for b in range(a + min_gap, m + 1):
+            if b != m and m - b < min_piece_end:
+                continue
+            both0 = c0[a, top] - c0[a, b]  # covered by both passes: twice
+            none0 = c0[top, b] - c0[a, b]  # by neither: under-sprayed
+            none1 = c1[top, b] - c1[a, b]  # another pass's cells that neither of ours covers
+            cost = both0 + none0 + (n1 - none1) + n2
+            if cost < best:
+                best, best_a, best_b = cost, a, b
+    return best_a, best_b
 
 
 @njit
@@ -247,107 +294,47 @@ def best_gap_kernel(
             c0[f, lp] += 1
             if not covered:
                 no_gap += 1
-    _cumsum2(c0)  # c[F, L] = #{f <= F, lp <= L}
-    _cumsum2(c1)
-    top = size - 1
-    best = no_gap
-    best_a, best_b = 0, 0
-    for a in range(m + 1):
-        if a != 0 and a < min_piece_start:
-            continue
-        for b in range(a + min_gap, m + 1):
-            if b != m and m - b < min_piece_end:
-                continue
-            both0 = c0[a, top] - c0[a, b]  # covered by both passes: twice
-            none0 = c0[top, b] - c0[a, b]  # by neither: under-sprayed
-            none1 = c1[top, b] - c1[a, b]  # another pass's cells that neither of ours covers
-            cost = both0 + none0 + (n1 - none1) + n2
-            if cost < best:
-                best, best_a, best_b = cost, a, b
-    return best_a, best_b
+    return _best_stretch(c0, c1, n1, n2, no_gap, m, min_gap, min_piece_start, min_piece_end)
 
 
-@jit
-def _ring_mask(ring: FloatArray, xs: FloatArray, ys: FloatArray, mask: BoolArray) -> None:
-    """``mask ^=`` the cells whose centre is inside the closed ``ring`` by the even-odd rule:
-    :func:`agri_common.coverage.polygon_mask`'s scanline, crossing for crossing."""
-    n_e = ring.shape[0] - 1
-    xc = np.empty(n_e)
-    for i in range(ys.shape[0]):
-        yy = ys[i]
-        m = 0
-        for e in range(n_e):
-            ax, ay, bx, by = ring[e, 0], ring[e, 1], ring[e + 1, 0], ring[e + 1, 1]
-            if (ay <= yy < by) or (by <= yy < ay):
-                xc[m] = ax + (yy - ay) * (bx - ax) / (by - ay)
-                m += 1
-        if m == 0:
-            continue
-        row = np.sort(xc[:m])
-        t = 0
-        for j in range(xs.shape[0]):
-            while t < m and row[t] <= xs[j]:
-                t += 1
-            if t % 2 == 1:
-                mask[i, j] = not mask[i, j]
+@njit
+def best_gap_parts_kernel(
+    total: IntArray, own: IntArray, rest: IntArray, pre: IntArray, post: IntArray, first: IntArray,
+    last: IntArray, m: int, min_gap: int, min_piece_start: int, min_piece_end: int,
+) -> tuple[int, int]:
+    """:func:`best_gap_kernel` of ``other = total - own + rest``, ``pre > 0``, ``post > 0``
+    (pass counts per cell), without those vectors."""
+    size = m + 2
+    c0 = np.zeros((size, size), dtype=np.int64)
+    c1 = np.zeros((size, size), dtype=np.int64)
+    n1 = 0
+    n2 = 0
+    no_gap = 0
+    for c in range(total.shape[0]):
+        other = total[c] - own[c] + rest[c]
+        f = 0 if pre[c] > 0 else first[c] + 1
+        lp = m + 1 if post[c] > 0 else last[c] + 1
+        covered = f <= m or lp == m + 1
+        if other >= 2:
+            n2 += 1
+            no_gap += 1
+        elif other == 1:
+            n1 += 1
+            c1[f, lp] += 1
+            if covered:
+                no_gap += 1
+        else:
+            c0[f, lp] += 1
+            if not covered:
+                no_gap += 1
+    return _best_stretch(c0, c1, n1, n2, no_gap, m, min_gap, min_piece_start, min_piece_end)
 
 
-@jit
-def _disc_mask(cx: float, cy: float, r: float, xs: FloatArray, ys: FloatArray, mask: BoolArray) -> None:
-    """``mask |=`` cells whose centre is within ``r`` of (cx, cy), over the cells
-    :func:`agri_common.coverage.make_grid` visits (``searchsorted`` of the disc's box)."""
-    j0, j1 = np.searchsorted(xs, cx - r), np.searchsorted(xs, cx + r)
-    i0, i1 = np.searchsorted(ys, cy - r), np.searchsorted(ys, cy + r)
-    for i in range(i0, i1):
-        dy = ys[i] - cy
-        for j in range(j0, j1):
-            dx = xs[j] - cx
-            if dx * dx + dy * dy <= r * r:
-                mask[i, j] = True
-
-
-def window_grid(field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float]) -> CoverageGrid:
-    """``agri_common.coverage.make_grid(field, resolution_m, bounds_m=bounds_m)``, cell for
-    cell, with the scanline and the discs in numba (the numpy form walks rows in Python)."""
-    minx, miny = field.bounds_m[0], field.bounds_m[1]
-    pad_m = 10.0  # make_grid's default
-    x0, y0 = minx - pad_m, miny - pad_m
-    bx0, by0, bx1, by1 = (float(v) for v in bounds_m)
-    if not (np.all(np.isfinite([bx0, by0, bx1, by1])) and bx1 > bx0 and by1 > by0):
-        raise CoverageError(f"bounds_m must be a finite (min_x, min_y, max_x, max_y), got {bounds_m}")
-    j0 = int(np.floor((bx0 - x0) / resolution_m))
-    i0 = int(np.floor((by0 - y0) / resolution_m))
-    nx = int(np.ceil((bx1 - x0) / resolution_m)) - j0
-    ny = int(np.ceil((by1 - y0) / resolution_m)) - i0
-    x0 += j0 * resolution_m
-    y0 += i0 * resolution_m
-    xs = (x0 + (np.arange(nx) + 0.5) * resolution_m).astype(np.float64)
-    ys = (y0 + (np.arange(ny) + 0.5) * resolution_m).astype(np.float64)
-    in_field = np.zeros((ny, nx), dtype=np.bool_)
-    for ring in (field.boundary.exterior, *field.boundary.interiors):
-        _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, in_field)
-    excluded = np.zeros_like(in_field)
-    for ob in field.obstacles:
-        _disc_mask(float(ob.center_m[0]), float(ob.center_m[1]), float(ob.radius_m), xs, ys, excluded)
-    for zone in field.no_spray_zones:
-        zmask = np.zeros_like(in_field)
-        for ring in (zone.exterior, *zone.interiors):
-            _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, zmask)
-        excluded |= zmask
-    return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
-
-
-@jit
-def box_columns(xy: FloatArray, x_lo: float, y_lo: float, x_hi: float, y_hi: float) -> tuple[int, int]:
-    """The first and one past the last sample k at which some drone of (n, N, >=2) ``xy`` is
-    inside the closed box; (0, 0) when none is."""
-    first, stop = -1, 0
-    for k in range(xy.shape[1]):
-        for i in range(xy.shape[0]):
-            x, y = xy[i, k, 0], xy[i, k, 1]
-            if x >= x_lo and x <= x_hi and y >= y_lo and y <= y_hi:
-                if first < 0:
-                    first = k
-                stop = k + 1
-                break
-    return max(first, 0), stop
+@njit
+def miscount_kernel(total: IntArray, own: IntArray, new: IntArray) -> int:
+    """Cells whose count ``total - own + new`` is not exactly one (over- or under-sprayed)."""
+    bad = 0
+    for c in range(total.shape[0]):
+        if total[c] - own[c] + new[c] != 1:
+            bad += 1
+    return bad

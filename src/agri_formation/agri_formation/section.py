@@ -38,12 +38,13 @@ from agri_formation.checks import contains_xy, convex_ring
 from agri_formation.lateral import runs
 from agri_formation.raster_kernels import (
     best_gap_kernel,
-    box_columns,
+    best_gap_parts_kernel,
     first_last_probe,
+    miscount_kernel,
     new_share,
     pass_counts,
-    window_grid,
 )
+from agri_formation.window_raster import box_columns, window_grid
 
 SEARCH_RESOLUTION_M = 0.2
 """Raster of the section-control search (m); the coverage report uses 0.1 m."""
@@ -175,6 +176,11 @@ def _window(
     """Valve flags of one window's samples: the per-sample rule, then the stretch descent."""
     n = xy_m.shape[0]
     sprayable = (grid.in_field & ~grid.excluded).ravel()
+    n_sp = int(np.count_nonzero(sprayable))
+    index = np.full(sprayable.shape[0], -1, dtype=np.int64)  # flat cell -> sprayable cell
+    index[sprayable] = np.arange(n_sp)
+    mark = np.zeros(sprayable.shape[0], dtype=np.int64)
+    pid = [0]
     res = grid.resolution_m
     n_min = int(np.ceil(min_run_m / res))
 
@@ -186,17 +192,15 @@ def _window(
         on = flags & near[i]
         key = (i, np.packbits(on).tobytes())
         if key not in memo:
-            memo[key] = pass_counts(grid, xy_m[i], on, radius_m)[sprayable]
+            memo[key] = pass_counts(grid, xy_m[i], on, radius_m, index=index, mark=mark, pid=pid[0], size=n_sp)
+            pid[0] += int(np.count_nonzero(np.diff(on.astype(np.int8)) == 1)) + int(on[0]) + 1
         return memo[key]
-
-    def mask(i: int, sel: BoolArray) -> BoolArray:
-        return cov(i, sel) > 0
 
     def probes_of(i: int, d0: int, d1: int) -> tuple[IntArray, IntArray, IntArray, int]:
         if (i, d0, d1) not in probe_memo:
             probes, probe_of = _probes(xy_m[i, d0:d1], res)
-            first, last = first_last_probe(grid, probes, radius_m)
-            probe_memo[i, d0, d1] = (probe_of, first[sprayable], last[sprayable], probes.shape[0])
+            first, last = first_last_probe(grid, probes, radius_m, index=index, size=n_sp)
+            probe_memo[i, d0, d1] = (probe_of, first, last, probes.shape[0])
         return probe_memo[i, d0, d1]
 
     def descend(flags: BoolArray) -> BoolArray:
@@ -206,7 +210,6 @@ def _window(
             changed = False
             for i in range(n):
                 for d0, d1 in runs(cand[i]):
-                    others = total - own[i]
                     r0, r1 = _run_around(spray[i], d0, d1)
                     rest = flags[i].copy()
                     rest[r0:r1] = False
@@ -215,16 +218,17 @@ def _window(
                     post_sel = np.zeros_like(rest)
                     post_sel[d1:r1] = flags[i, d1:r1]
                     probe_of, first, last, m = probes_of(i, d0, d1)
-                    a, b = best_gap(others + cov(i, rest), mask(i, pre_sel), mask(i, post_sel), first,
-                                    last, m=m, min_gap=n_min, min_piece_start=0 if d0 > r0 else n_min,
-                                    min_piece_end=0 if r1 > d1 else n_min)
+                    a, b = best_gap_parts_kernel(total, own[i], cov(i, rest), cov(i, pre_sel), cov(i, post_sel),
+                                                 first, last, m, n_min, 0 if d0 > r0 else n_min,
+                                                 0 if r1 > d1 else n_min)
                     trial = flags[i].copy()
                     trial[d0:d1] = spray[i, d0:d1] & ~((probe_of >= a) & (probe_of < b))
                     if np.array_equal(trial, flags[i]):
                         continue
                     new = cov(i, trial)
-                    if np.count_nonzero(others + new != 1) < np.count_nonzero(others + own[i] != 1):
-                        flags[i], own[i], total, changed = trial, new, others + new, True
+                    if miscount_kernel(total, own[i], new) < miscount_kernel(total, own[i], own[i]):
+                        flags[i], total, changed = trial, total - own[i] + new, True
+                        own[i] = new
             if not changed:
                 break
         return flags

@@ -1,0 +1,99 @@
+"""The section-control window's raster (:class:`agri_common.coverage.CoverageGrid` of a
+box, cell for cell ``make_grid``'s) and the samples near a box, in numba."""
+
+# ruff: noqa: PLR0917  (numba kernels take positional arguments only)
+from __future__ import annotations
+
+import numpy as np
+
+from agri_common.coverage import CoverageGrid
+from agri_common.errors import CoverageError
+from agri_common.field import Field
+from agri_common.jit import jit
+from agri_common.types import BoolArray, FloatArray
+
+
+@jit
+def _ring_mask(ring: FloatArray, xs: FloatArray, ys: FloatArray, mask: BoolArray) -> None:
+    """``mask ^=`` the cells whose centre is inside the closed ``ring`` by the even-odd rule:
+    :func:`agri_common.coverage.polygon_mask`'s scanline, crossing for crossing."""
+    n_e = ring.shape[0] - 1
+    xc = np.empty(n_e)
+    for i in range(ys.shape[0]):
+        yy = ys[i]
+        m = 0
+        for e in range(n_e):
+            ax, ay, bx, by = ring[e, 0], ring[e, 1], ring[e + 1, 0], ring[e + 1, 1]
+            if (ay <= yy < by) or (by <= yy < ay):
+                xc[m] = ax + (yy - ay) * (bx - ax) / (by - ay)
+                m += 1
+        if m == 0:
+            continue
+        row = np.sort(xc[:m])
+        t = 0
+        for j in range(xs.shape[0]):
+            while t < m and row[t] <= xs[j]:
+                t += 1
+            if t % 2 == 1:
+                mask[i, j] = not mask[i, j]
+
+
+@jit
+def _disc_mask(cx: float, cy: float, r: float, xs: FloatArray, ys: FloatArray, mask: BoolArray) -> None:
+    """``mask |=`` cells whose centre is within ``r`` of (cx, cy), over the cells
+    :func:`agri_common.coverage.make_grid` visits (``searchsorted`` of the disc's box)."""
+    j0, j1 = np.searchsorted(xs, cx - r), np.searchsorted(xs, cx + r)
+    i0, i1 = np.searchsorted(ys, cy - r), np.searchsorted(ys, cy + r)
+    for i in range(i0, i1):
+        dy = ys[i] - cy
+        for j in range(j0, j1):
+            dx = xs[j] - cx
+            if dx * dx + dy * dy <= r * r:
+                mask[i, j] = True
+
+
+def window_grid(field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float]) -> CoverageGrid:
+    """``agri_common.coverage.make_grid(field, resolution_m, bounds_m=bounds_m)``, cell for
+    cell, with the scanline and the discs in numba (the numpy form walks rows in Python)."""
+    minx, miny = field.bounds_m[0], field.bounds_m[1]
+    pad_m = 10.0  # make_grid's default
+    x0, y0 = minx - pad_m, miny - pad_m
+    bx0, by0, bx1, by1 = (float(v) for v in bounds_m)
+    if not (np.all(np.isfinite([bx0, by0, bx1, by1])) and bx1 > bx0 and by1 > by0):
+        raise CoverageError(f"bounds_m must be a finite (min_x, min_y, max_x, max_y), got {bounds_m}")
+    j0 = int(np.floor((bx0 - x0) / resolution_m))
+    i0 = int(np.floor((by0 - y0) / resolution_m))
+    nx = int(np.ceil((bx1 - x0) / resolution_m)) - j0
+    ny = int(np.ceil((by1 - y0) / resolution_m)) - i0
+    x0 += j0 * resolution_m
+    y0 += i0 * resolution_m
+    xs = (x0 + (np.arange(nx) + 0.5) * resolution_m).astype(np.float64)
+    ys = (y0 + (np.arange(ny) + 0.5) * resolution_m).astype(np.float64)
+    in_field = np.zeros((ny, nx), dtype=np.bool_)
+    for ring in (field.boundary.exterior, *field.boundary.interiors):
+        _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, in_field)
+    excluded = np.zeros_like(in_field)
+    for ob in field.obstacles:
+        _disc_mask(float(ob.center_m[0]), float(ob.center_m[1]), float(ob.radius_m), xs, ys, excluded)
+    for zone in field.no_spray_zones:
+        zmask = np.zeros_like(in_field)
+        for ring in (zone.exterior, *zone.interiors):
+            _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, zmask)
+        excluded |= zmask
+    return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
+
+
+@jit
+def box_columns(xy: FloatArray, x_lo: float, y_lo: float, x_hi: float, y_hi: float) -> tuple[int, int]:
+    """The first and one past the last sample k at which some drone of (n, N, >=2) ``xy`` is
+    inside the closed box; (0, 0) when none is."""
+    first, stop = -1, 0
+    for k in range(xy.shape[1]):
+        for i in range(xy.shape[0]):
+            x, y = xy[i, k, 0], xy[i, k, 1]
+            if x >= x_lo and x <= x_hi and y >= y_lo and y <= y_hi:
+                if first < 0:
+                    first = k
+                stop = k + 1
+                break
+    return max(first, 0), stop
