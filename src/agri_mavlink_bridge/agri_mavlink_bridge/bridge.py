@@ -127,6 +127,16 @@ class Bridge:
             return None if math.isnan(start) else start
         return self._reference_start_s
 
+    def position_sample_time_s(self) -> float:
+        """Monotonic time at which the vehicle measured its latest position: its ``time_boot_ms`` through
+        the TIMESYNC clock offset, else (offset unknown or implausible) the time it was received."""
+        snap = self.telemetry.snapshot()
+        if snap.position_boot_ms >= 0:
+            local = self.latency.local_time_s(snap.position_boot_ms, self.clock())
+            if local is not None:
+                return local
+        return snap.position_time_s
+
     # ---- outputs ------------------------------------------------------------------------------
     def snapshot(self) -> VehicleSnapshot:
         """Latest telemetry (ENU/FLU)."""
@@ -182,7 +192,7 @@ class Bridge:
             return True
         if kind == "TIMESYNC":
             if int(msg.tc1) != 0:  # a reply to ours (a request from the vehicle has tc1 = 0: not answered)
-                self.latency.on_reply(int(msg.ts1), now_s)
+                self.latency.on_reply(int(msg.ts1), now_s, int(msg.tc1))
             return False
         if kind == "STATUSTEXT":
             LOG.info("vehicle: %s", msg.text)

@@ -21,6 +21,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -168,7 +169,10 @@ class BridgeNode(Node):
         b = self.bridge
         snap = b.snapshot()
         msg = state_to_msg(b.state(), self.drone_id)
-        msg.header.stamp = self.get_clock().now().to_msg()
+        now = self.get_clock().now()
+        age_s = time.monotonic() - b.position_sample_time_s() if snap.have_position else 0.0
+        # stamped when the vehicle measured it (TIMESYNC offset), not when this loop got to it
+        msg.header.stamp = (now - Duration(nanoseconds=round(age_s * 1e9)) if 0.0 < age_s < 1.0 else now).to_msg()
         msg.header.frame_id = "map"
         msg.armed = snap.armed
         msg.mode = snap.mode

@@ -9,6 +9,13 @@ A position setpoint built from a known reference trajectory reaches the autopilo
 latency after it was sampled, and the autopilot moves it along its velocity and acceleration only
 from when it arrives. Sampling the reference at ``t + lead`` (``lead`` = the one-way latency)
 removes the lag that would otherwise cost ``speed * latency`` of tracking (7 cm at 7 m/s per 10 ms).
+
+Clock offset (as MAVROS does with TIMESYNC): a reply's ``tc1`` is the vehicle's clock (ns since
+boot) when it answered, taken to be the middle of the round trip; ``tc1 - (sent + received) / 2``
+is the vehicle-minus-local offset. The reply with the shortest round trip of the window gives the
+estimate (the least-delayed exchange bounds the error by half its round trip). With it a telemetry
+message's ``time_boot_ms`` maps to the local monotonic time it was sampled: states are stamped
+with when the vehicle measured them, not when a loaded host got round to reading them.
 """
 
 from __future__ import annotations
@@ -20,6 +27,10 @@ from dataclasses import dataclass, field
 NS_PER_S = 1_000_000_000
 MAX_PLAUSIBLE_RTT_S = 2.0
 """Round trips longer than this are stale replies (or another GCS's); they are ignored."""
+BOOT_MS_WRAP = 1 << 32
+"""``time_boot_ms`` is a uint32: it wraps after 49.7 days."""
+MAX_SAMPLE_AGE_S = 1.0
+"""A telemetry sample mapped further back than this (or into the future) is not trusted."""
 
 
 @dataclass
@@ -29,6 +40,7 @@ class LatencyEstimator:
     window: int = 16
     _pending: dict[int, float] = field(default_factory=dict)
     _rtts: deque[float] = field(default_factory=deque)
+    _offsets: deque[tuple[float, float]] = field(default_factory=deque)  # (round trip s, vehicle - local s)
     replies: int = 0
     ignored: int = 0
 
@@ -40,8 +52,9 @@ class LatencyEstimator:
             self._pending.pop(next(iter(self._pending)))
         return ts1
 
-    def on_reply(self, ts1_ns: int, now_s: float) -> bool:
-        """A TIMESYNC reply echoing ``ts1_ns``; False (and counted) if it answers no request of ours."""
+    def on_reply(self, ts1_ns: int, now_s: float, tc1_ns: int = 0) -> bool:
+        """A TIMESYNC reply echoing ``ts1_ns`` (``tc1_ns``: the vehicle's time in it, 0 if unknown);
+        False (and counted) if it answers no request of ours."""
         sent = self._pending.pop(int(ts1_ns), None)
         if sent is None or not 0.0 <= now_s - sent <= MAX_PLAUSIBLE_RTT_S:
             self.ignored += 1
@@ -49,8 +62,32 @@ class LatencyEstimator:
         self._rtts.append(now_s - sent)
         while len(self._rtts) > self.window:
             self._rtts.popleft()
+        if tc1_ns > 0:
+            self._offsets.append((now_s - sent, tc1_ns * 1e-9 - 0.5 * (sent + now_s)))
+            while len(self._offsets) > self.window:
+                self._offsets.popleft()
         self.replies += 1
         return True
+
+    @property
+    def clock_offset_s(self) -> float:
+        """Vehicle clock minus local monotonic clock (s), from the least-delayed reply; NaN before one."""
+        if not self._offsets:
+            return math.nan
+        return min(self._offsets)[1]
+
+    def local_time_s(self, time_boot_ms: int, now_s: float) -> float | None:
+        """The local monotonic time of a vehicle ``time_boot_ms`` (unwrapped near now); None when the
+        offset is unknown or the result is not a plausible recent past."""
+        offset = self.clock_offset_s
+        if math.isnan(offset):
+            return None
+        vehicle_now_ms = (now_s + offset) * 1e3
+        ms = float(time_boot_ms) + BOOT_MS_WRAP * round((vehicle_now_ms - float(time_boot_ms)) / BOOT_MS_WRAP)
+        local = ms * 1e-3 - offset
+        if not now_s - MAX_SAMPLE_AGE_S <= local <= now_s + 0.05:
+            return None
+        return min(local, now_s)
 
     @property
     def rtt_s(self) -> float:

@@ -57,6 +57,8 @@ class VehicleSnapshot:
     have_attitude: bool
     heartbeat_count: int
     position_time_s: float
+    position_boot_ms: int = -1
+    """``time_boot_ms`` of the latest LOCAL_POSITION_NED (-1 before one)."""
 
     def to_state(self, mass_kg: float, spraying: bool, holding: bool) -> DroneStateCore:
         """Core state for the /drone_<i>/state topic (tank unknown: 0 L)."""
@@ -90,6 +92,7 @@ class TelemetryTracker:
     _have_attitude: bool = False
     _heartbeats: int = 0
     _position_time_s: float = -math.inf
+    _position_boot_ms: int = -1
 
     def update(self, msg: Any, now_s: float) -> bool:
         """Take one decoded message (``get_type``, ``get_srcSystem`` and its fields)."""
@@ -112,6 +115,7 @@ class TelemetryTracker:
             self._vel_ned = np.array([msg.vx, msg.vy, msg.vz], dtype=np.float64)
             self._have_position = True
             self._position_time_s = now_s
+            self._position_boot_ms = int(msg.time_boot_ms)
         elif kind == "ATTITUDE":
             self._rpy_ned = np.array([msg.roll, msg.pitch, msg.yaw], dtype=np.float64)
             self._rates_frd = np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=np.float64)
@@ -144,4 +148,5 @@ class TelemetryTracker:
             healthy=self._healthy and battery_ok, battery_percent=self._battery_percent,
             have_position=self._have_position, have_attitude=self._have_attitude,
             heartbeat_count=self._heartbeats, position_time_s=self._position_time_s,
+            position_boot_ms=self._position_boot_ms,
         )

@@ -51,3 +51,34 @@ def test_the_estimate_is_the_median_of_the_recent_round_trips(rtts: list[float])
     recent = sorted(rtts[-8:])
     lo, hi = recent[(len(recent) - 1) // 2], recent[len(recent) // 2]
     assert lo - 1e-6 <= est.rtt_s <= hi + 1e-6
+
+
+@settings(max_examples=60, deadline=None)
+@given(offset_s=st.floats(-1e5, 1e5), up_ms=st.lists(st.floats(0.5, 80.0), min_size=4, max_size=16),
+       skew_ms=st.floats(0.0, 0.4))
+def test_clock_offset_from_the_least_delayed_reply(offset_s: float, up_ms: list[float], skew_ms: float) -> None:
+    """Vehicle clock = local + offset. Each exchange: uplink ``u``, downlink ``u + skew`` (nearly
+    symmetric at its fastest); the estimate is within half the shortest round trip's asymmetry."""
+    est = LatencyEstimator()
+    assert math.isnan(est.clock_offset_s)
+    assert est.local_time_s(1234, 10.0) is None
+    t = 1000.0
+    for u in up_ms:
+        u_s, d_s = u * 1e-3, (u + skew_ms) * 1e-3
+        ts1 = est.request(t)
+        tc1_ns = round((t + u_s + offset_s + 1e6) * 1e9)  # + 1e6 s: a vehicle booted long ago
+        assert est.on_reply(ts1, t + u_s + d_s, tc1_ns)
+        t += 1.0
+    assert est.clock_offset_s == pytest.approx(offset_s + 1e6, abs=0.5 * skew_ms * 1e-3 + 2e-6)
+
+
+def test_time_boot_ms_maps_to_local_time_and_unwraps() -> None:
+    est = LatencyEstimator()
+    ts1 = est.request(100.0)
+    vehicle_at_mid_s = 50.0 * 86400.0 + 100.005  # 50 days since boot: time_boot_ms wrapped once
+    assert est.on_reply(ts1, 100.010, round(vehicle_at_mid_s * 1e9))
+    boot_ms_now = round((vehicle_at_mid_s + 0.995) * 1e3) % (1 << 32)  # sampled at local 101.0
+    local = est.local_time_s(boot_ms_now - 30, 101.040)  # 30 ms earlier, read 40 ms later
+    assert local == pytest.approx(100.970, abs=1.5e-3)
+    assert est.local_time_s(boot_ms_now - 5000, 101.0) is None  # 5 s old: not trusted
+    assert est.local_time_s(boot_ms_now + 5000, 101.0) is None  # from the future: not trusted
