@@ -91,6 +91,14 @@ class FormationConfig:
         section_control: switch the valve of detouring drones to spray less twice and
             miss less (:mod:`agri_formation.section`); False sprays every detour sample
             over the field.
+        clear_lane_weight: how much more a metre of lateral move costs for a drone whose
+            lane the keep-out does not block than for a blocked one, when the side each
+            blocked drone passes a keep-out on is chosen (the split). 10 (default): the
+            drones next to a keep-out hug it on both sides even when that pushes a clear
+            neighbour by a little (the water tower: lane 45 by 0.75 m), instead of two
+            drones taking a 14.75 m detour over it; planned under-spray on the paper's
+            simulation field 0.371 % instead of 0.485 % (1000), mission 233.9 s instead of 233.8 s.
+            A neighbour is only ever pushed to keep the minimum separation from a detour.
         section_min_new_fraction: the per-sample rule the section control's search starts
             from: a detouring sample sprays when at least this share of its disc's
             sprayable cells is not yet covered (planned over/under on the paper's
@@ -116,6 +124,7 @@ class FormationConfig:
     spray_radius_m: float = 3.0
     section_control: bool = True
     section_min_new_fraction: float = 0.9
+    clear_lane_weight: float = 10.0
 
     def __post_init__(self) -> None:
         lateral_offsets_m(self.n_drones, self.spacing_m)
@@ -123,7 +132,7 @@ class FormationConfig:
             raise FormationConfigError(f"frame must be 'world' or 'path', got {self.frame!r}")
         for name in ("min_separation_m", "max_speed_mps", "max_accel_mps2", "detour_slope",
                      "detour_min_width_m", "detour_max_curvature_per_m", "turn_margin_m", "warp_width_s",
-                     "warp_rate_per_s", "dt_s", "spray_radius_m"):
+                     "warp_rate_per_s", "dt_s", "spray_radius_m", "clear_lane_weight"):
             _positive(name, float(getattr(self, name)))
         if self.spacing_m < self.min_separation_m and self.n_drones > 1:
             raise FormationConfigError(

@@ -3,7 +3,7 @@
 For every keep-out and every run of samples in which it cuts some drone's lane, a
 side is chosen per blocked drone (at the run's widest chord, over the monotone
 splits "lower ones pass below, upper ones above", minimising the lateral moves with
-a large weight on moving a drone whose lane is clear, and rejecting splits that
+a weight (``clear_lane_weight``) on moving a drone whose lane is clear, and rejecting splits that
 leave the field or touch another keep-out). Each blocked drone then needs
 ``s_i >= c + h`` (above) or ``s_i <= c - h`` (below) while the chord cuts its lane.
 
@@ -16,7 +16,6 @@ exactly unless a neighbour's detour would come within the minimum separation.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 
 import numpy as np
 from shapely.geometry import Polygon
@@ -27,7 +26,6 @@ from agri_formation.config import FormationConfig
 from agri_formation.kernels import best_split_kernel, inside_runs_kernel, keepout_chords_kernel, sweeps_kernel
 from agri_formation.lateral import bump_half_width, field_limits, runs
 
-_CLEAR_LANE_WEIGHT = 1000.0
 _INSIDE_TOL_M = 1e-9
 
 
@@ -53,21 +51,6 @@ def solve_line(offsets: FloatArray, lower: FloatArray, upper: FloatArray, spacin
     for i in range(n - 1, -1, -1):
         down[i] = min(offsets[i], upper[i], down[i + 1] - spacing_min_m if i < n - 1 else np.inf)
     return up + down - offsets
-
-
-def _split_cost(
-    s: FloatArray, offsets: FloatArray, blocked: FloatArray, *, lo_f: float, hi_f: float,
-    chords: Sequence[tuple[float, float]], spacing_min_m: float,
-) -> float:
-    if np.any(s < lo_f - 1e-9) or np.any(s > hi_f + 1e-9):
-        return np.inf
-    if s.shape[0] > 1 and np.any(np.diff(s) < spacing_min_m - 1e-9):
-        return np.inf
-    for a, b in chords:
-        if np.any((s > a + 1e-9) & (s < b - 1e-9)):
-            return np.inf
-    moved = np.abs(s - offsets)
-    return float(np.sum(np.where(blocked, moved, _CLEAR_LANE_WEIGHT * moved)))
 
 
 def lateral_bounds(
@@ -105,7 +88,7 @@ def lateral_bounds(
         chords = np.array([(a[ks, j], b[ks, j]) for j in range(radii.size) if np.isfinite(h[ks, j])],
                           dtype=np.float64).reshape(-1, 2)
         split = best_split_kernel(offsets, idx, float(a[ks, k]), float(b[ks, k]), float(lo_f[0]), float(hi_f[0]),
-                                  chords, blocked, cfg.min_separation_m, _CLEAR_LANE_WEIGHT)
+                                  chords, blocked, cfg.min_separation_m, cfg.clear_lane_weight)
         for rank, i in enumerate(idx):
             sel = inside_k[i]
             if rank < split:

@@ -171,13 +171,30 @@ def test_a_path_inside_the_tracking_buffer_is_a_violation(field: Field) -> None:
     assert "tracking buffer" in why
 
 
-def test_detouring_drones_outrun_the_cruise_within_the_speed_limit(plan: FormationPlan) -> None:
+def test_detouring_drones_outrun_the_cruise_within_the_speed_limit(field: Field, plan: FormationPlan) -> None:
     cfg = FormationConfig()
     mid = plan.formation_slice
+    for tr in plan.trajectories:
+        assert np.linalg.norm(tr.velocity_mps[mid], axis=1).max() <= cfg.max_speed_mps * 1.01
+    # A long detour is flown faster than the leader's 4 m/s cruise rather than slowing the
+    # formation: with clear lanes priced high, drones 3 and 4 go 14.75 m over the water tower.
+    long = fan_out(boustrophedon_leader((0.0, 150.0), PASSES_Y), field, FormationConfig(clear_lane_weight=1000.0))
     fastest_detour = 0.0
-    for i, tr in enumerate(plan.trajectories):
+    for i, tr in enumerate(long.trajectories):
         speed = np.linalg.norm(tr.velocity_mps[mid], axis=1)
         assert speed.max() <= cfg.max_speed_mps * 1.01
-        if np.any(plan.detour_samples[i, mid]):
-            fastest_detour = max(fastest_detour, float(speed[plan.detour_samples[i, mid]].max()))
-    assert fastest_detour > 4.5  # a detour is flown faster than the leader's 4 m/s cruise
+        if np.any(long.detour_samples[i, mid]):
+            fastest_detour = max(fastest_detour, float(speed[long.detour_samples[i, mid]].max()))
+    assert fastest_detour > 4.5
+
+
+def test_drones_beside_the_water_tower_hug_it_on_both_sides(plan: FormationPlan) -> None:
+    # Pass 2: drone 3 (lane 51) passes below the tower, drone 4 (lane 57) above, and the
+    # clear lane 45 gives way by 0.75 m for the separation; nobody detours 14.75 m over it.
+    mid = plan.formation_slice
+    pos = np.stack([t.position_m[mid] for t in plan.trajectories])
+    near = (np.abs(pos[2, :, 0] - 60.0) < 1.0) & (np.abs(pos[2, :, 1] - 45.0) < 1.0)
+    assert np.any(near)
+    np.testing.assert_allclose(pos[3, near, 1].min(), 57.0 - 8.75, atol=1e-3)
+    np.testing.assert_allclose(pos[4, near, 1].max(), 57.0 + 8.75, atol=1e-3)
+    assert pos[2, near, 1].min() == pytest.approx(57.0 - 8.75 - 4.0, abs=1e-3)
