@@ -16,7 +16,6 @@ exactly unless a neighbour's detour would come within the minimum separation.
 
 from __future__ import annotations
 
-
 import numpy as np
 from shapely.geometry import Polygon
 
