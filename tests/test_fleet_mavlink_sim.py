@@ -11,12 +11,13 @@ lands. Asserted from the bag and the run's summary:
   done, and its controller reports 0 % and keeps the valve shut before that, so the
   spray follows the flight (the coverage from the bag) instead of running ahead by the
   take-off;
-- the report reads the flight against the announced clock: tracking within 2 m. This is
-  a real-time loop of 11 processes on 2 cores: with helpers loading the machine the state
-  stream had 1.4 s gaps and the worst error was 1.1 m (the drones ahead of the reference
-  while braking into the pass: the TIMESYNC lead grows with the load); the MAVLink
-  tracking itself is measured on a fake clock (agri_sim test_mavlink_vehicle_mission,
-  <= 0.1 m). Against the first command's clock the same bag read 83 m.
+- the report reads the flight against the announced clock: tracking within 1 m. This is
+  a real-time loop of 11 processes on 2 cores; the bridges stamp each state with when the
+  vehicle measured it (TIMESYNC offset): measured 0.29-0.36 m max, 0.05-0.07 m RMS at load
+  2-5 (stamped on receipt instead, with helpers loading the machine: 1.1 m, from 0.9 s gaps
+  in the stream). The MAVLink tracking itself is measured on a fake clock (agri_sim
+  test_mavlink_vehicle_mission, <= 0.1 m). Against the first command's clock the same kind
+  of bag read 83 m.
 
 A one-pass field (60 x 18 m, 3 drones) keeps it near 90 s of wall time.
 """
@@ -84,7 +85,7 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
     # spray follows the flight: the one pass is sprayed end to end (planned: ~0 % missed)
     assert rep.under_spray_pct <= 1.0, rep
     assert rep.over_spray_pct <= 1.0, rep
-    assert rep.max_tracking_error_m <= 2.0, rep
+    assert rep.max_tracking_error_m <= 1.0, rep
     assert rep.keepout_entries == 0
     assert rep.min_separation_m >= 4.0
     sprayed = [d.spraying for d in mission.drones]
