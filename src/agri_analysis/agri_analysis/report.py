@@ -85,6 +85,8 @@ class MissionReport:
     min_keepout_clearance_m: float
     min_obstacle_clearance_m: float
     drones: tuple[DroneReport, ...]
+    notes: tuple[str, ...] = ()
+    """What the numbers above cannot show: drones without a reference, or never tracked."""
 
     def to_json(self) -> str:
         """JSON text; non-finite numbers become null."""
@@ -137,6 +139,13 @@ def build_report(
             min_keepout_clearance_m=clearance, min_obstacle_clearance_m=clearance + margin,
             keepout_entries=keepout_entries(fld, d), spray_outside_samples=spray_outside_samples(fld, d),
         ))
+    notes = []
+    for d, refs, rep in zip(mission.drones, mission.references, drones, strict=True):
+        if not refs:
+            notes.append(f"drone {d.drone_id}: {d.n} states but no reference flown in the bag "
+                         "(none recorded, or never answered): its tracking error is n/a and not in the fleet's")
+        elif rep.tracked_samples == 0:
+            notes.append(f"drone {d.drone_id}: no state inside its reference's tracked phases: tracking error n/a")
     all_err = np.concatenate([e.error_m[e.valid] for e in errors]) if errors else np.zeros(0)
     sep = min_separation(mission.drones)
     plan = mission.plans[-1] if mission.plans else None
@@ -154,6 +163,7 @@ def build_report(
         keepout_entries=sum(x.keepout_entries for x in drones),
         min_separation_m=sep.min_m, min_separation_pair=(sep.drone_a, sep.drone_b),
         min_keepout_clearance_m=clear, min_obstacle_clearance_m=clear + margin, drones=tuple(drones),
+        notes=tuple(notes),
     )
     return ReportData(report, mission, grid, counts, errors)
 
@@ -190,6 +200,8 @@ def report_markdown(r: MissionReport) -> str:
         f"{d.spray_outside_samples} |"
         for d in r.drones
     ]
+    if r.notes:
+        lines += ["", "## Notes", "", *(f"- {n}" for n in r.notes)]
     lines += [
         "", "## Spray model", "",
         f"While its valve is open each drone sprays a disc of radius {r.spray_radius_m} m around its ground "

@@ -68,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
         f"operation {r.operation_time_s:.1f} s, keep-out entries {r.keepout_entries}, "
         f"min separation {r.min_separation_m:.2f} m"
     )
+    for note in r.notes:
+        print(f"agri report: note: {note}", file=sys.stderr)
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 

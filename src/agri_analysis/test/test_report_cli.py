@@ -119,6 +119,24 @@ def test_a_vehicle_announced_start_is_the_reference_clock(tmp_path: Path) -> Non
     assert json.loads((out / "report.json").read_text())["max_tracking_error_m"] == pytest.approx(0.25)
 
 
+def test_a_drone_without_a_reference_is_noted_not_hidden(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Drone 1 has states but no reference (a crossed run, a killed formation): the report says so."""
+    items = _items(0.25, False)
+    items += [("/drone_1/state", bagmaker.state_msg(1, k, 0.5 + 0.1 * k, (10.0, 15.0, 5.0)), 30 * MS + k * MS)
+              for k in range(20)]
+    bag = bagmaker.write_bag(tmp_path / "bag", sorted(items, key=lambda it: it[2]))
+    out = tmp_path / "report"
+    assert report_main([str(bag), "--out", str(out), "--no-progress"]) == 0
+    data = json.loads((out / "report.json").read_text())
+    assert data["max_tracking_error_m"] == pytest.approx(0.25)  # drone 0's: drone 1 has none
+    assert data["drones"][1]["max_tracking_error_m"] is None
+    assert len(data["notes"]) == 1
+    assert "drone 1" in data["notes"][0]
+    assert "no reference" in data["notes"][0]
+    assert "## Notes" in (out / "report.md").read_text()
+    assert "drone 1" in capsys.readouterr().err
+
+
 def _expect_exit_2(tmp_path: Path, bag: Path, out: Path, capsys: pytest.CaptureFixture[str], what: str) -> None:
     before = sorted(p.name for p in tmp_path.rglob("*"))
     assert report_main([str(bag), "--out", str(out), "--no-progress"]) == 2
