@@ -35,7 +35,8 @@ from agri_formation.checks import (
 from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.deform import deform_lateral
 from agri_formation.errors import FormationConfigError, FormationError
-from agri_formation.lateral import arclength_m, lateral_axes
+from agri_formation.kernels import arclength_kernel
+from agri_formation.lateral import lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.section import base_spray, section_control
 from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, retime, warp_factor
@@ -108,7 +109,9 @@ def formation_part(
     def geometry(ls: LeaderSamples) -> tuple[FloatArray, FloatArray, FloatArray]:
         axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
         spraying = ls.phase == int(Phase.SPRAY)
-        s = deform_lateral(ls.xy_m, axis, arclength_m(ls.xy_m), offsets, field=field, regions=regions,
+        ell = np.empty(ls.n)
+        arclength_kernel(np.ascontiguousarray(ls.xy_m), ell)
+        s = deform_lateral(ls.xy_m, axis, ell, offsets, field=field, regions=regions,
                            spraying=spraying, cfg=cfg)
         pos = ls.xy_m[None] + s[:, :, None] * axis[None]
         return axis, s, pos

@@ -53,28 +53,33 @@ def inside_runs_kernel(a: FloatArray, b: FloatArray, h: FloatArray, offsets: Flo
     """Half-open runs (start, stop) of the cross lines on which keep-out ``k`` (the columns
     of ``a``, ``b``, ``h``) has some lane strictly inside its chord, as rows (k, start, stop)."""
     n_lines, n_k = h.shape
-    out = np.empty((n_lines + n_k, 3), dtype=np.int64)
+    lo_off, hi_off = np.min(offsets), np.max(offsets)
+    hit = np.zeros((n_k, n_lines + 1), dtype=np.bool_)
+    for j in range(n_lines):
+        for k in range(n_k):
+            lo, hi = a[j, k] + tol, b[j, k] - tol
+            if h[j, k] == h[j, k] and hi > lo_off and lo < hi_off:  # not NaN, and the chord meets the lanes' span
+                for i in range(offsets.shape[0]):
+                    if offsets[i] > lo and offsets[i] < hi:
+                        hit[k, j] = True
+                        break
+    count = 0
+    for k in range(n_k):
+        for j in range(n_lines):
+            if hit[k, j] and (j == 0 or not hit[k, j - 1]):
+                count += 1
+    out = np.empty((count, 3), dtype=np.int64)
     m = 0
     for k in range(n_k):
         start = -1
         for j in range(n_lines + 1):
-            hit = False
-            if j < n_lines and not math.isnan(h[j, k]):
-                for i in range(offsets.shape[0]):
-                    if offsets[i] > a[j, k] + tol and offsets[i] < b[j, k] - tol:
-                        hit = True
-                        break
-            if hit and start < 0:
+            if hit[k, j] and start < 0:
                 start = j
-            elif not hit and start >= 0:
-                if m == out.shape[0]:
-                    grown = np.empty((2 * m, 3), dtype=np.int64)
-                    grown[:m] = out
-                    out = grown
+            elif not hit[k, j] and start >= 0:
                 out[m, 0], out[m, 1], out[m, 2] = k, start, j
                 m += 1
                 start = -1
-    return out[:m]
+    return out
 
 
 @jit
@@ -333,3 +338,50 @@ def best_split_kernel(
         if moved < fallback_cost:
             fallback_cost, fallback_split = moved, m
     return best_split if math.isfinite(best_cost) else fallback_split
+
+
+@jit
+def interp_rows_kernel(x: FloatArray, xp: FloatArray, fps: FloatArray, out: FloatArray, idx: IntArray) -> None:
+    """``out[r] = np.interp(x, xp, fps[r])`` for every row r of ``fps`` (numpy's formula,
+    NaN fallbacks included), sharing one search, and
+    ``idx = clip(searchsorted(xp, x, 'right') - 1, 0, len(xp) - 1)``. ``x`` is searched
+    from the last position (a pointer walk when it is sorted)."""
+    n, rows = xp.shape[0], fps.shape[0]
+    j = 0
+    for i in range(x.shape[0]):
+        xv = x[i]
+        if j > 0 and xv < xp[j]:
+            j = max(np.searchsorted(xp, xv, side="right") - 1, 0)
+        while j + 1 < n and xp[j + 1] <= xv:
+            j += 1
+        idx[i] = j if xv >= xp[0] else 0
+        if xv < xp[0]:
+            for r in range(rows):
+                out[r, i] = fps[r, 0]
+        elif xv >= xp[n - 1]:
+            for r in range(rows):
+                out[r, i] = fps[r, n - 1]
+        elif xv == xp[j]:
+            for r in range(rows):
+                out[r, i] = fps[r, j]
+        else:
+            dx = xp[j + 1] - xp[j]
+            for r in range(rows):
+                f0, f1 = fps[r, j], fps[r, j + 1]
+                slope = (f1 - f0) / dx
+                v = slope * (xv - xp[j]) + f0
+                if math.isnan(v):
+                    v = slope * (xv - xp[j + 1]) + f1
+                    if math.isnan(v) and f0 == f1:
+                        v = f0
+                out[r, i] = v
+
+
+@jit
+def arclength_kernel(xy: FloatArray, out: FloatArray) -> None:
+    """:func:`agri_formation.lateral.arclength_m` into ``out``: ``cumsum`` of ``sqrt(dx*dx + dy*dy)``."""
+    out[0] = 0.0
+    for k in range(1, xy.shape[0]):
+        dx = xy[k, 0] - xy[k - 1, 0]
+        dy = xy[k, 1] - xy[k - 1, 1]
+        out[k] = out[k - 1] + math.sqrt(dx * dx + dy * dy)

@@ -24,7 +24,7 @@ import numpy as np
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, UInt8Array
 from agri_formation.config import FormationConfig
-from agri_formation.kernels import derivatives_kernel, kinematics_kernel
+from agri_formation.kernels import derivatives_kernel, interp_rows_kernel, kinematics_kernel
 from agri_formation.lateral import envelope
 
 _ACCEL_SHARE = 0.9
@@ -141,11 +141,13 @@ def retime(leader: LeaderSamples, sigma: FloatArray, dt_s: float) -> tuple[Leade
     m = max(int(np.ceil(total / dt_s - 1e-9)), 1)
     grid = np.arange(m + 1, dtype=np.float64) * dt_s
     tau_j = np.interp(grid * (total / (m * dt_s)), t_new, tau)
-    idx = np.clip(np.searchsorted(tau, tau_j, side="right") - 1, 0, leader.n - 1)
+    rows = np.empty((4, tau_j.shape[0]))
+    idx = np.empty(tau_j.shape[0], dtype=np.int64)
+    interp_rows_kernel(tau_j, np.ascontiguousarray(tau, dtype=np.float64),
+                       np.ascontiguousarray(np.stack([leader.xy_m[:, 0], leader.xy_m[:, 1], leader.z_m,
+                                                      leader.yaw_rad])), rows, idx)
     out = LeaderSamples(
-        t_s=grid,
-        xy_m=np.stack([np.interp(tau_j, tau, leader.xy_m[:, 0]), np.interp(tau_j, tau, leader.xy_m[:, 1])], axis=1),
-        z_m=np.interp(tau_j, tau, leader.z_m), yaw_rad=np.interp(tau_j, tau, leader.yaw_rad),
+        t_s=grid, xy_m=np.ascontiguousarray(rows[:2].T), z_m=rows[2], yaw_rad=rows[3],
         spray=leader.spray[idx], phase=leader.phase[idx],
     )
     return out, tau_j
