@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
@@ -126,6 +127,11 @@ class SimNode(Node):
             self.create_subscription(FleetCommand, "/fleet/command", self.on_fleet_command, STATE_QOS, raw=True)
         self.last_state = b""
         self.state_seq = 0
+        self.sim_time_ns = 0
+        """Sim time of the latest published state (ns)."""
+        self.published: Callable[[str, bytes, int], None] | None = None
+        """Called with (topic, serialized message, sim time ns) for every message published (an in-process
+        recorder: ``agri_bringup lockstep_fleet``)."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         now = time.monotonic()
         self.gate = LockstepGate(self.n, cfg.lockstep_drone_timeout_s)
@@ -279,6 +285,7 @@ class SimNode(Node):
         sim = self.sim
         k = sim.step_index
         ns = round(k * NS_PER_S / self.cfg.sim.control_rate_hz)
+        self.sim_time_ns = ns
         sec, nanosec = ns // NS_PER_S, ns % NS_PER_S
         rows = sim.state_array(copy=False).tolist()
         dry_kg, rho = self.cfg.vehicle.dry_mass_kg, self.cfg.vehicle.liquid_density_kg_per_l
@@ -294,14 +301,23 @@ class SimNode(Node):
             mode = "HOLD" if holding[i] else ("LANDED" if landed[i] else "SIM")
             out.append(DroneStateRow(drone_id=i, values=values, spraying=spraying[i], armed=True, mode=mode,
                                      link_ok=True, healthy=True, holding=holding[i], landed=landed[i]))
+        tap = self.published
         if self._pub_drone:
             for pub, row in zip(self._state_pubs, out, strict=True):
-                pub.publish(encode_drone_state(sec, nanosec, k, row))
+                data = encode_drone_state(sec, nanosec, k, row)
+                pub.publish(data)
+                if tap is not None:
+                    tap(pub.topic_name, data, ns)
         if self._fleet_pub is not None:
             self.last_state = encode_fleet_state(sec, nanosec, k, out)
             self._fleet_pub.publish(self.last_state)
+            if tap is not None:
+                tap("/fleet/state", self.last_state, ns)
         self.state_seq += 1
-        self._clock_pub.publish(encode_clock(sec, nanosec))
+        clock = encode_clock(sec, nanosec)
+        self._clock_pub.publish(clock)
+        if tap is not None:
+            tap("/clock", clock, ns)
         self._last_publish_s = time.monotonic()
 
 
