@@ -206,10 +206,19 @@ def _window(
     def descend(flags: BoolArray) -> BoolArray:
         own = [cov(i, flags[i]) for i in range(n)]
         total = np.sum(own, axis=0)
+        # A detour's best stretch depends only on the other valves and on this drone's valves
+        # outside the detour: when no stretch was taken since it was last searched, the
+        # search would find the same one again, so it is skipped (exactly the same plan).
+        accepted = 0
+        searched_at: dict[tuple[int, int], int] = {}
+        detours = [runs(cand[i]) for i in range(n)]
         for _ in range(_DESCENT_ROUNDS):
             changed = False
             for i in range(n):
-                for d0, d1 in runs(cand[i]):
+                for d0, d1 in detours[i]:
+                    if searched_at.get((i, d0)) == accepted:
+                        continue
+                    searched_at[i, d0] = accepted
                     r0, r1 = _run_around(spray[i], d0, d1)
                     rest = flags[i].copy()
                     rest[r0:r1] = False
@@ -229,6 +238,8 @@ def _window(
                     if miscount_kernel(total, own[i], new) < miscount_kernel(total, own[i], own[i]):
                         flags[i], total, changed = trial, total - own[i] + new, True
                         own[i] = new
+                        accepted += 1
+                        searched_at[i, d0] = accepted
             if not changed:
                 break
         return flags
