@@ -61,16 +61,20 @@ class Layout(enum.Enum):
     published bytes (agri_bringup.lockstep_fleet_node); both topics are still published"""
 
 
-def auto_layout(bag_path: str) -> Layout:
-    """fleet.sh's default layout: COMPOSED, or SPLIT when recording.
+def auto_layout(bag_path: str, group: Group | None = None) -> Layout:
+    """fleet.sh's default layout: COMPOSED; SPLIT when recording a fleet split across hosts.
 
-    The recorder (rclpy executor: one message per subscription per wait, ~0.5 ms
-    per wait) keeps up with ~1000 lockstep steps per wall second; the composed
-    layout steps 1500-2500 times a second and the recorder then loses states
-    (measured: 40-56 % of /fleet/state missing from a 250 s mission). The split
-    layout (~500-700 steps/s) loses none. See agri_bringup/README.md.
+    A composed, recorded run of the whole fleet hosts the recorder in the
+    lockstep_fleet process, which writes the hot topics from its loop (none lost).
+    A separate recorder process (rclpy executor: one message per subscription per
+    wait, ~0.5 ms per wait) keeps up with ~1000 lockstep steps per wall second only:
+    at the composed layout's 1500-2500 it lost 40-56 % of /fleet/state. With
+    ``--group`` the recorder runs on the ground station, apart from the sim: there
+    the split layout (~500-700 steps/s) loses none. See agri_bringup/README.md.
     """
-    return Layout.SPLIT if bag_path else Layout.COMPOSED
+    if bag_path and group not in (None, Group.ALL):
+        return Layout.SPLIT
+    return Layout.COMPOSED
 
 
 class Group(enum.Enum):
@@ -190,7 +194,11 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
     lockstep = opts.backend is Backend.SIM
     # Without the lockstep sim nothing publishes /clock: the MAVLink backends run on wall time.
     wall_time: dict[str, object] = {} if lockstep else {"use_sim_time": False}
-    if opts.bag_path:
+    shared = [i for i in ids if i not in opts.solo_controllers] if lockstep else []
+    composed = lockstep and bool(shared) and opts.layout is Layout.COMPOSED
+    # A composed whole-fleet run records in the lockstep_fleet process (it writes the hot topics from its loop)
+    in_process_recorder = bool(opts.bag_path) and composed and opts.group is Group.ALL
+    if opts.bag_path and not in_process_recorder:
         out.append(_spec("recorder", "agri_bringup", "recorder_node", opts, {"bag_path": opts.bag_path, **wall_time}))
     out.append(_spec("mission", "agri_bringup", "mission_node", opts, {
         "n_drones": n, "summary_file": opts.summary_file, "measure_roundtrip": opts.measure_roundtrip,
@@ -198,15 +206,15 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         "use_sim_time": False,  # its sim time comes from the status stamps, not from a /clock callback per step
         "status_clock": "sim" if lockstep else "wall",
     }))
-    shared = [i for i in ids if i not in opts.solo_controllers] if lockstep else []
     sim_params: dict[str, object] = {
         "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
     }
-    if opts.bag_path:
+    if opts.bag_path and not in_process_recorder:
         sim_params["wait_for_subscribers"] = ["recorder"]  # the bag starts at state 0, however late DDS matches
-    composed = lockstep and bool(shared) and opts.layout is Layout.COMPOSED
     if composed:
-        out.append(_spec("lockstep_fleet", "agri_bringup", "lockstep_fleet", opts, {**sim_params, "drone_ids": shared}))
+        recording = {"record": True, "bag_path": opts.bag_path} if in_process_recorder else {}
+        out.append(_spec("lockstep_fleet", "agri_bringup", "lockstep_fleet", opts,
+                         {**sim_params, "drone_ids": shared, **recording}))
     elif lockstep:
         out.append(_spec("sim", "agri_sim", "sim_node", opts, sim_params))
     else:

@@ -58,8 +58,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--max-sim-time", type=float, default=0.0, help="end the run at this sim time (s; 0: none)")
     p.add_argument("--layout", choices=["auto", *(x.value for x in Layout)], default="auto",
                    help="sim backend: sim and controller_container in one process (composed) or two (split); "
-                        "auto (default): composed, split when recording (see README: the recorder keeps up "
-                        "with the split layout's rate only)")
+                        "auto (default): composed (recorded in-process), split when recording with --group "
+                        "(see README: a separate recorder keeps up with the split layout's rate only)")
     return p
 
 
@@ -70,7 +70,8 @@ def options_from_args(ns: argparse.Namespace) -> FleetOptions:
         params_file=ns.params.resolve(), fleet_file=ns.fleet_file.resolve(), bag_path=ns.bag, seed=ns.seed,
         solo_controllers=ns.solo_controllers, summary_file=ns.summary, measure_roundtrip=ns.measure_roundtrip,
         exit_on_complete=not ns.no_exit, max_sim_time_s=ns.max_sim_time,
-        group=Group(ns.group), layout=auto_layout(ns.bag) if ns.layout == "auto" else Layout(ns.layout),
+        group=Group(ns.group),
+        layout=auto_layout(ns.bag, Group(ns.group)) if ns.layout == "auto" else Layout(ns.layout),
     )
 
 

@@ -22,6 +22,15 @@ ControllerRuntime), and drones flown by their own ``controller_node`` answer on
 /fleet/state and the sim not to /fleet/command (they would only get their own
 messages back).
 
+Recording (``-p record:=true`` on node ``lockstep_fleet``): the process also hosts
+:class:`agri_bringup.recorder_node.RecorderNode` (node ``recorder``, parameters from
+its section of the file, ``bag_path`` among them). The hot topics (``/fleet/state``,
+``/drone_<i>/state``, ``/clock``, ``/fleet/command``) go into the bag from the loop,
+as the bytes published, at their step's sim time; everything else (references,
+statuses, plans, per-drone commands) reaches it over DDS as with a separate
+recorder. A separate recorder process keeps up with ~600-1000 steps/s only (it
+lost 40-56 % of /fleet/state at this layout's rate); in-process it loses none.
+
 Loop: answer every new state at once; the executor (timers, references,
 per-drone commands, parameter services) runs one turn with timeout 0 every
 ``SERVICE_PERIOD_S`` of wall time while the loop is busy, and blocks for events
@@ -41,13 +50,17 @@ import time
 
 import rclpy
 from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 
+from agri_bringup.recorder_node import LocalTopic, RecorderNode
 from agri_common.cdr import decode_header_stamp
 from agri_common.errors import AgriError
 from agri_sim.node_config import StateTransport
-from agri_sim.sim_node import SimNode
+from agri_sim.sim_node import HOT_PUBLISH_DEPTH, SimNode
 from agri_smc_controller.container_node import ControllerContainer
 
 SERVICE_PERIOD_S = 0.05
@@ -58,19 +71,41 @@ PROFILE_ENV = "AGRI_PROFILE_DIR"
 """When set, the loop runs under cProfile and writes ``lockstep_fleet.<pid>.prof`` there at exit."""
 
 
+def _hot_topics(sim: SimNode) -> tuple[LocalTopic, ...]:
+    """The topics the loop records in-process, with the QoS their publishers offer."""
+    depth = HOT_PUBLISH_DEPTH
+    topics = [LocalTopic("/fleet/state", "agri_msgs/msg/FleetState", depth=depth),
+              LocalTopic("/fleet/command", "agri_msgs/msg/FleetCommand", depth=depth),
+              LocalTopic("/clock", "rosgraph_msgs/msg/Clock", reliable=False)]
+    if sim.cfg.state_transport is not StateTransport.FLEET:
+        topics += [LocalTopic(f"/drone_{i}/state", "agri_msgs/msg/DroneState", depth=depth) for i in range(sim.n)]
+    return tuple(topics)
+
+
 class LockstepFleet:
     """The two nodes and the in-process lockstep hand-over (see the module doc)."""
 
     def __init__(self) -> None:
+        self.node = Node("lockstep_fleet")
+        self.node.declare_parameter("record", False, ParameterDescriptor(
+            description="host the recorder (node 'recorder', its own parameters) and write the hot topics to "
+                        "its bag from the loop", read_only=True))
         self.sim = SimNode(fleet_command_subscription=False)
         if self.sim.cfg.state_transport is StateTransport.DRONE:
             raise ValueError("lockstep_fleet needs state_transport fleet or both (the container reads /fleet/state)")
         if not self.sim.cfg.lockstep:
             raise ValueError("lockstep_fleet runs in lockstep only (sim lockstep:=true)")
         self.container = ControllerContainer(state_subscription=False)
+        self.recorder: RecorderNode | None = None
+        if bool(self.node.get_parameter("record").value):
+            sim = self.sim
+            self.recorder = RecorderNode(local_topics=_hot_topics(sim), time_source=lambda: sim.sim_time_ns,
+                                         parameter_overrides=[Parameter("use_sim_time", value=False)])
+            sim.published = self.recorder.record_local
         self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.sim)
-        self.executor.add_node(self.container)
+        for node in (self.node, self.sim, self.container, self.recorder):
+            if node is not None:
+                self.executor.add_node(node)
         self._answered_seq = 0  # state_seq counts publications: 0 until the sim publishes state 0
         self._next_status_step = 0
         self._next_status_wall_s = 0.0
@@ -93,6 +128,8 @@ class LockstepFleet:
         if answer is None:
             return False
         self.container.publish_command(answer)
+        if self.recorder is not None:
+            self.recorder.record_local("/fleet/command", answer, sim.sim_time_ns)
         sim.on_fleet_command(answer)  # steps when every drone answered: a new state is published
         self.local_steps += 1
         return True
@@ -100,6 +137,7 @@ class LockstepFleet:
     def spin(self) -> None:
         """Run until the context shuts down."""
         executor = self.executor
+        drain = self.recorder.drain if self.recorder is not None else (lambda: None)
         next_service = time.monotonic() + SERVICE_PERIOD_S
         while rclpy.ok():
             if self.hand_over():
@@ -107,16 +145,22 @@ class LockstepFleet:
                 if now < next_service:
                     continue
                 executor.spin_once(timeout_sec=0.0)
+                drain()
                 next_service = now + SERVICE_PERIOD_S
             else:
                 executor.spin_once(timeout_sec=IDLE_WAIT_S)
+                drain()
                 next_service = time.monotonic() + SERVICE_PERIOD_S
 
     def destroy(self) -> None:
-        """Destroy both nodes."""
+        """Close the bag (if recording), then destroy the nodes."""
+        if self.recorder is not None:
+            self.sim.published = None
+            self.recorder.close()
         self.executor.shutdown(timeout_sec=1.0)
-        self.container.destroy_node()
-        self.sim.destroy_node()
+        for node in (self.recorder, self.container, self.sim, self.node):
+            if node is not None:
+                node.destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
@@ -137,7 +181,7 @@ def main(args: list[str] | None = None) -> None:
             fleet.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (AgriError, ParameterException, ValueError) as exc:
+    except (AgriError, ParameterException, ValueError) as exc:  # RecorderError is an AgriError
         rclpy.logging.get_logger("lockstep_fleet").error(f"lockstep_fleet does not start: {exc}")
         code = 2
     except Exception:

@@ -25,6 +25,8 @@ from __future__ import annotations
 import importlib
 import re
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from functools import partial
 from pathlib import Path
@@ -35,6 +37,7 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from agri_analysis.bag_writer import DEFAULT_FLUSH_PERIOD_S, BagWriter, TopicInfo, make_qos
@@ -60,11 +63,31 @@ def _offered(endpoint_qos: QoSProfile) -> Any:
     return make_qos(reliable, latched, max(int(endpoint_qos.depth), 1))
 
 
-class RecorderNode(Node):
-    """Subscribes to every topic (raw) and writes one MCAP bag."""
+@dataclass(frozen=True)
+class LocalTopic:
+    """A topic whose messages the recorder's own process hands to :meth:`RecorderNode.record_local`
+    (no DDS subscription): its type and the QoS its publisher offers."""
 
-    def __init__(self) -> None:
-        super().__init__("recorder")
+    topic: str
+    msgtype: str
+    reliable: bool = True
+    latched: bool = False
+    depth: int = 10
+
+
+class RecorderNode(Node):
+    """Subscribes to every topic (raw) and writes one MCAP bag.
+
+    In-process use (``lockstep_fleet``): ``local_topics`` are written from
+    :meth:`record_local` by the process that publishes them, at the log time it gives,
+    and never subscribed; ``time_source`` (ns) replaces the node's clock as the log time
+    of what arrives over DDS (the fleet's sim time, without a /clock callback per step).
+    """
+
+    def __init__(self, *, local_topics: tuple[LocalTopic, ...] = (), time_source: Callable[[], int] | None = None,
+                 parameter_overrides: list[Parameter] | None = None) -> None:
+        super().__init__("recorder", parameter_overrides=parameter_overrides)
+        self._time_source = time_source
         dbl, st, i64 = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_INTEGER
         self.declare_parameter("bag_path", "", _desc("bag directory to create; '' = bags/agri_<UTC time>", st))
         self.declare_parameter(
@@ -96,6 +119,9 @@ class RecorderNode(Node):
         ).open(time.monotonic())
         self._subs: dict[str, Any] = {}
         self._skipped: set[str] = set()
+        self._local: set[str] = set()
+        for lt in local_topics:
+            self._add_local(lt)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(flush_s, 0.1), self._on_flush_timer, clock=steady)
         self.create_timer(disc_s, self._discover, clock=steady)
@@ -108,9 +134,23 @@ class RecorderNode(Node):
             return SetParametersResult(successful=False, reason=f"{names}: read-only while recording")
         return SetParametersResult(successful=True)
 
+    def _add_local(self, lt: LocalTopic) -> None:
+        try:
+            msgdef, type_hash = self.defs.get(lt.msgtype)
+        except (ValueError, MessageDefinitionError) as exc:
+            raise RecorderError(f"cannot record {lt.topic} ({lt.msgtype}): {exc}") from exc
+        self.bag.add_topic(TopicInfo(lt.topic, lt.msgtype, (make_qos(lt.reliable, lt.latched, lt.depth),), msgdef,
+                                     type_hash))
+        self._local.add(lt.topic)
+        self.get_logger().info(f"recording {lt.topic} [{lt.msgtype}] in-process")
+
+    def record_local(self, topic: str, data: bytes, log_ns: int) -> None:
+        """Write one serialized message of a local topic (see the class doc) at ``log_ns``."""
+        self.bag.write(topic, data, log_ns, time.time_ns())
+
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in self._skipped:
+            if topic in self._subs or topic in self._skipped or topic in self._local:
                 continue
             if self._exclude is not None and self._exclude.search(topic):
                 self._skipped.add(topic)
@@ -142,7 +182,8 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {topic} [{msgtype}]{' latched' if latched else ''}")
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        self.bag.write(topic, data, self.get_clock().now().nanoseconds, time.time_ns())
+        log_ns = self._time_source() if self._time_source is not None else self.get_clock().now().nanoseconds
+        self.bag.write(topic, data, log_ns, time.time_ns())
 
     def drain(self) -> None:
         """Write every message already queued on every subscription (the executor takes one per

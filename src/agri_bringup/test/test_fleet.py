@@ -77,11 +77,20 @@ def test_recorder_only_with_a_bag_and_started_first() -> None:
     procs = build_processes(FleetOptions(bag_path="/tmp/b"))
     assert procs[0].exe == "recorder_node"
     assert _arg(procs[0].ros_args, "bag_path") == "/tmp/b"
-    for layout in Layout:  # the sim's start gate waits for the recorder, so the bag starts at state 0
-        sims = [p for p in build_processes(FleetOptions(bag_path="/tmp/b", layout=layout))
-                if p.exe in ("sim_node", "lockstep_fleet")]
-        assert [_arg(p.ros_args, "wait_for_subscribers") for p in sims] == ["[recorder]"]
+    # a separate recorder: the sim's start gate waits for it, so the bag starts at state 0
+    sims = [p for p in build_processes(FleetOptions(bag_path="/tmp/b", layout=Layout.SPLIT)) if p.exe == "sim_node"]
+    assert [_arg(p.ros_args, "wait_for_subscribers") for p in sims] == ["[recorder]"]
     assert all("wait_for_subscribers" not in " ".join(p.ros_args) for p in build_processes(FleetOptions()))
+    # composed, whole fleet: the recorder lives in lockstep_fleet (no gate: it records from the loop)
+    composed = build_processes(FleetOptions(bag_path="/tmp/b", layout=Layout.COMPOSED))
+    assert [p.exe for p in composed].count("recorder_node") == 0
+    (fleet,) = [p for p in composed if p.exe == "lockstep_fleet"]
+    assert _arg(fleet.ros_args, "record") == "true"
+    assert _arg(fleet.ros_args, "bag_path") == "/tmp/b"
+    assert "wait_for_subscribers" not in " ".join(fleet.ros_args)
+    # composed but split across hosts: the recorder stays on the ground station
+    ground = build_processes(FleetOptions(bag_path="/tmp/b", layout=Layout.COMPOSED, group=Group.GROUND))
+    assert ground[0].exe == "recorder_node"
 
 
 def test_mavlink_sim_backend_has_a_bridge_per_drone_and_realtime_controllers() -> None:
@@ -150,12 +159,18 @@ def test_cli_lines_round_trip_through_the_shell(capsys: pytest.CaptureFixture[st
     expected = build_processes(FleetOptions(n_drones=3, solo_controllers=(2,), layout=Layout.COMPOSED))
     assert [(r[0], r[1], r[2], tuple(r[3:])) for r in rows] == [(p.name, p.pkg, p.exe, p.ros_args) for p in expected]
     assert "lockstep_fleet" in [r[2] for r in rows]
-    assert fleet_cli.main(["--bag", "/tmp/b"]) == 0  # recording: split (the recorder keeps up with it)
+    assert fleet_cli.main(["--bag", "/tmp/b"]) == 0  # recording: composed, the recorder in lockstep_fleet
     exes = [shlex.split(line)[2] for line in capsys.readouterr().out.splitlines()]
-    assert "lockstep_fleet" not in exes
-    assert {"sim_node", "controller_container", "recorder_node"} <= set(exes)
-    assert fleet_cli.main(["--bag", "/tmp/b", "--layout", "composed"]) == 0
-    assert "lockstep_fleet" in [shlex.split(line)[2] for line in capsys.readouterr().out.splitlines()]
+    assert "lockstep_fleet" in exes
+    assert "recorder_node" not in exes
+    # recording a fleet split across hosts: a separate recorder on the ground, the split layout it keeps up with
+    assert fleet_cli.main(["--bag", "/tmp/b", "--group", "air"]) == 0
+    air = {shlex.split(line)[2] for line in capsys.readouterr().out.splitlines()}
+    assert {"sim_node", "controller_container"} <= air
+    assert fleet_cli.main(["--bag", "/tmp/b", "--group", "ground"]) == 0
+    assert "recorder_node" in [shlex.split(line)[2] for line in capsys.readouterr().out.splitlines()]
+    assert fleet_cli.main(["--bag", "/tmp/b", "--layout", "split"]) == 0
+    assert {"sim_node", "recorder_node"} <= {shlex.split(line)[2] for line in capsys.readouterr().out.splitlines()}
 
 
 @given(st.integers(1, 24), st.sets(st.integers(0, 23), max_size=4))
