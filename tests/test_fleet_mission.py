@@ -1,6 +1,6 @@
 """Integration: the whole graph as separate processes (fleet.sh), 5 drones, lockstep,
-the paper's simulation field, recorded to MCAP; the bag must show a complete,
-accurate, safe mission that the offline cores reproduce to 1e-6 m."""
+the paper's simulation field, recorded to MCAP; the bag must hold every step and show a
+complete, accurate, safe mission that the offline cores reproduce to 1e-6 m."""
 
 from __future__ import annotations
 
@@ -44,6 +44,16 @@ def test_every_drone_completes(run: object, mission: MissionData) -> None:
     for d in mission.drones:
         assert bool(d.landed[-1]), f"drone {d.drone_id} did not end on the ground"
         assert d.spraying.any(), f"drone {d.drone_id} never sprayed"
+
+
+def test_the_bag_holds_every_step(run: object, mission: MissionData) -> None:
+    """The default layout records in the lockstep_fleet process: no state is lost to a lagging
+    recorder (a separate one lost 40-56 % at this rate), from state 0 to touchdown."""
+    assert "lockstep_fleet" in {p.stem for p in run.logs.glob("*.log")}  # type: ignore[attr-defined]
+    for d in mission.drones:
+        assert d.step[0] == 0, f"drone {d.drone_id}: the bag starts at step {d.step[0]}"
+        missing = np.setdiff1d(np.arange(d.step[-1] + 1), d.step)
+        assert missing.size == 0, f"drone {d.drone_id}: {missing.size} steps missing, first {missing[:5]}"
 
 
 def test_tracking_coverage_and_safety(report: MissionReport) -> None:
