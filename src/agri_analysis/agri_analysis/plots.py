@@ -80,12 +80,19 @@ def plot_coverage(data: ReportData, path: Path) -> None:
     plt.close(fig)
 
 
+WALL_EPOCH_S = 1e8
+"""State times beyond this (~3 years after 1970) are wall-clock stamps, not sim time from 0."""
+
+
 def plot_tracking_error(data: ReportData, path: Path) -> None:
     """Tracking error over time per drone (take-off and landing excluded)."""
     fig, ax = plt.subplots(figsize=(10, 4.5))
+    t0 = min((float(d.t_s[0]) for d in data.mission.drones if d.n), default=0.0)
+    wall = t0 > WALL_EPOCH_S  # MAVLink backends stamp with wall time: plot from the first state
+    origin = t0 if wall else 0.0
     for d, e in zip(data.mission.drones, data.errors, strict=True):
-        ax.plot(e.t_s, e.error_m, lw=0.8, label=f"drone {d.drone_id} (max {e.max_m:.3f} m)")
-    ax.set_xlabel("time (s)")
+        ax.plot(e.t_s - origin, e.error_m, lw=0.8, label=f"drone {d.drone_id} (max {e.max_m:.3f} m)")
+    ax.set_xlabel("time since the first state (s)" if wall else "sim time (s)")
     ax.set_ylabel("tracking error (m)")
     ax.set_title("Tracking error |p - p_ref| (take-off and landing excluded)")
     ax.grid(True, alpha=0.3)
