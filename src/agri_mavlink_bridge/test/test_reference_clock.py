@@ -9,8 +9,6 @@ not ahead of it by the take-off. Co-simulation on one fake clock against a simul
 
 from __future__ import annotations
 
-import socket
-
 import numpy as np
 import pytest
 
@@ -19,19 +17,10 @@ from agri_common.types import ControlCommand, Phase
 from agri_mavlink_bridge.autostart import Stage, takeoff_plan
 from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
-from agri_sim.disturbance import DisturbanceConfig
-from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
-from agri_sim.mavlink_vehicle_cosim import CoSim
-from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
+from agri_sim.mavlink_vehicle_cosim import free_udp_port, one_vehicle
 from agri_smc_controller.runtime import ControllerRuntime, RuntimeConfig
 
 pytestmark = pytest.mark.slow
-
-
-def _port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _mission(home: tuple[float, float, float] = (5.0, -10.0, 0.0), dt_s: float = 0.05) -> Trajectory:
@@ -70,15 +59,7 @@ class _Hover:
 def test_controller_reference_clock_follows_the_bridge_take_off() -> None:
     ref = _mission()
     t_first, _height = takeoff_plan(ref)
-    port = _port()
-    home = tuple(float(v) for v in ref.position_m[0])
-    server = VehicleServer(ServerConfig(endpoints=(EndpointConfig(url=f"udpin:127.0.0.1:{port}",
-                                                                  boot=BootTimeline.quick()),),
-                                        homes_enu_m=(home,), disturbance=DisturbanceConfig.calm()))  # type: ignore[arg-type]
-    co = CoSim(server)
-    bridge = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{port}", auto_start=True),
-                    clock=co.clock, sleep=co.advance)
-    co.add(bridge)
+    co, bridge = one_vehicle(tuple(float(v) for v in ref.position_m[0]))  # type: ignore[arg-type]
     assert bridge.autostart is not None
     runtime = ControllerRuntime(0, _Hover(), RuntimeConfig(lockstep=False, start_from_vehicle=True))  # type: ignore[arg-type]
     log: list[tuple[float, Stage, Phase, float, bool, float | None]] = []
@@ -124,7 +105,7 @@ def test_controller_reference_clock_follows_the_bridge_take_off() -> None:
 
 def test_without_auto_start_the_reference_starts_when_it_comes() -> None:
     now = [12.0]
-    bridge = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{_port()}"), clock=lambda: now[0])
+    bridge = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{free_udp_port()}"), clock=lambda: now[0])
     try:
         assert bridge.reference_start_s is None
         bridge.on_reference(_mission())

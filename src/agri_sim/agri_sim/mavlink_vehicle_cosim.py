@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from agri_mavlink_bridge.bridge import Bridge
+from agri_mavlink_bridge.config import BridgeConfig
 from agri_sim.mavlink_vehicle_server import VehicleServer
 
 STEP_S = 0.01
@@ -60,3 +61,35 @@ class CoSim:
         for b in self.bridges:
             b.close()
         self.server.close()
+
+
+def free_udp_port() -> int:
+    """A free loopback UDP port (for one co-simulated endpoint)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def one_vehicle(home_enu_m: tuple[float, float, float],
+                bridge_config: BridgeConfig | None = None) -> tuple[CoSim, Bridge]:
+    """A co-simulation of one quick-booting ArduCopter in calm air at ``home_enu_m`` and one bridge to it
+    (``bridge_config``'s URL is replaced by the endpoint's; default: ``auto_start``)."""
+    from dataclasses import replace
+
+    from agri_sim.disturbance import DisturbanceConfig
+    from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
+    from agri_sim.mavlink_vehicle_server import ServerConfig
+
+    port = free_udp_port()
+    server = VehicleServer(ServerConfig(endpoints=(EndpointConfig(url=f"udpin:127.0.0.1:{port}",
+                                                                  boot=BootTimeline.quick()),),
+                                        homes_enu_m=(home_enu_m,), disturbance=DisturbanceConfig.calm()))
+    co = CoSim(server)
+    url = f"udpout:127.0.0.1:{port}"
+    config = BridgeConfig(connection_url=url, auto_start=True) if bridge_config is None else replace(
+        bridge_config, connection_url=url)
+    bridge = Bridge(config, clock=co.clock, sleep=co.advance)
+    co.add(bridge)
+    return co, bridge

@@ -7,29 +7,16 @@ NAV_TAKEOFF, streams the reference only once the take-off is done, and lands at 
 
 from __future__ import annotations
 
-import socket
-
 import numpy as np
 import pytest
 
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, Phase
 from agri_mavlink_bridge.autostart import Stage, takeoff_plan
-from agri_mavlink_bridge.bridge import Bridge
-from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.setpoints import PositionTarget
-from agri_sim.disturbance import DisturbanceConfig
-from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
-from agri_sim.mavlink_vehicle_cosim import CoSim
-from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
+from agri_sim.mavlink_vehicle_cosim import one_vehicle
 
 pytestmark = pytest.mark.slow
-
-
-def _port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _short_mission(home: tuple[float, float, float] = (5.0, -10.0, 0.0), dt_s: float = 0.05) -> Trajectory:
@@ -66,15 +53,9 @@ def _short_mission(home: tuple[float, float, float] = (5.0, -10.0, 0.0), dt_s: f
 def test_auto_start_takes_off_flies_the_reference_and_lands() -> None:
     ref = _short_mission()
     t_first, height = takeoff_plan(ref)
-    port = _port()
     home = tuple(float(v) for v in ref.position_m[0])
-    server = VehicleServer(ServerConfig(endpoints=(EndpointConfig(url=f"udpin:127.0.0.1:{port}",
-                                                                  boot=BootTimeline.quick()),),
-                                        homes_enu_m=(home,), disturbance=DisturbanceConfig.calm()))  # type: ignore[arg-type]
-    co = CoSim(server)
-    bridge = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{port}", auto_start=True),
-                    clock=co.clock, sleep=co.advance)
-    co.add(bridge)
+    co, bridge = one_vehicle(home)  # type: ignore[arg-type]
+    server = co.server
     assert bridge.autostart is not None
     sent: list[tuple[float, Stage, PositionTarget]] = []
     bridge.on_setpoint = lambda sp: sent.append((co.t, bridge.autostart.stage, sp))  # type: ignore[union-attr]
