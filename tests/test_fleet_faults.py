@@ -3,7 +3,9 @@
 - a broken field file: the fleet refuses to take off and says why;
 - a controller killed mid-mission: its drone holds at once in sim time (the sim
   drops it from the lockstep after lockstep_drone_timeout_s = 0.5 s wall), the
-  others finish, mission_node and the bag record the event.
+  others finish, mission_node and the bag record the event;
+- the bag's writer SIGKILLed mid-mission (a separate recorder, or the lockstep_fleet
+  that hosts it): the repaired bag lost at most ~1 s.
 
 The kill test flies a small field (60 x 30 m, one pass) to stay short.
 """
@@ -87,3 +89,38 @@ def test_killed_controller_holds_its_drone_and_the_others_finish(tmp_path: Path)
     assert last_cmd_step > 0, "the victim flew before it was killed"
     assert first_hold_step is not None, "the bag records the victim holding"
     assert (first_hold_step - last_cmd_step) / CONTROL_RATE_HZ <= 0.5
+
+
+@pytest.mark.parametrize(("layout", "victim"), [("split", "recorder"), ("composed", "lockstep_fleet")])
+def test_sigkilled_recorder_loses_at_most_a_second(tmp_path: Path, layout: str, victim: str) -> None:
+    """SIGKILL the process that writes the bag mid-mission (the recorder; in the composed layout
+    the lockstep_fleet that hosts it): the fleet stops with a non-zero exit, and the repaired bag
+    holds everything received up to at most ~1 s (wall) before the kill."""
+    from mcap.reader import make_reader
+
+    from agri_analysis.bag_repair import find_mcap, repair_bag
+
+    field = fleet_run.small_field(tmp_path)
+    out = tmp_path / "run"
+    proc = fleet_run.start_fleet(out, "--field", str(field), "--layout", layout)
+    run = fleet_run.FleetRun(out, 0, "")
+    try:
+        assert _wait_for(lambda: "SPRAYx5" in run.log("mission"), 240.0), run.log("mission")[-2000:]
+        time.sleep(1.0)
+        pid = int((out / "logs" / f"{victim}.pid").read_text())
+        kill_ns = time.time_ns()
+        os.kill(pid, signal.SIGKILL)
+        text, _ = proc.communicate(timeout=120.0)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            proc.communicate(timeout=60.0)
+    assert proc.returncode == 1, text
+    assert f"{victim} died" in text
+    repaired = repair_bag(run.bag, tmp_path / "repaired")
+    assert repaired.messages > 0
+    with find_mcap(tmp_path / "repaired").open("rb") as fh:
+        received = [(m.publish_time, ch.topic) for _s, ch, m in make_reader(fh).iter_messages()]
+    last_state_ns = max(t for t, topic in received if topic == "/fleet/state")
+    lost_s = (kill_ns - last_state_ns) * 1e-9
+    assert 0.0 <= lost_s <= 1.0, f"{lost_s:.2f} s of /fleet/state lost before the SIGKILL"
