@@ -120,10 +120,15 @@ def refine_warp(
     ratio = np.where(moving, ratio, 0.0)  # no demand where every drone moves as the leader
     if np.all(ratio <= 1.0 + 1e-3):
         return sigma, True
-    # Back onto the leader's time: the largest excess of the new samples near each tau,
-    # with a 2 % margin; only where a limit is exceeded (not a blanket stretch elsewhere).
+    # Back onto the leader's time: the largest excess of the new samples near each tau
+    # (the two that bracket it and every one in the leader intervals on either side: where
+    # the clock is slowed there are several new samples per leader sample, and a kink's
+    # peak between two leader samples would otherwise need another round), with a 2 %
+    # margin; only where a limit is exceeded (not a blanket stretch elsewhere).
     idx = np.clip(np.searchsorted(tau_j, tau_s), 0, tau_j.shape[0] - 1)
-    near = np.maximum(ratio[idx], ratio[np.maximum(idx - 1, 0)])
+    peak = np.zeros(tau_s.shape[0])
+    np.maximum.at(peak, np.clip(np.searchsorted(tau_s, tau_j), 0, tau_s.shape[0] - 1), ratio)
+    near = np.maximum.reduce([ratio[idx], ratio[np.maximum(idx - 1, 0)], peak, np.concatenate([peak[1:], [0.0]])])
     excess = np.where(near > 1.0 + 1e-3, sigma * near * 1.02 - sigma, 0.0)
     return sigma + envelope(excess, tau_s, cfg.warp_rate_per_s, cfg.warp_width_s), False
 
