@@ -19,29 +19,35 @@ from agri_common.types import BoolArray, FloatArray
 
 @jit
 def clearance_min_kernel(positions: FloatArray, centers: FloatArray, radii: FloatArray) -> tuple[float, int, int]:
-    """Smallest ``|p - c| - r`` over every sample and keep-out, and its (drone, sample) (first one)."""
+    """Smallest ``|p - c| - r`` over every sample and keep-out, and a (drone, sample) where it
+    is reached. Per keep-out the smallest squared distance is found and its root taken once:
+    ``sqrt`` and the subtraction are monotone (correctly rounded), so the value is the
+    element-wise form's exactly."""
     n, m = positions.shape[0], positions.shape[1]
     best, bi, bk = np.inf, 0, 0
-    for i in range(n):
-        for k in range(m):
-            x, y = positions[i, k, 0], positions[i, k, 1]
-            d = np.inf
-            for j in range(centers.shape[0]):
-                dx = x - centers[j, 0]
-                dy = y - centers[j, 1]
-                d = min(d, math.sqrt(dx * dx + dy * dy) - radii[j])
-            if d < best:
-                best, bi, bk = d, i, k
+    for j in range(centers.shape[0]):
+        cx, cy = centers[j, 0], centers[j, 1]
+        d2_min, ji, jk = np.inf, 0, 0
+        for i in range(n):
+            for k in range(m):
+                dx = positions[i, k, 0] - cx
+                dy = positions[i, k, 1] - cy
+                d2 = dx * dx + dy * dy
+                if d2 < d2_min:
+                    d2_min, ji, jk = d2, i, k
+        d = math.sqrt(d2_min) - radii[j]
+        if d < best:
+            best, bi, bk = d, ji, jk
     return best, bi, bk
 
 
 @jit
 def separation_min_kernel(positions: FloatArray) -> tuple[float, int]:
-    """Smallest distance between two drones at equal time, and its sample (first one)."""
+    """Smallest distance between two drones at equal time, and a sample where it is reached
+    (the root of the smallest squared distance: the element-wise form's value exactly)."""
     n, m, dim = positions.shape
-    best, bk = np.inf, 0
+    best2, bk = np.inf, 0
     for k in range(m):
-        best2 = np.inf
         for i in range(n):
             for j in range(i + 1, n):
                 d = positions[i, k, 0] - positions[j, k, 0]
@@ -49,11 +55,9 @@ def separation_min_kernel(positions: FloatArray) -> tuple[float, int]:
                 for c in range(1, dim):
                     d = positions[i, k, c] - positions[j, k, c]
                     d2 += d * d
-                best2 = min(best2, d2)
-        dk = math.sqrt(best2)
-        if dk < best:
-            best, bk = dk, k
-    return best, bk
+                if d2 < best2:
+                    best2, bk = d2, k
+    return math.sqrt(best2), bk
 
 
 @jit

@@ -37,3 +37,21 @@ def test_keepout_clearance_and_separation_match_the_plain_forms() -> None:
     np.testing.assert_allclose(keepout_clearance_m(fld, pos), fld.clearance_m(pos[..., :2]), atol=1e-12)
     plain = np.min([np.linalg.norm(pos[i] - pos[j], axis=1) for i in range(4) for j in range(i + 1, 4)], axis=0)
     np.testing.assert_allclose(pairwise_min_distance_m(pos), plain, atol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6))
+def test_kernel_minima_equal_the_element_wise_minima(seed: int, n: int) -> None:
+    from agri_formation.checks import checked_margins, min_clearance_m, min_separation_m
+
+    rng = np.random.default_rng(seed)
+    fld = field_from_dict({"name": "f", "boundary": [[0, 0], [50, 0], [50, 40], [0, 40]], "keepout_margin_m": 0.5,
+                           "obstacles": [{"name": f"o{k}", "center": rng.uniform(6, 34, 2).tolist(),
+                                          "radius_m": float(rng.uniform(0.5, 5))} for k in range(3)]})
+    pos = rng.uniform(-5.0, 55.0, (n, 300, 3))
+    want_clr = float(np.min(keepout_clearance_m(fld, pos)))
+    want_sep = float(np.min(pairwise_min_distance_m(pos))) if n > 1 else float("inf")
+    assert min_clearance_m(fld, pos) == want_clr  # bit for bit: sqrt and - r are monotone
+    assert min_separation_m(pos) == want_sep
+    _, clr, sep = checked_margins(fld, pos, 0.0, clearance_min_m=-np.inf)
+    assert (clr, sep) == (want_clr, want_sep)
