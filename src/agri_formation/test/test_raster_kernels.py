@@ -1,0 +1,69 @@
+"""The section-control raster kernels against their plain forms: the window raster, the
+first/last covering probe, the per-probe new share, cell for cell."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agri_common.coverage import make_grid
+from agri_common.field import field_from_dict
+from agri_formation.raster_kernels import first_last_probe, new_share
+from agri_formation.window_raster import window_grid
+
+
+def _field(seed: int) -> object:
+    rng = np.random.default_rng(seed)
+    angles = np.arange(7) * 2.0 * np.pi / 7 + rng.uniform(0.0, 0.5, 7)  # a star around (25, 20): may be concave
+    radii = rng.uniform(12.0, 18.0, 7)
+    ring = np.stack([25 + radii * np.cos(angles), 20 + radii * np.sin(angles)], axis=1)
+    return field_from_dict({
+        "name": "poly", "boundary": ring.tolist(), "keepout_margin_m": 0.5,
+        "obstacles": [{"name": "o", "center": [25.0, 20.0], "radius_m": float(rng.uniform(0.5, 4.0))}],
+        "no_spray_zones": [[[20, 14], [23, 14], [23, 17], [20, 17]]],
+    })
+
+
+def _covers(grid: object, probes: np.ndarray, r: float) -> np.ndarray:
+    """(M, cells) whether probe k's disc covers each cell's centre (the kernels' disc rule)."""
+    xs, ys = grid.centers()  # type: ignore[attr-defined]
+    gx, gy = np.meshgrid(xs, ys)
+    return np.stack([((gx - px) ** 2 + (gy - py) ** 2 <= r * r).ravel() for px, py in probes])
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0.1, 0.2]))
+def test_window_grid_is_make_grids_window(seed: int, res: float) -> None:
+    fld = _field(seed)
+    rng = np.random.default_rng(seed)
+    x0, y0 = rng.uniform(-5.0, 35.0), rng.uniform(-5.0, 25.0)
+    box = (x0, y0, x0 + rng.uniform(1.0, 20.0), y0 + rng.uniform(1.0, 20.0))
+    want = make_grid(fld, res, bounds_m=box)  # type: ignore[arg-type]
+    got = window_grid(fld, res, box)  # type: ignore[arg-type]
+    assert (got.x0_m, got.y0_m, got.shape) == (want.x0_m, want.y0_m, want.shape)
+    np.testing.assert_array_equal(got.in_field, want.in_field)
+    np.testing.assert_array_equal(got.excluded, want.excluded)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_first_last_probe_and_new_share_match_brute_force(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    fld = field_from_dict({"name": "box", "boundary": [[0, 0], [30, 0], [30, 20], [0, 20]]})
+    grid = make_grid(fld, 0.2, pad_m=2.0)
+    t = np.linspace(0.0, 1.0, int(rng.integers(2, 120)))
+    pts = rng.uniform([3, 3], [27, 17], size=(4, 2))  # a path that may turn back on itself
+    probes = np.stack([np.interp(t, np.linspace(0, 1, 4), pts[:, k]) for k in range(2)], axis=1)
+    cover = _covers(grid, probes, 3.0)
+    m = probes.shape[0]
+    k = np.arange(m)[:, None]
+    first, last = first_last_probe(grid, probes, 3.0)
+    np.testing.assert_array_equal(first, np.where(cover, k, m).min(axis=0))
+    np.testing.assert_array_equal(last, np.where(cover, k, -1).max(axis=0))
+    sprayable = rng.random(cover.shape[1]) < 0.9
+    covered = rng.random(cover.shape[1]) < 0.5
+    n_sp = (cover & sprayable).sum(axis=1)
+    n_new = (cover & sprayable & ~covered).sum(axis=1)
+    want = np.where(n_sp > 0, n_new / np.maximum(n_sp, 1), 0.0)
+    np.testing.assert_allclose(new_share(grid, probes, 3.0, sprayable, covered), want, rtol=1e-12, atol=0)
