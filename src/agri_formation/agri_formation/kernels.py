@@ -172,6 +172,35 @@ def _diff_row(f: FloatArray, t: FloatArray, uni: bool, dxu: float, out: FloatArr
 
 
 @jit
+def _coefficients(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``np.gradient``'s non-uniform interior coefficients of the samples ``t`` (computed as
+    numpy computes its ``a``, ``b``, ``c`` arrays, once for every row differenced on ``t``)."""
+    m = t.shape[0]
+    ca, cb, cc = np.zeros(m), np.zeros(m), np.zeros(m)
+    for k in range(1, m - 1):
+        dx1 = t[k] - t[k - 1]
+        dx2 = t[k + 1] - t[k]
+        ca[k] = -dx2 / (dx1 * (dx1 + dx2))
+        cb[k] = (dx2 - dx1) / (dx1 * dx2)
+        cc[k] = dx1 / (dx2 * (dx1 + dx2))
+    return ca, cb, cc
+
+
+@jit
+def _diff_coef(f: FloatArray, t: FloatArray, uni: bool, dxu: float, ca: FloatArray, cb: FloatArray,
+               cc: FloatArray, out: FloatArray) -> None:
+    """:func:`_diff_row` with the non-uniform coefficients given (:func:`_coefficients`)."""
+    m = f.shape[0]
+    if uni:
+        _diff_row(f, t, uni, dxu, out)
+        return
+    for k in range(1, m - 1):
+        out[k] = ca[k] * f[k - 1] + cb[k] * f[k] + cc[k] * f[k + 1]
+    out[0] = (f[1] - f[0]) / (t[1] - t[0])
+    out[m - 1] = (f[m - 1] - f[m - 2]) / (t[m - 1] - t[m - 2])
+
+
+@jit
 def kinematics_kernel(
     t: FloatArray, positions: FloatArray, leader: FloatArray, speed: FloatArray, acc: FloatArray,
     moving: BoolArray,
@@ -181,8 +210,9 @@ def kinematics_kernel(
     pad = KINEMATICS_PAD
     vx, vy = np.empty(big_n), np.empty(big_n)
     uni = _uniform(t, 0, big_n)
-    _diff_row(leader[:, 0].copy(), t, uni, t[1] - t[0], vx)
-    _diff_row(leader[:, 1].copy(), t, uni, t[1] - t[0], vy)
+    ca, cb, cc = _coefficients(t)
+    _diff_coef(leader[:, 0].copy(), t, uni, t[1] - t[0], ca, cb, cc, vx)
+    _diff_coef(leader[:, 1].copy(), t, uni, t[1] - t[0], ca, cb, cc, vy)
     for k in range(big_n):
         speed[k] = math.sqrt(vx[k] * vx[k] + vy[k] * vy[k])
         acc[k] = 0.0
@@ -226,26 +256,28 @@ def _window_kinematics(
     tw = t[lo:hi]
     uni = _uniform(tw, 0, width)
     dxu = tw[1] - tw[0]
-    f, v, g = np.empty(width), np.empty((2, width)), np.empty((2, width))
+    ca, cb, cc = _coefficients(tw)
+    f, rel_v = np.empty(width), np.empty(width)
+    vx, vy, gx, gy = np.empty(width), np.empty(width), np.empty(width), np.empty(width)
     for k in range(a, b):
         speed[k] = 0.0
         acc[k] = 0.0
     for i in range(n):
         for c in range(2):
+            v, g = (vx, gx) if c == 0 else (vy, gy)
             for k in range(width):
                 f[k] = positions[i, lo + k, c]
-            _diff_row(f, tw, uni, dxu, v[c])
-            _diff_row(v[c], tw, uni, dxu, g[c])
+            _diff_coef(f, tw, uni, dxu, ca, cb, cc, v)
+            _diff_coef(v, tw, uni, dxu, ca, cb, cc, g)
             for k in range(width):
                 f[k] = positions[i, lo + k, c] - leader[lo + k, c]
-            rel_v = np.empty(width)
-            _diff_row(f, tw, uni, dxu, rel_v)
+            _diff_coef(f, tw, uni, dxu, ca, cb, cc, rel_v)
             for k in range(a - lo, b - lo):
                 if abs(rel_v[k]) > 1e-9:
                     moving[lo + k] = True
         for k in range(a - lo, b - lo):
-            speed[lo + k] = max(speed[lo + k], math.sqrt(v[0, k] * v[0, k] + v[1, k] * v[1, k]))
-            acc[lo + k] = max(acc[lo + k], math.sqrt(g[0, k] * g[0, k] + g[1, k] * g[1, k]))
+            speed[lo + k] = max(speed[lo + k], math.sqrt(vx[k] * vx[k] + vy[k] * vy[k]))
+            acc[lo + k] = max(acc[lo + k], math.sqrt(gx[k] * gx[k] + gy[k] * gy[k]))
 
 
 @jit
