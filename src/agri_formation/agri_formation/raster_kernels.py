@@ -187,9 +187,18 @@ def pass_counts(
     mark: IntArray | None = None, pid: int = 0, size: int | None = None,
 ) -> IntArray:
     """Number of passes (valve-on runs) of one track covering each cell (flat), or, with a
-    cell ``index`` (-1: not counted), each counted cell (``size`` of them). A caller
-    stamping many tracks on one raster passes its ``mark`` array (one int per cell, all
-    below ``pid``) and a ``pid`` above every earlier call's, so nothing is reallocated."""
+    cell ``index`` (-1: not counted), each counted cell (``size`` of them); see
+    :func:`stamp_passes` for ``mark`` and ``pid``."""
+    return stamp_passes(grid, xy_m, on, radius_m, index, mark, pid, size)[0]
+
+
+def stamp_passes(
+    grid: CoverageGrid, xy_m: FloatArray, on: BoolArray, radius_m: float, index: IntArray | None = None,
+    mark: IntArray | None = None, pid: int = 0, size: int | None = None,
+) -> tuple[IntArray, int]:
+    """:func:`pass_counts` and the last pass id used. A caller stamping many tracks on one
+    raster passes its ``mark`` array (one int per cell, all <= ``pid``) and the id the
+    previous call returned, so nothing is reallocated."""
     n_cells = grid.shape[0] * grid.shape[1]
     if index is None:
         index = np.arange(n_cells, dtype=np.int64)
@@ -197,9 +206,10 @@ def pass_counts(
     counts = np.zeros(n_cells if size is None else size, dtype=np.int64)
     if mark is None:
         mark = np.zeros(n_cells, dtype=np.int64)
-    _stamp_passes(*_geometry(grid), np.ascontiguousarray(xy_m[:, :2], dtype=np.float64),
-                  np.ascontiguousarray(on, dtype=np.bool_), radius_m, grid.resolution_m, counts, mark, pid, index)
-    return counts
+    last = _stamp_passes(*_geometry(grid), np.ascontiguousarray(xy_m[:, :2], dtype=np.float64),
+                         np.ascontiguousarray(on, dtype=np.bool_), radius_m, grid.resolution_m, counts, mark, pid,
+                         index)
+    return counts, int(last)
 
 
 def first_last_probe(

@@ -42,7 +42,7 @@ from agri_formation.raster_kernels import (
     first_last_probe,
     miscount_kernel,
     new_share,
-    pass_counts,
+    stamp_passes,
 )
 from agri_formation.window_raster import box_columns, window_grid
 
@@ -192,8 +192,8 @@ def _window(
         on = flags & near[i]
         key = (i, np.packbits(on).tobytes())
         if key not in memo:
-            memo[key] = pass_counts(grid, xy_m[i], on, radius_m, index=index, mark=mark, pid=pid[0], size=n_sp)
-            pid[0] += int(np.count_nonzero(np.diff(on.astype(np.int8)) == 1)) + int(on[0]) + 1
+            memo[key], pid[0] = stamp_passes(grid, xy_m[i], on, radius_m, index=index, mark=mark, pid=pid[0],
+                                             size=n_sp)
         return memo[key]
 
     def probes_of(i: int, d0: int, d1: int) -> tuple[IntArray, IntArray, IntArray, int]:
