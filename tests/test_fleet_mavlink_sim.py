@@ -7,10 +7,13 @@ lands. Asserted from the bag and the run's summary:
 
 - every drone completes and lands; mission time counts from the first status (wall clock),
   not the wall epoch;
-- one reference clock: each bridge announces ``reference_start`` once its take-off is
-  done, and its controller reports 0 % and keeps the valve shut before that, so the
-  spray follows the flight (the coverage from the bag) instead of running ahead by the
-  take-off;
+- one reference clock: each bridge hovers at its take-off height until mission_node's
+  start barrier gives the fleet one start, announces it as ``reference_start``, and its
+  controller reports 0 % and keeps the valve shut before that, so the spray follows the
+  flight (the coverage from the bag) instead of running ahead by the take-off, and the
+  drones fly the plan on one clock: its 4 m separation holds in the air (without the
+  barrier each drone started after its own take-off, up to 3 s apart, and two came 1.7 m
+  close on the transit);
 - the report reads the flight against the announced clock: tracking within 1 m. This is
   a real-time loop of 11 processes on 2 cores; the bridges stamp each state with when the
   vehicle measured it (TIMESYNC offset): measured 0.29-0.36 m max, 0.05-0.07 m RMS at load
@@ -70,6 +73,9 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
             else:
                 statuses.setdefault(i, []).append((time_to_ns(msg.header.stamp) * 1e-9, float(msg.progress_pct)))
     assert sorted(starts) == list(range(N_DRONES)), f"every bridge announced its start: {starts}"
+    # one clock for the fleet (mission_node's start barrier): the formation's separation holds in the air
+    t0s = [starts[i][0] for i in range(N_DRONES)]
+    assert max(t0s) - min(t0s) <= 0.1, f"reference starts spread over {max(t0s) - min(t0s):.2f} s"
     for i in range(N_DRONES):
         (t0,) = starts[i]  # once: one reference, one take-off
         before = [pct for t, pct in statuses[i] if t < t0 - 0.05]

@@ -4,8 +4,11 @@
   position and the active reference sampled at ``t - t0`` (linear interpolation,
   as :meth:`Trajectory.sample`). Samples before the first reference starts, past
   a reference's end, and in TAKEOFF or LANDING phases are excluded.
-- Separation: 3-D distance between every pair of drones at the state times they
-  share, while both are airborne (not ``landed``).
+- Separation: 3-D distance between every pair of drones while both are airborne
+  (not ``landed``), at each state time of one drone, with the other's position
+  linearly interpolated between its two states around that time (exact where the
+  times coincide, as in lockstep; MAVLink bridges stamp on their own clocks) when
+  those are at most ``MAX_INTERP_GAP_S`` apart.
 - Obstacle clearance: horizontal distance to the nearest keep-out surface
   (R0 + margin, obstacles are vertical cylinders); negative inside.
 - Keep-out entries: per drone and obstacle, the number of times the drone goes
@@ -96,20 +99,44 @@ class Separation:
     t_s: float
 
 
+MAX_INTERP_GAP_S = 0.25
+"""Separation: the other drone's position is interpolated only between states this close in time (s)."""
+
+
+def _airborne_positions_at(b: DroneSeries, t_s: FloatArray) -> FloatArray:
+    """``b``'s positions at ``t_s`` (linear between its states; see the module doc); NaN where unknown."""
+    out = np.full((t_s.size, 3), np.nan)
+    if b.n == 0:
+        return out
+    exact_us = np.round(b.t_s * 1e6).astype(np.int64)
+    q_us = np.round(t_s * 1e6).astype(np.int64)
+    lo = np.clip(np.searchsorted(exact_us, q_us, side="right") - 1, 0, b.n - 1)
+    hi = np.minimum(lo + 1, b.n - 1)
+    exact = exact_us[lo] == q_us
+    span = b.t_s[hi] - b.t_s[lo]
+    inside = (q_us >= exact_us[0]) & (q_us <= exact_us[-1])
+    bracket = inside & (span > 0.0) & (span <= MAX_INTERP_GAP_S) & ~b.landed[lo] & ~b.landed[hi]
+    w = np.where(bracket, (t_s - b.t_s[lo]) / np.where(span > 0.0, span, 1.0), 0.0)[:, None]
+    interp = (1.0 - w) * b.position_m[lo] + w * b.position_m[hi]
+    ok = (exact & ~b.landed[lo]) | (bracket & ~exact)
+    out[ok] = np.where(exact[ok, None], b.position_m[lo[ok]], interp[ok])
+    return out
+
+
 def min_separation(drones: tuple[DroneSeries, ...]) -> Separation:
-    """Minimum airborne inter-drone distance over shared state times (inf if none)."""
+    """Minimum airborne inter-drone distance (see the module doc; inf if never both airborne)."""
     best = Separation(float("inf"), -1, -1, float("nan"))
     for a, b in itertools.combinations(drones, 2):
-        ta = np.round(a.t_s * 1e6).astype(np.int64)
-        tb = np.round(b.t_s * 1e6).astype(np.int64)
-        _, ia, ib = np.intersect1d(ta, tb, assume_unique=False, return_indices=True)
-        air = ~a.landed[ia] & ~b.landed[ib]
+        air = ~a.landed
         if not np.any(air):
             continue
-        d = np.linalg.norm(a.position_m[ia[air]] - b.position_m[ib[air]], axis=1)
-        k = int(np.argmin(d))
+        pb = _airborne_positions_at(b, a.t_s[air])
+        d = np.linalg.norm(a.position_m[air] - pb, axis=1)
+        if not np.any(np.isfinite(d)):
+            continue
+        k = int(np.nanargmin(d))
         if d[k] < best.min_m:
-            best = Separation(float(d[k]), a.drone_id, b.drone_id, float(a.t_s[ia[air]][k]))
+            best = Separation(float(d[k]), a.drone_id, b.drone_id, float(a.t_s[air][k]))
     return best
 
 

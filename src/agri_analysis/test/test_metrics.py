@@ -186,8 +186,29 @@ def test_separation_only_counts_airborne_shared_times() -> None:
     s = min_separation((a, b))
     assert s.min_m == pytest.approx(4.0)
     assert (s.drone_a, s.drone_b) == (0, 1)
-    shifted = series(2, line(0, 10, 5.1, 11), False, t0=0.05)  # no shared time with drone 0
-    assert math.isinf(min_separation((a, shifted)).min_m)
+    shifted = series(2, line(0, 10, 5.1, 11), False, t0=0.05)  # its own clock (a MAVLink bridge's)
+    s2 = min_separation((a, shifted))
+    # interpolated between its states around drone 0's times: 0.05 s behind at 10 m/s, 0.1 m aside
+    assert s2.min_m == pytest.approx(math.hypot(0.5, 0.1))
+    assert (s2.drone_a, s2.drone_b) == (0, 2)
+    gappy = series(3, line(0, 10, 5.2, 11), False, t0=0.05)
+    gappy = DroneSeries(3, gappy.t_s * 10.0, gappy.step, gappy.position_m, gappy.spraying, gappy.landed)
+    assert math.isinf(min_separation((a, gappy)).min_m)  # 1 s between its states: not interpolated
+
+
+@settings(max_examples=50, deadline=None)
+@given(offset_s=st.floats(0.0, 0.099), speed=st.floats(0.1, 8.0), gap_m=st.floats(0.5, 20.0))
+def test_separation_of_two_parallel_drones_on_different_clocks(offset_s: float, speed: float, gap_m: float) -> None:
+    """Two drones flying side by side at the same speed, ``gap_m`` apart, stamped on clocks offset
+    by ``offset_s``: the separation is the gap, exactly (linear motion interpolates exactly)."""
+    t = np.arange(0.0, 5.0, 0.1)
+    pa = np.column_stack([speed * t, np.zeros_like(t), np.full_like(t, 5.0)])
+    tb = t + offset_s
+    pb = np.column_stack([speed * tb, np.full_like(t, gap_m), np.full_like(t, 5.0)])
+    off = np.zeros(t.size, bool)
+    a = DroneSeries(0, t, np.arange(t.size), pa, off, off)
+    b = DroneSeries(1, tb, np.arange(t.size), pb, off, off)
+    assert min_separation((a, b)).min_m == pytest.approx(gap_m, abs=1e-9)
 
 
 def test_operation_time_ends_at_landing() -> None:

@@ -19,11 +19,14 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool
 
 from agri_bringup.errors import MissionConfigError
 from agri_bringup.mission_monitor import FleetMonitor, FleetReport, MonitorConfig, Outcome
@@ -43,6 +46,15 @@ _PARAMS: dict[str, tuple[Any, str]] = {
                             "time (MAVLink backends): mission time is then counted from the first status"),
 }
 CLOCKS = ("sim", "wall")
+_BARRIER: dict[str, tuple[Any, str]] = {
+    "start_barrier": (False, "MAVLink backends: once every drone's bridge reports 'ready' (at its take-off height), "
+                             "publish one /fleet/start for the whole fleet"),
+    "start_delay_s": (2.0, "start barrier: /fleet/start is this long after the last drone is ready (wall s)"),
+    "start_barrier_timeout_s": (120.0, "start barrier: after this long (wall s) from the first ready drone, start "
+                                       "the ready ones anyway, with an error"),
+}
+_PARAMS.update(_BARRIER)
+LATCHED_1 = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def cdr_step(data: bytes) -> int:
@@ -87,6 +99,17 @@ class MissionNode(Node):
         if bool(p("measure_roundtrip").value):
             self.create_subscription(FleetState, "/fleet/state", self._on_state_raw, RELIABLE_10, raw=True)
             self.create_subscription(FleetCommand, "/fleet/command", self._on_command_raw, RELIABLE_10, raw=True)
+        self._ready: dict[int, float] = {}  # drone -> wall (monotonic) time it reported ready
+        self._start_sent = False
+        self._start_pub = None
+        self.start_delay_s = float(p("start_delay_s").value)
+        self.start_timeout_s = float(p("start_barrier_timeout_s").value)
+        if bool(p("start_barrier").value):
+            if not (self.start_delay_s >= 0.0 and self.start_timeout_s > 0.0):
+                raise MissionConfigError("start_delay_s must be >= 0 and start_barrier_timeout_s > 0")
+            self._start_pub = self.create_publisher(Time, "/fleet/start", LATCHED_1)
+            for i in range(self.config.n_drones):
+                self.create_subscription(Bool, f"/drone_{i}/ready", lambda m, i=i: self._on_ready(i, m), LATCHED_1)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(period_s, self._tick, clock=steady)
         self.get_logger().info(f"watching {self.config.n_drones} drones")
@@ -115,6 +138,30 @@ class MissionNode(Node):
         if self.exit_code is None and 0.0 < self.max_sim_time_s <= self._last[0]:
             self._finish(self.monitor.report(wall, self._last[0]), *self._last)
 
+    def _on_ready(self, drone_id: int, msg: Bool) -> None:
+        if msg.data and drone_id not in self._ready:
+            self._ready[drone_id] = time.monotonic()
+            self.get_logger().info(f"drone {drone_id}: ready at its take-off height "
+                                   f"({len(self._ready)} of {self.config.n_drones})")
+        self._check_start_barrier()
+
+    def _check_start_barrier(self) -> None:
+        """Publish /fleet/start once every drone is ready (or, after the timeout, the ready ones are)."""
+        if self._start_pub is None or self._start_sent or not self._ready:
+            return
+        n = self.config.n_drones
+        waited_s = time.monotonic() - min(self._ready.values())
+        if len(self._ready) < n and waited_s < self.start_timeout_s:
+            return
+        if len(self._ready) < n:
+            missing = sorted(set(range(n)) - set(self._ready))
+            self.get_logger().error(f"start barrier: drones {missing} not ready after {waited_s:.0f} s: starting "
+                                    "the others; a late drone flies on its own clock")
+        start = self.get_clock().now() + Duration(nanoseconds=round(self.start_delay_s * 1e9))
+        self._start_pub.publish(start.to_msg())
+        self._start_sent = True
+        self.get_logger().info(f"fleet start in {self.start_delay_s:.1f} s ({len(self._ready)} drones ready)")
+
     def _on_state_raw(self, data: bytes) -> None:
         self._state_wall.setdefault(cdr_step(data), time.perf_counter())
 
@@ -126,6 +173,7 @@ class MissionNode(Node):
             self._state_wall.clear()
 
     def _tick(self) -> None:
+        self._check_start_barrier()
         wall = time.monotonic()
         sim = self._sim_s()
         rep = self.monitor.report(wall, sim)

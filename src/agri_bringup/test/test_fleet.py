@@ -112,6 +112,9 @@ def test_mavlink_sim_backend_has_a_bridge_per_drone_and_realtime_controllers() -
     assert all(_arg(c.ros_args, "start_from_vehicle") == "true" for c in ctrls)
     mission = next(p for p in procs if p.exe == "mission_node")
     assert _arg(mission.ros_args, "status_clock") == "wall"
+    # one start for the fleet: the bridges hover at their take-off height until mission_node's /fleet/start
+    assert _arg(mission.ros_args, "start_barrier") == "true"
+    assert all(_arg(b.ros_args, "wait_for_fleet_start") == "true" for b in bridges)
     lockstep = build_processes(FleetOptions())
     assert _arg(next(p for p in lockstep if p.exe == "mission_node").ros_args, "status_clock") == "sim"
 

@@ -16,6 +16,11 @@ read on later ticks, so the setpoint stream and the failsafes keep running):
    autopilot's own take-off short). A climb that stalls below it (no ``climb_stall_m`` of height
    gained for ``climb_stall_s``: the take-off was cut short, say by a hold target) starts the
    reference anyway, with a warning: its position targets then bring the vehicle up;
+   With a fleet start (``wait_for_fleet_start``) it goes to READY instead: it hovers at the
+   take-off height (the autopilot holds the NAV_TAKEOFF target) until :meth:`AutoStart.set_fleet_start`
+   gives the one start time of the whole fleet, and then the first post-take-off sample is at that
+   time for every drone, so the formation's separation (planned on one clock) holds in the air. A
+   drone ready only after the fleet start joins at once, with an error: its own clock is late;
 6. FLYING: the bridge streams the reference; when it reaches its LANDING phase (or its end),
    MAV_CMD_NAV_LAND, repeated until ACCEPTED; DONE once the vehicle has disarmed.
 """
@@ -49,6 +54,7 @@ class Stage(Enum):
     ARM = "arm"
     TAKEOFF = "takeoff"
     CLIMB = "climb"
+    READY = "ready"
     FLYING = "flying"
     LANDING = "landing"
     DONE = "done"
@@ -71,8 +77,12 @@ class AutoStart:
     """The automatic start's state machine (times in monotonic s)."""
 
     def __init__(self, set_mode: CommandLong, *, retry_s: float = 1.0, arm_retry_s: float = 2.0,
-                 climb_tolerance_m: float = 0.3, climb_stall_s: float = 5.0, climb_stall_m: float = 0.1) -> None:
+                 climb_tolerance_m: float = 0.3, climb_stall_s: float = 5.0, climb_stall_m: float = 0.1,
+                 wait_for_fleet_start: bool = False) -> None:
         self.set_mode_cmd = set_mode
+        self.wait_for_fleet_start = wait_for_fleet_start
+        self.fleet_start_s = math.nan
+        """Monotonic time the fleet's first post-take-off samples are due (NaN until given)."""
         self.retry_s = retry_s
         self.arm_retry_s = arm_retry_s
         self.climb_tolerance_m = climb_tolerance_m
@@ -85,6 +95,15 @@ class AutoStart:
         """Monotonic time of the reference's t = 0 once FLYING (NaN before)."""
         self._next_s = -math.inf
         self._was_armed = False
+
+    def set_fleet_start(self, start_s: float) -> None:
+        """The fleet's start (monotonic s): the first post-take-off sample of every drone is due then."""
+        self.fleet_start_s = float(start_s)
+
+    @property
+    def ready(self) -> bool:
+        """At the take-off height, waiting for the fleet start (or already flying)."""
+        return self.stage in (Stage.READY, Stage.FLYING, Stage.LANDING, Stage.DONE)
 
     @property
     def streaming(self) -> bool:
@@ -139,10 +158,22 @@ class AutoStart:
                 if stalled and climbed < height - self.climb_tolerance_m:
                     LOG.warning("auto start: the climb stalled at %.2f m of %.2f m for %.1f s: flying the reference "
                                 "from here", climbed, height, self.climb_stall_s)
-                self.flight_start_s = now_s - t_first
-                self._go(Stage.FLYING)
+                if self.wait_for_fleet_start:
+                    self._go(Stage.READY)
+                else:
+                    self.flight_start_s = now_s - t_first
+                    self._go(Stage.FLYING)
             elif not snap.armed:
                 self._go(Stage.ARM)
+        if self.stage is Stage.READY and not math.isnan(self.fleet_start_s):
+            start = self.fleet_start_s
+            if start < now_s:
+                LOG.error("auto start: ready %.1f s after the fleet start: flying the reference on its own clock, "
+                          "late (the planned separation to the others does not hold)", now_s - start)
+                start = now_s
+            if now_s >= start:
+                self.flight_start_s = start - t_first
+                self._go(Stage.FLYING)
         if self.stage is Stage.FLYING and now_s - self.flight_start_s >= landing_time_s(traj):
             self._go(Stage.LANDING)
         if self.stage is Stage.LANDING:

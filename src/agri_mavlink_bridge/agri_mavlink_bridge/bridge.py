@@ -100,7 +100,8 @@ class Bridge:
         self.autostart: AutoStart | None = None
         if config.auto_start:
             p1, p2, p3 = set_mode_params(config.autopilot, config.guided_mode)
-            self.autostart = AutoStart(CommandLong(MAV_CMD_DO_SET_MODE, (p1, p2, p3, 0, 0, 0, 0)))
+            self.autostart = AutoStart(CommandLong(MAV_CMD_DO_SET_MODE, (p1, p2, p3, 0, 0, 0, 0)),
+                                       wait_for_fleet_start=config.wait_for_fleet_start)
         self._next_timesync_s = -math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -115,6 +116,16 @@ class Bridge:
         """The drone's reference trajectory; ``start_s`` is the monotonic time of t = 0 (now if None)."""
         self._reference = traj
         self._reference_start_s = self.clock() if start_s is None else start_s
+
+    def on_fleet_start(self, start_s: float) -> None:
+        """The fleet's one start time (monotonic s; ``wait_for_fleet_start`` with ``auto_start``)."""
+        if self.autostart is not None:
+            self.autostart.set_fleet_start(start_s)
+
+    @property
+    def ready_for_fleet_start(self) -> bool:
+        """Airborne at the take-off height and waiting for (or past) the fleet start."""
+        return self.autostart is not None and self.autostart.ready
 
     @property
     def reference_start_s(self) -> float | None:

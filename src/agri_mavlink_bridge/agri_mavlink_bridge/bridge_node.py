@@ -25,6 +25,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool
 
 from agri_common.errors import AgriError, TrajectoryError
 from agri_common.msg_convert import command_from_msg, state_to_msg, time_to_ns, trajectory_from_msg
@@ -73,6 +74,8 @@ _DESCRIPTIONS: dict[str, str] = {
     "telemetry_rate_hz": "LOCAL_POSITION_NED / ATTITUDE rate requested by SET_MESSAGE_INTERVAL (Hz)",
     "guided_mode": "the mode setpoints are flown in (ArduPilot GUIDED or GUIDED_NOGPS, PX4 OFFBOARD)",
     "auto_start": "simulated fleets only: GUIDED, arm, take off to the reference, fly it and land on its own",
+    "wait_for_fleet_start": "with auto_start: hover at the take-off height, publish 'ready', and start the reference "
+                            "at the time on /fleet/start (mission_node's start barrier): one clock for the fleet",
 }
 
 
@@ -102,6 +105,10 @@ class BridgeNode(Node):
         self.pub = self.create_publisher(DroneState, "state", STATE_QOS)
         self._start_pub = self.create_publisher(Time, "reference_start", REFERENCE_QOS)
         self._start_sent: float | None = None
+        self._ready_pub = self.create_publisher(Bool, "ready", REFERENCE_QOS)
+        self._ready_sent: bool | None = None
+        if self.config.wait_for_fleet_start:
+            self.create_subscription(Time, "/fleet/start", self._on_fleet_start, REFERENCE_QOS)
         self.create_subscription(DroneCommand, "command", self._on_command, STATE_QOS)
         self.create_subscription(TrajectoryMsg, "reference", self._on_reference, REFERENCE_QOS)
         self.create_service(Trigger, "arm", lambda rq, rs: self._reply(rs, self.bridge.arm()))
@@ -196,6 +203,19 @@ class BridgeNode(Node):
         if d.link_lost or d.link_restored or time.monotonic() - self._last_pub_s > 0.5:
             self._publish()
         self._publish_reference_start()
+        if self.config.wait_for_fleet_start:
+            self._publish_ready()
+
+    def _on_fleet_start(self, msg: Time) -> None:
+        age_s = (self.get_clock().now().nanoseconds - time_to_ns(msg)) * 1e-9
+        self.bridge.on_fleet_start(time.monotonic() - age_s)
+        self.get_logger().info(f"fleet start in {-age_s:.2f} s")
+
+    def _publish_ready(self) -> None:
+        ready = self.bridge.ready_for_fleet_start
+        if ready != self._ready_sent:
+            self._ready_sent = ready
+            self._ready_pub.publish(Bool(data=ready))
 
     def _publish_reference_start(self) -> None:
         """``reference_start`` (latched): this node's clock time of the reference's t = 0, when it changes,

@@ -81,6 +81,9 @@ class BridgeConfig:
     telemetry_rate_hz: float = 50.0
     guided_mode: str = "GUIDED"
     auto_start: bool = False
+    wait_for_fleet_start: bool = False
+    """With ``auto_start``: hover at the take-off height until the fleet's one start time comes
+    (``/fleet/start``), so that every drone flies the formation's plan on the same clock."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "autopilot", _enum(Autopilot, self.autopilot, "autopilot"))

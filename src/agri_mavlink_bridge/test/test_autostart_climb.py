@@ -73,3 +73,38 @@ def test_a_stalled_climb_flies_the_reference_from_where_it_is() -> None:
     assert a.stage is Stage.FLYING
     stalled_since = 0.2 + 0.1 * 29  # ~4.4 m first reached
     assert 5.0 - 0.3 <= t - stalled_since <= 5.0 + 0.3
+
+
+def test_with_a_fleet_start_every_drone_starts_the_reference_at_it() -> None:
+    ref = _ref()
+    first_after_takeoff_s = float(ref.t_s[np.flatnonzero(ref.phase != int(Phase.TAKEOFF))[0]])
+    early = AutoStart(CommandLong(176, (1.0, 4.0, 0, 0, 0, 0, 0)), wait_for_fleet_start=True)
+    late = AutoStart(CommandLong(176, (1.0, 4.0, 0, 0, 0, 0, 0)), wait_for_fleet_start=True)
+    for a in (early, late):
+        _climbing(a, ref)
+    early.step(3.0, Snap().at(5.0), "GUIDED", ref, {})
+    assert early.stage is Stage.READY
+    assert early.ready
+    assert not early.streaming  # hovering at the take-off height: no target yet
+    for t in (4.0, 6.0, 8.0):  # the other drone is still climbing: no fleet start, keep hovering
+        early.step(t, Snap().at(5.0), "GUIDED", ref, {})
+        late.step(t, Snap().at(1.0 + 0.3 * t), "GUIDED", ref, {})
+        assert early.stage is Stage.READY
+    late.step(9.0, Snap().at(5.0), "GUIDED", ref, {})
+    assert late.stage is Stage.READY
+    for a in (early, late):  # mission_node: every drone ready -> one start, 2 s on
+        a.set_fleet_start(11.0)
+    for t in (10.0, 10.9):
+        for a in (early, late):
+            a.step(t, Snap().at(5.0), "GUIDED", ref, {})
+            assert a.stage is Stage.READY
+    for a in (early, late):
+        a.step(11.0, Snap().at(5.0), "GUIDED", ref, {})
+        assert a.stage is Stage.FLYING
+        assert a.flight_start_s == 11.0 - first_after_takeoff_s  # one clock for the fleet
+    straggler = AutoStart(CommandLong(176, (1.0, 4.0, 0, 0, 0, 0, 0)), wait_for_fleet_start=True)
+    _climbing(straggler, ref)
+    straggler.set_fleet_start(2.0)  # the fleet left without it
+    straggler.step(30.0, Snap().at(5.0), "GUIDED", ref, {})
+    assert straggler.stage is Stage.FLYING
+    assert straggler.flight_start_s == 30.0 - first_after_takeoff_s  # its own, late clock (logged as an error)
