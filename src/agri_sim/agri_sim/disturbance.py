@@ -17,10 +17,11 @@ front at the same instant), drawn from its own child of the seed, so drone i's
 gusts do not depend on how many drones fly.
 
 Dryden (``gust_model="dryden"``): continuous turbulence from the MIL-F-8785C
-low-altitude shaping filters (:mod:`agri_sim.dryden`) at ``dryden_altitude_m``
-and airspeed ``dryden_airspeed_mps``, driven by seeded white noise and
-discretised exactly at the integration step (1 kHz), one stream per drone, added
-to the steady wind at every RK4 substep. Intensity: sigma_u = sigma_v =
+low-altitude shaping filters (:mod:`agri_sim.dryden`) at ``dryden_altitude_m``,
+each drone's filters at its own airspeed |v - steady wind| (floored at
+``dryden_min_airspeed_mps``, held over each control step), driven by seeded white
+noise and discretised exactly at the integration step (1 kHz), one stream per
+drone, added to the steady wind at every RK4 substep. Intensity: sigma_u = sigma_v =
 (gust_peak_mps - wind_speed_mps) / ``dryden_peak_factor`` and sigma_w = sigma_u
 times the standard's low-altitude ratio (0.51 at 5 m). The default peak factor
 makes the wind speed reach about ``gust_peak_mps`` over the paper's mission:
@@ -41,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agri_common.types import FloatArray
-from agri_sim.dryden import NS, DrydenFilter, low_altitude_scales, run_filters
+from agri_sim.dryden import NS, DrydenFilter, airspeed_turbulence, low_altitude_scales
 from agri_sim.errors import SimConfigError
 
 GUST_START = 0
@@ -71,7 +72,7 @@ class DisturbanceConfig:
     domega_max_radps2: float = 0.5
     seed: int = 0
     gust_model: str = "one_minus_cos"
-    dryden_airspeed_mps: float = 4.0
+    dryden_min_airspeed_mps: float = 1.0
     dryden_altitude_m: float = 5.0
     dryden_peak_factor: float = 2.5
 
@@ -99,7 +100,7 @@ class DisturbanceConfig:
             raise SimConfigError(f"disturbance seed={self.seed!r} must be a non-negative integer")
         if self.gust_model not in GUST_MODELS:
             raise SimConfigError(f"gust_model={self.gust_model!r} must be one of {', '.join(GUST_MODELS)}")
-        for name in ("dryden_airspeed_mps", "dryden_altitude_m", "dryden_peak_factor"):
+        for name in ("dryden_min_airspeed_mps", "dryden_altitude_m", "dryden_peak_factor"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise SimConfigError(f"disturbance parameter {name}={value!r} must be finite and > 0")
@@ -111,12 +112,16 @@ class DisturbanceConfig:
         """Dryden turbulence is on (the model is selected, gusts are enabled and above the wind)."""
         return self.gust_model == "dryden" and self.gusts_enabled and self.gust_peak_mps > self.wind_speed_mps
 
-    def dryden_filter(self, dt_s: float) -> DrydenFilter:
-        """The Dryden filters of this config discretised at ``dt_s`` (see the module doc)."""
+    def dryden_intensities(self) -> tuple[FloatArray, FloatArray]:
+        """(sigma_u, sigma_v, sigma_w) (m/s) and (L_u, L_v, L_w) (m) of this config."""
         lengths, ratio_w = low_altitude_scales(self.dryden_altitude_m)
         sigma_u = (self.gust_peak_mps - self.wind_speed_mps) / self.dryden_peak_factor
-        return DrydenFilter.build(np.array([sigma_u, sigma_u, sigma_u * ratio_w]), lengths,
-                                  self.dryden_airspeed_mps, dt_s)
+        return np.array([sigma_u, sigma_u, sigma_u * ratio_w]), lengths
+
+    def dryden_filter(self, dt_s: float, airspeed_mps: float) -> DrydenFilter:
+        """The Dryden filters of this config at one airspeed (floored), discretised at ``dt_s``."""
+        sigma, lengths = self.dryden_intensities()
+        return DrydenFilter.build(sigma, lengths, max(airspeed_mps, self.dryden_min_airspeed_mps), dt_s)
 
     @classmethod
     def calm(cls, seed: int = 0) -> DisturbanceConfig:
@@ -162,15 +167,19 @@ class DisturbanceProcess:
         self.gust[:, GUST_DURATION] = 1.0
         self.gust[:, GUST_START] = math.inf
         self._next_change_s = math.inf
-        self._turb_block = np.zeros((NOISE_BLOCK_STEPS, substeps, 3, n_drones))
-        self._turb_first = -NOISE_BLOCK_STEPS
-        self._filter: DrydenFilter | None = None
-        if config.dryden:
-            self._filter = config.dryden_filter(integration_dt_s)
+        self.dryden = config.dryden
+        self._turb_out = np.zeros((substeps, 3, n_drones))
+        self._turb_k = -1  # the control step whose turbulence _turb_out holds
+        self._xi = np.zeros((NOISE_BLOCK_STEPS * substeps, n_drones, NS))
+        self._xi_first = -NOISE_BLOCK_STEPS
+        if self.dryden:
+            sigma, lengths = config.dryden_intensities()
+            self._shape = np.array([*sigma, *lengths, config.dryden_min_airspeed_mps, integration_dt_s])
             cw, sw = math.cos(config.wind_direction_rad), math.sin(config.wind_direction_rad)
             self._basis = np.array([[cw, sw, 0.0], [-sw, cw, 0.0], [0.0, 0.0, 1.0]])
             self._turb_rngs = [np.random.default_rng(g.spawn(1)[0]) for g in gust_seqs]
-            self._turb_state = np.array([self._filter.initial_states(r) for r in self._turb_rngs]).reshape(n_drones, NS)
+            # normalised filter states (unit stationary covariance): each stream starts stationary
+            self._turb_state = np.array([r.standard_normal(NS) for r in self._turb_rngs]).reshape(n_drones, NS)
         elif config.gusts_enabled and config.gust_peak_mps > config.wind_speed_mps:
             for i in range(n_drones):
                 self._draw_gust(i, 0.0)
@@ -213,28 +222,43 @@ class DisturbanceProcess:
         row: FloatArray = self._block[k - self._block_first]
         return row
 
-    def turbulence(self, k: int) -> FloatArray:
+    def turbulence(self, k: int, x: FloatArray | None = None) -> FloatArray:
         """(substeps, 3, n) turbulence velocity (m/s, ENU) at the substeps of control step ``k``
-        (zeros unless Dryden); asked for in increasing order, like :meth:`noise`."""
-        f = self._filter
-        if f is None:
-            return self._turb_zero
-        while k >= self._turb_first + NOISE_BLOCK_STEPS:
-            steps = NOISE_BLOCK_STEPS * self.substeps
-            xi = np.stack([r.standard_normal((steps, NS)) for r in self._turb_rngs], axis=1)
-            out = self._turb_block.reshape(steps, 3, self.n)
-            run_filters(f.phi, f.chol_q, f.C, self._basis, self._turb_state, xi, out)
-            self._turb_first += NOISE_BLOCK_STEPS
-        if k < self._turb_first:
-            raise SimConfigError(f"turbulence asked for step {k} after step {self._turb_first}")
-        row: FloatArray = self._turb_block[k - self._turb_first]
-        return row
+        (zeros unless Dryden).
 
-    def wind(self, t_s: float) -> FloatArray:
+        With Dryden, each drone's filters run at its airspeed in ``x`` (n, >= 6), the
+        states at step ``k``: ask for every step in order, ``k`` = the last step asked
+        for (returned again, ``x`` unused) or the next one (generated, ``x`` needed).
+        """
+        if not self.dryden:
+            return self._turb_zero
+        if k == self._turb_k:
+            return self._turb_out
+        if k != self._turb_k + 1:
+            raise SimConfigError(f"turbulence asked for step {k} after step {self._turb_k}: steps go one by one")
+        if x is None:
+            raise SimConfigError("Dryden turbulence needs the drone states (their airspeeds)")
+        if k >= self._xi_first + NOISE_BLOCK_STEPS:
+            steps = NOISE_BLOCK_STEPS * self.substeps
+            self._xi = np.stack([r.standard_normal((steps, NS)) for r in self._turb_rngs], axis=1)
+            self._xi_first += NOISE_BLOCK_STEPS
+        airspeed_turbulence(x, self.steady, self._basis, self._shape, self._turb_state, self._xi,
+                            (k - self._xi_first) * self.substeps, self._turb_out)
+        self._turb_k = k
+        return self._turb_out
+
+    def warm_up(self, x: FloatArray) -> None:
+        """Compile or load the turbulence kernel now, on scratch copies (no state change)."""
+        if self.dryden:
+            airspeed_turbulence(x, self.steady, self._basis, self._shape, self._turb_state.copy(), self._xi, 0,
+                                self._turb_out.copy())
+
+    def wind(self, t_s: float, x: FloatArray | None = None) -> FloatArray:
         """(n, 3) wind at ``t_s`` (valid for ``t_s`` up to the next renewal; with Dryden, at the
-        start of the control step that holds ``t_s``)."""
+        start of the control step that holds ``t_s``, which must be the last step asked for or
+        the next, and ``x`` the states at that step; see :meth:`turbulence`)."""
         w = gust_wind(t_s, self.gust, self.steady)
-        if self._filter is not None:
+        if self.dryden:
             k = math.floor(t_s / (self.substeps * self.integration_dt_s) + 1e-9)
-            w = w + self.turbulence(max(k, self._turb_first, 0))[0].T
+            w = w + self.turbulence(k, x)[0].T
         return w

@@ -22,6 +22,32 @@ Q_d = int_0^h exp(A s) B Q B^T exp(A^T s) ds (Van Loan), which is exact at the
 sample instants for any step h: the samples have exactly the continuous process's
 autocovariance. Each stream starts from the stationary covariance (no transient).
 u is along the mean wind direction, v horizontal to its left, w up (ENU).
+
+Airspeed (issue #5): V is each drone's own airspeed, |v - W_mean| (the frozen field
+moves with the mean wind), floored at ``v_min``, and held over each control step.
+The simulator uses the *spatial* form of the same filters: with T = L / V, a time
+step h is a distance step V h through the frozen field, so one substep of the
+filters is their exact discretisation over eps = V h / L. In states normalised to
+unit stationary covariance (z, independent of V) the exact step is closed-form:
+
+    u:    z' = exp(-eps) z + sqrt(1 - exp(-2 eps)) xi,                   u = sigma_u z
+    v, w: z' = exp(-eps) [[1 + eps, eps], [-eps, 1 - eps]] z + chol(Q) xi,
+          Q = I - Phi Phi^T,                         v = sigma_v (z_1 + sqrt(3) z_2) / 2
+
+(:func:`step_coefficients`; the same autocovariance as the Van Loan discretisation of
+:class:`DrydenFilter` at that airspeed, to 1e-12). As the state keeps unit covariance
+whatever eps, a changing airspeed changes only how fast the drone moves through the
+field: the samples are exact draws of the frozen field at the distances flown.
+
+The floor: as V -> 0 the form degenerates (T = L / V -> infinity: the spectra collapse
+onto omega = 0, Phi -> I and the drone would sit in one frozen gust for ever), and the
+frozen-field hypothesis behind T = L / V needs the air to move past the drone faster
+than the turbulent fluctuations themselves (sigma_u = 0.8 m/s by default); slower
+than that, eddies evolve in place rather than being carried past. The default
+floor, 1 m/s (about sigma_u), bounds the correlation times by L_u / 1 m/s = 37 s (u,
+v) and L_w / 1 m/s = 5 s (w) at 5 m. With the default 3 m/s wind it binds only when a
+drone flies downwind at 2-4 m/s (it hovers at V = 3 m/s, flies its 4 m/s passes
+at 1-7 m/s).
 """
 
 # ruff: noqa: PLR0917  (numba kernels take positional arguments only)
@@ -34,6 +60,7 @@ import numpy as np
 import scipy.linalg
 
 from agri_common.jit import jit_fast as njit
+from agri_common.jit import jit_fast_inline as njit_inline
 from agri_common.types import FloatArray
 from agri_sim.errors import SimConfigError
 
@@ -138,29 +165,90 @@ class DrydenFilter:
         return out
 
 
-@njit
-def run_filters(phi: FloatArray, chol_q: FloatArray, c: FloatArray, basis: FloatArray, state: FloatArray,
-                xi: FloatArray, out: FloatArray) -> None:  # pragma: no cover - numba
-    """Step every drone's filters over ``xi.shape[0]`` samples.
+SERIES_EPS_MAX = 0.5
+"""Below this eps the noise covariance of the second-order filter is summed as a series
+(its closed form loses digits to cancellation for small eps: Q_11 ~ 4/3 eps^3)."""
+SERIES_TERMS = 28
+"""Terms of that series: the last is below 1e-25 of the first at eps = 0.5."""
+SQRT3 = math.sqrt(3.0)
 
-    ``state`` (n, NS) is advanced in place; ``xi`` (steps, n, NS) unit normals;
-    ``out`` (steps, 3, n) receives the ENU turbulence velocity at each sample *before*
-    the step (the first output is the current state's); ``basis`` (3, 3) rows
-    e_u, e_v, e_w in ENU; ``c`` (3, NS).
+
+@njit_inline
+def _second_order(eps: float) -> tuple[float, float, float, float, float, float, float]:  # pragma: no cover
+    """Exact normalised step of (1 + sqrt(3) T s) / (1 + T s)^2 over eps = V h / L:
+    Phi (4 entries, row-major) and the lower Cholesky factor of Q = I - Phi Phi^T (l11, l21, l22).
+
+    Q = 4 int_0^eps g g^T ds with g(s) = exp(-s) (s, 1 - s): summed as a power series for
+    small eps (no cancellation), closed form above."""
+    ex = math.exp(-eps)
+    e2 = ex * ex
+    if eps < SERIES_EPS_MAX:
+        # 4 int s^k exp(-2 s) ds = 4 sum_n (-2)^n / n! eps^(n + k + 1) / (n + k + 1)
+        q11 = 0.0
+        q22 = 0.0
+        c = 4.0  # 4 (-2)^n / n!
+        pw = eps  # eps^(n + 1)
+        for n in range(SERIES_TERMS):
+            q11 += c * pw * eps * eps / (n + 3)
+            q22 += c * (pw / (n + 1) - 2.0 * pw * eps / (n + 2) + pw * eps * eps / (n + 3))
+            c *= -2.0 / (n + 1)
+            pw *= eps
+    else:
+        q11 = 1.0 - e2 * (1.0 + 2.0 * eps + 2.0 * eps * eps)
+        q22 = 1.0 - e2 * (1.0 - 2.0 * eps + 2.0 * eps * eps)
+    q12 = 2.0 * eps * eps * e2
+    l11 = math.sqrt(q11)
+    l21 = q12 / l11 if l11 > 0.0 else 0.0
+    l22 = math.sqrt(max(q22 - l21 * l21, 0.0))
+    return ex * (1.0 + eps), ex * eps, -ex * eps, ex * (1.0 - eps), l11, l21, l22
+
+
+@njit
+def step_coefficients(eps_u: float, eps_vw: float) -> FloatArray:  # pragma: no cover - numba
+    """(10,) the normalised one-step coefficients (see the module doc) for eps = V h / L:
+    [a_u, b_u, phi11, phi12, phi21, phi22, l11, l21, l22, 0] (u with ``eps_u``, the
+    second-order filter with ``eps_vw``)."""
+    out = np.zeros(10)
+    out[0] = math.exp(-eps_u)
+    out[1] = math.sqrt(-math.expm1(-2.0 * eps_u))
+    c = _second_order(eps_vw)
+    for a in range(7):
+        out[2 + a] = c[a]
+    return out
+
+
+@njit
+def airspeed_turbulence(x: FloatArray, steady: FloatArray, basis: FloatArray, shape: FloatArray, state: FloatArray,
+                        xi: FloatArray, row0: int, out: FloatArray) -> None:  # pragma: no cover - numba
+    """One control step of every drone's filters at its own airspeed.
+
+    ``x`` (n, >= 6) drone states (velocity in columns 3:6), ``steady`` (3,) mean wind,
+    ``basis`` (3, 3) rows e_u, e_v, e_w in ENU, ``shape`` (8,) [sigma_u, sigma_v, sigma_w,
+    L_u, L_v, L_w, v_min, h]; ``state`` (n, NS) normalised filter states, advanced in place
+    by ``out.shape[0]`` substeps with the unit normals ``xi[row0 + j, i]``; ``out``
+    (substeps, 3, n) receives the ENU turbulence velocity at each substep, taken before
+    that substep's update (the first output is the current state's). The airspeed
+    V = max(|v - steady|, v_min) of the state at the control step's start is held.
     """
-    steps, n = xi.shape[0], xi.shape[1]
-    nxt = np.empty(NS)
-    for k in range(steps):
-        for i in range(n):
-            y_u = c[0, 0] * state[i, 0]
-            y_v = c[1, 1] * state[i, 1] + c[1, 2] * state[i, 2]
-            y_w = c[2, 3] * state[i, 3] + c[2, 4] * state[i, 4]
+    n, n_sub = x.shape[0], out.shape[0]
+    su, sv, sw = shape[0], shape[1], shape[2]
+    for i in range(n):
+        rx, ry, rz = x[i, 3] - steady[0], x[i, 4] - steady[1], x[i, 5] - steady[2]
+        ds = max(math.sqrt(rx * rx + ry * ry + rz * rz), shape[6]) * shape[7]
+        a_u = math.exp(-ds / shape[3])
+        b_u = math.sqrt(-math.expm1(-2.0 * ds / shape[3]))
+        v11, v12, v21, v22, vl11, vl21, vl22 = _second_order(ds / shape[4])
+        w11, w12, w21, w22, wl11, wl21, wl22 = _second_order(ds / shape[5])
+        z0, z1, z2, z3, z4 = state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4]
+        for j in range(n_sub):
+            y_u = su * z0
+            y_v = 0.5 * sv * (z1 + SQRT3 * z2)
+            y_w = 0.5 * sw * (z3 + SQRT3 * z4)
             for a in range(3):
-                out[k, a, i] = y_u * basis[0, a] + y_v * basis[1, a] + y_w * basis[2, a]
-            for r in range(NS):
-                acc = 0.0
-                for s in range(NS):
-                    acc += phi[r, s] * state[i, s] + chol_q[r, s] * xi[k, i, s]
-                nxt[r] = acc
-            for r in range(NS):
-                state[i, r] = nxt[r]
+                out[j, a, i] = y_u * basis[0, a] + y_v * basis[1, a] + y_w * basis[2, a]
+            k = row0 + j
+            g0, g1, g2, g3, g4 = xi[k, i, 0], xi[k, i, 1], xi[k, i, 2], xi[k, i, 3], xi[k, i, 4]
+            z0 = a_u * z0 + b_u * g0
+            z1, z2 = v11 * z1 + v12 * z2 + vl11 * g1, v21 * z1 + v22 * z2 + vl21 * g1 + vl22 * g2
+            z3, z4 = w11 * z3 + w12 * z4 + wl11 * g3, w21 * z3 + w22 * z4 + wl21 * g3 + wl22 * g4
+        state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4] = z0, z1, z2, z3, z4

@@ -183,9 +183,10 @@ class FleetSim:
     def _warm_up(self) -> None:
         """Compile or load the numba kernels now, on scratch copies (no state change)."""
         x, landed, contact = self._x.copy(), self._landed.copy(), self._contact.copy()
-        kernels.advance(x, landed, self._cmd, self._dist.gust, self._dist.steady, self._dist.turbulence(0),
-                        np.zeros((self._n, 6)), 0.0, self.config.integration_dt_s, 0, self._P, contact,
-                        self._work)
+        kernels.advance(x, landed, self._cmd, self._dist.gust, self._dist.steady,
+                        np.zeros((self._substeps, 3, self._n)), np.zeros((self._n, 6)), 0.0,
+                        self.config.integration_dt_s, 0, self._P, contact, self._work)
+        self._dist.warm_up(x)
         kernels.hover_track(x, landed, self._hold_ref, self._gains, self._P, self._hold_cmd.copy(), self._hold_att)
 
     # ----------------------------------------------------------------- stepping
@@ -246,7 +247,7 @@ class FleetSim:
         t0 = k / self._rate_hz
         dist = self._dist
         dist.advance_to(t0)
-        status = kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.turbulence(k),
+        status = kernels.advance(self._x, self._landed, applied, dist.gust, dist.steady, dist.turbulence(k, self._x),
                                  dist.noise(k), t0, self._dt_s, self._substeps, self._P, self._contact, self._work)
         if status != 0:
             bad = np.flatnonzero(~np.isfinite(applied).all(axis=1)).tolist()
@@ -299,8 +300,8 @@ class FleetSim:
         return self._contact.copy()
 
     def wind_mps(self) -> FloatArray:
-        """(n, 3) wind at the current time (m/s, ENU)."""
-        return self._dist.wind(self.t_s)
+        """(n, 3) wind at the current time (m/s, ENU; with Dryden, each drone's turbulence at its airspeed)."""
+        return self._dist.wind(self.t_s, self._x)
 
     def states(self) -> list[DroneStateCore]:
         """State k of every drone as core value types (arrays are views of one fresh copy)."""

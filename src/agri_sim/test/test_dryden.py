@@ -20,10 +20,20 @@ from agri_sim.fleet import FleetSim
 DRYDEN = DisturbanceConfig(gust_model="dryden")
 
 
-def _series(cfg: DisturbanceConfig, n: int, steps: int) -> np.ndarray:
-    """(steps, n, 3) turbulence at the first substep of each control step (100 Hz)."""
+def _states(cfg: DisturbanceConfig, airspeed_mps: np.ndarray) -> np.ndarray:
+    """(n, 17) states flying at ``airspeed_mps`` (n,) through the air (against the mean wind)."""
+    x = np.zeros((len(airspeed_mps), 17))
+    x[:, 3:6] = cfg.steady_wind_mps()
+    x[:, 3] -= airspeed_mps
+    return x
+
+
+def _series(cfg: DisturbanceConfig, n: int, steps: int, airspeed_mps: float = 4.0) -> np.ndarray:
+    """(steps, n, 3) turbulence at the first substep of each control step (100 Hz), every drone
+    at one constant airspeed."""
     proc = DisturbanceProcess(cfg, n)
-    return np.array([proc.turbulence(k)[0].T.copy() for k in range(steps)])  # rows are views of a block
+    x = _states(cfg, np.full(n, airspeed_mps))
+    return np.array([proc.turbulence(k, x)[0].T.copy() for k in range(steps)])
 
 
 def test_low_altitude_scales_follow_mil_f_8785c() -> None:
@@ -40,7 +50,7 @@ def test_low_altitude_scales_follow_mil_f_8785c() -> None:
 def test_discretisation_reproduces_the_continuous_autocovariance_exactly(dt_s: float) -> None:
     """C Phi^k P C^T against the closed-form Dryden autocovariances at lags k dt:
     R_u(tau) = s^2 exp(-V tau / L), R_v(tau) = s^2 (1 - V tau / (2 L)) exp(-V tau / L)."""
-    f = DRYDEN.dryden_filter(dt_s)
+    f = DRYDEN.dryden_filter(dt_s, 4.0)
     np.testing.assert_allclose(f.output_variance(), f.sigma_mps**2, rtol=1e-10)
     cov = f.p_inf
     for k in range(0, 400, 7):
@@ -78,7 +88,7 @@ def test_long_sample_variance_and_spectrum_match_the_closed_form() -> None:
     deviation of about sqrt(2 T / D): 5 % for u, v (T = 9.1 s, D = 8000 s), 1.8 % for w
     (T = 1.25 s); we allow 3 of them (15 %, 15 %, 6 %)."""
     cfg = DRYDEN
-    f = cfg.dryden_filter(0.001)
+    f = cfg.dryden_filter(0.001, 4.0)
     turb = _series(cfg, 20, 40_000)
     var = turb.var(axis=0).mean(axis=0)  # ENU x = u (wind along +x), y = v, z = w
     for axis, rtol in ((0, 0.15), (1, 0.15), (2, 0.06)):
@@ -148,7 +158,7 @@ def test_fleet_wind_reports_steady_plus_turbulence() -> None:
     ("kwargs", "match"),
     [
         ({"gust_model": "von_karman"}, "gust_model"),
-        ({"dryden_airspeed_mps": 0.0}, "dryden_airspeed_mps"),
+        ({"dryden_min_airspeed_mps": 0.0}, "dryden_min_airspeed_mps"),
         ({"dryden_peak_factor": -1.0}, "dryden_peak_factor"),
         ({"gust_model": "dryden", "dryden_altitude_m": 500.0}, "1000 ft"),
     ],
