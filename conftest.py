@@ -4,6 +4,10 @@ Each pytest process claims a free ROS_DOMAIN_ID (1..100) with an exclusive lock
 file, so that parallel runs on the same machine (two developers, CI, a helper)
 never see each other's topics, and keeps DDS discovery on localhost. Child
 processes that tests start inherit both variables through os.environ.
+
+Hypothesis runs without its per-example deadline (200 ms by default): that is a timed
+assert, and on this shared 2-core machine a loaded moment failed a frames property test
+with nothing wrong. Performance is measured by the benchmarks, not the tests.
 """
 
 from __future__ import annotations
@@ -13,6 +17,11 @@ import os
 import random
 from pathlib import Path
 from typing import IO
+
+from hypothesis import settings
+
+settings.register_profile("agri", deadline=None)
+settings.load_profile("agri")
 
 _LOCK_DIR = Path(os.environ.get("AGRI_DOMAIN_LOCK_DIR", "/tmp/agri-ros-domains"))
 _held: list[IO[str]] = []

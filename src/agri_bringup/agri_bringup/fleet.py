@@ -205,8 +205,8 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         "exit_on_complete": opts.exit_on_complete, "max_sim_time_s": float(opts.max_sim_time_s),
         "use_sim_time": False,  # its sim time comes from the status stamps, not from a /clock callback per step
         "status_clock": "sim" if lockstep else "wall",
-        # simulated MAVLink vehicles start together: one /fleet/start once every bridge is at its take-off height
-        "start_barrier": opts.backend is Backend.MAVLINK_SIM,
+        # MAVLink vehicles start together: one /fleet/start once every bridge is at its take-off height
+        "start_barrier": not lockstep,
     }))
     sim_params: dict[str, object] = {
         "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
@@ -233,7 +233,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
                 "drone_id": i, "connection_url": url, "target_system": i + 1,
                 # simulated vehicles only: the bridge arms, takes off and lands by itself
                 "auto_start": opts.backend is Backend.MAVLINK_SIM,
-                "wait_for_fleet_start": opts.backend is Backend.MAVLINK_SIM,
+                "wait_for_fleet_start": True,  # real ones too: the operator's take-off, then one start
             }, namespace=f"/drone_{i}"))
     if shared and not composed:
         out.append(_spec("controller_container", "agri_smc_controller", "controller_container", opts,

@@ -126,6 +126,9 @@ def test_real_aircraft_are_never_auto_started(tmp_path: Path) -> None:
     bridges = [p for p in procs if p.exe == "bridge_node"]
     assert bridges
     assert all(_arg(b.ros_args, "auto_start") == "false" for b in bridges)
+    # the operator flies them up; they start together at mission_node's /fleet/start
+    assert all(_arg(b.ros_args, "wait_for_fleet_start") == "true" for b in bridges)
+    assert _arg(next(p for p in procs if p.exe == "mission_node").ros_args, "start_barrier") == "true"
     rec = next(p for p in procs if p.exe == "recorder_node")
     assert _arg(rec.ros_args, "use_sim_time") == "false"
 

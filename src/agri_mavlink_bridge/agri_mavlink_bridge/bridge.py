@@ -22,6 +22,7 @@ from agri_mavlink_bridge.autostart import AutoStart
 from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
 from agri_mavlink_bridge.errors import BridgeConfigError
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
+from agri_mavlink_bridge.fleet_start import FleetStartGate
 from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
@@ -102,6 +103,7 @@ class Bridge:
             p1, p2, p3 = set_mode_params(config.autopilot, config.guided_mode)
             self.autostart = AutoStart(CommandLong(MAV_CMD_DO_SET_MODE, (p1, p2, p3, 0, 0, 0, 0)),
                                        wait_for_fleet_start=config.wait_for_fleet_start)
+        self.start_gate = FleetStartGate() if config.wait_for_fleet_start and not config.auto_start else None
         self._next_timesync_s = -math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -118,13 +120,17 @@ class Bridge:
         self._reference_start_s = self.clock() if start_s is None else start_s
 
     def on_fleet_start(self, start_s: float) -> None:
-        """The fleet's one start time (monotonic s; ``wait_for_fleet_start`` with ``auto_start``)."""
+        """The fleet's one start time (monotonic s; ``wait_for_fleet_start``)."""
         if self.autostart is not None:
             self.autostart.set_fleet_start(start_s)
+        if self.start_gate is not None:
+            self.start_gate.set_fleet_start(start_s)
 
     @property
     def ready_for_fleet_start(self) -> bool:
         """Airborne at the take-off height and waiting for (or past) the fleet start."""
+        if self.start_gate is not None:
+            return self.start_gate.ready
         return self.autostart is not None and self.autostart.ready
 
     @property
@@ -133,9 +139,16 @@ class Bridge:
         take-off is done (None before), else when the reference came (or its stamp); None without one."""
         if self._reference is None:
             return None
-        if self.autostart is not None:
-            start = self.autostart.flight_start_s
+        if self.autostart is not None or self.start_gate is not None:
+            start = self._flight_start_s()
             return None if math.isnan(start) else start
+        return self._reference_start_s
+
+    def _flight_start_s(self) -> float:
+        if self.autostart is not None:
+            return self.autostart.flight_start_s
+        if self.start_gate is not None:
+            return self.start_gate.flight_start_s
         return self._reference_start_s
 
     def position_sample_time_s(self) -> float:
@@ -243,7 +256,8 @@ class Bridge:
             self._hold = None
         if not d.link_ok:
             self._check_unreachable(now)
-            taking_off = self.autostart is not None and not self.autostart.streaming
+            taking_off = (self.autostart is not None and not self.autostart.streaming) or (
+                self.start_gate is not None and not self.start_gate.streaming)
             if self.failsafe.link_losses and self._vehicle_accepts_setpoints() and not taking_off:
                 # best effort: the uplink may still work (never during the autopilot's own take-off,
                 # whose climb a position target would cut short)
@@ -264,9 +278,13 @@ class Bridge:
             start_cmd = self.autostart.step(now, self.snapshot(), self.config.guided_mode, self._reference, self._acks)
             if start_cmd is not None:
                 self.link.send_command(start_cmd)
+        if self.start_gate is not None:
+            self.start_gate.step(now, self.snapshot(), self.config.guided_mode, self._reference)
         streaming = self._vehicle_accepts_setpoints()
         if self.autostart is not None and not self.autostart.streaming:
             streaming = False  # the autopilot is taking off on its own: no target may cut that short
+        if self.start_gate is not None and not self.start_gate.streaming:
+            streaming = False  # the operator's take-off, then the wait for the fleet start
         if d.state is LinkState.HOLD:
             if d.hold_entered:
                 self._hold = None
@@ -314,7 +332,9 @@ class Bridge:
             return attitude_target(cmd, self.config) if cmd is not None else None
         if self._reference is None or (self.autostart is not None and not self.autostart.streaming):
             return None
-        start = self._reference_start_s if self.autostart is None else self.autostart.flight_start_s
+        if self.start_gate is not None and not self.start_gate.streaming:
+            return None
+        start = self._flight_start_s()
         lead = setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
         return position_target(self._reference.sample(now_s - start + lead))
 

@@ -74,8 +74,8 @@ _DESCRIPTIONS: dict[str, str] = {
     "telemetry_rate_hz": "LOCAL_POSITION_NED / ATTITUDE rate requested by SET_MESSAGE_INTERVAL (Hz)",
     "guided_mode": "the mode setpoints are flown in (ArduPilot GUIDED or GUIDED_NOGPS, PX4 OFFBOARD)",
     "auto_start": "simulated fleets only: GUIDED, arm, take off to the reference, fly it and land on its own",
-    "wait_for_fleet_start": "with auto_start: hover at the take-off height, publish 'ready', and start the reference "
-                            "at the time on /fleet/start (mission_node's start barrier): one clock for the fleet",
+    "wait_for_fleet_start": "stream no reference until /fleet/start (mission_node's start barrier); 'ready' once at "
+                            "the take-off height (auto_start's or the operator's take-off): one clock for the fleet",
 }
 
 

@@ -82,8 +82,9 @@ class BridgeConfig:
     guided_mode: str = "GUIDED"
     auto_start: bool = False
     wait_for_fleet_start: bool = False
-    """With ``auto_start``: hover at the take-off height until the fleet's one start time comes
-    (``/fleet/start``), so that every drone flies the formation's plan on the same clock."""
+    """Stream no reference until the fleet's one start time (``/fleet/start``), once at the take-off
+    height (``auto_start``: the autopilot's take-off; else the operator's, see :mod:`fleet_start`),
+    so that every drone flies the formation's plan on the same clock."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "autopilot", _enum(Autopilot, self.autopilot, "autopilot"))

@@ -31,3 +31,4 @@
     telemetry_rate_hz: 50.0
     guided_mode: "GUIDED"                        # ArduPilot GUIDED / GUIDED_NOGPS, PX4 OFFBOARD
     auto_start: false                            # simulated fleets only: GUIDED, arm, take off, fly, land by itself
+    wait_for_fleet_start: false                  # stream no reference before /fleet/start (fleet.sh sets it true)

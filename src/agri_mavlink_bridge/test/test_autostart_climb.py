@@ -108,3 +108,27 @@ def test_with_a_fleet_start_every_drone_starts_the_reference_at_it() -> None:
     straggler.step(30.0, Snap().at(5.0), "GUIDED", ref, {})
     assert straggler.stage is Stage.FLYING
     assert straggler.flight_start_s == 30.0 - first_after_takeoff_s  # its own, late clock (logged as an error)
+
+
+def test_an_operator_flown_vehicle_waits_for_the_fleet_start() -> None:
+    """No auto start (a real aircraft): nothing streams until the operator has it armed, guided and at
+    the take-off height, and the fleet start has come."""
+    from agri_mavlink_bridge.fleet_start import FleetStartGate
+
+    ref = _ref()
+    first_after_takeoff_s = float(ref.t_s[np.flatnonzero(ref.phase != int(Phase.TAKEOFF))[0]])
+    gate = FleetStartGate()
+    gate.step(0.0, Snap(armed=False).at(0.0), "GUIDED", ref)
+    gate.set_fleet_start(20.0)
+    gate.step(1.0, Snap(mode="LOITER").at(5.0), "GUIDED", ref)  # at height, but not in the guided mode
+    assert not gate.ready
+    gate.step(2.0, Snap().at(3.0), "GUIDED", ref)  # climbing under the operator's take-off
+    assert not gate.ready
+    gate.step(3.0, Snap().at(4.8), "GUIDED", ref)
+    assert gate.ready
+    assert not gate.streaming
+    gate.step(19.9, Snap().at(4.5), "GUIDED", ref)  # ready is sticky; the start is not due
+    assert not gate.streaming
+    gate.step(20.0, Snap().at(4.9), "GUIDED", ref)
+    assert gate.streaming
+    assert gate.flight_start_s == 20.0 - first_after_takeoff_s

@@ -1,0 +1,66 @@
+"""The fleet start of a bridge without ``auto_start`` (real aircraft, flown up by their operator).
+
+With ``wait_for_fleet_start`` the bridge streams no reference setpoint until the fleet starts, so
+that neither an operator's take-off nor a late arm gets targets from the middle of the reference:
+
+1. the operator arms, switches to the guided mode and takes off (the bridge's services or an RC);
+2. the bridge reports *ready* (``/drone_<i>/ready``) once the vehicle is armed, in the guided mode
+   and within ``climb_tolerance_m`` of the reference's take-off height above its first sample;
+3. ``mission_node``'s start barrier publishes one ``/fleet/start`` when every drone is ready;
+4. at that instant the bridge starts the reference at its first post-take-off sample, as every
+   other drone does: the formation's plan holds on one clock. A drone ready only after the fleet
+   start joins at once, on its own late clock, with an error.
+
+Readiness is sticky: a drone that dips below the height after reporting ready stays ready (the
+streamed reference brings it back up).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+from agri_common.trajectory import Trajectory
+from agri_mavlink_bridge.autostart import takeoff_plan
+from agri_mavlink_bridge.telemetry import VehicleSnapshot
+
+LOG = logging.getLogger("agri_mavlink_bridge.fleet_start")
+
+
+class FleetStartGate:
+    """Holds the reference back until the fleet start (times in monotonic s)."""
+
+    def __init__(self, climb_tolerance_m: float = 0.3) -> None:
+        self.climb_tolerance_m = climb_tolerance_m
+        self.fleet_start_s = math.nan
+        self.flight_start_s = math.nan
+        """Monotonic time of the reference's t = 0 once started (NaN before)."""
+        self.ready = False
+
+    @property
+    def streaming(self) -> bool:
+        """The reference may be streamed."""
+        return not math.isnan(self.flight_start_s)
+
+    def set_fleet_start(self, start_s: float) -> None:
+        """The fleet's start (monotonic s)."""
+        self.fleet_start_s = float(start_s)
+
+    def step(self, now_s: float, snap: VehicleSnapshot, guided_mode: str, traj: Trajectory | None) -> None:
+        """Update readiness and start the reference when due."""
+        if traj is None or self.streaming:
+            return
+        t_first, height = takeoff_plan(traj)
+        climbed = float(snap.position_m[2] - traj.position_m[0, 2])
+        if not self.ready and snap.armed and snap.mode == guided_mode and climbed >= height - self.climb_tolerance_m:
+            self.ready = True
+            LOG.info("ready: armed, %s, %.2f m up (take-off height %.2f m)", guided_mode, climbed, height)
+        if not self.ready or math.isnan(self.fleet_start_s):
+            return
+        start = self.fleet_start_s
+        if start < now_s - 0.5:
+            LOG.error("ready %.1f s after the fleet start: flying the reference on its own clock, late (the planned "
+                      "separation to the others does not hold)", now_s - start)
+            start = now_s
+        if now_s >= start:
+            self.flight_start_s = start - t_first
