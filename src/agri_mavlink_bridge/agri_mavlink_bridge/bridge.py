@@ -20,12 +20,12 @@ from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore
 from agri_mavlink_bridge.autostart import AutoStart
 from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
-from agri_mavlink_bridge.errors import BridgeConfigError
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
 from agri_mavlink_bridge.fleet_start import FleetStartGate
 from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
+from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE, BridgeServices
 from agri_mavlink_bridge.setpoints import (
     CommandLong,
     Setpoint,
@@ -38,27 +38,10 @@ from agri_mavlink_bridge.signing import SigningKey
 from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
 
 LOG = logging.getLogger("agri_mavlink_bridge.bridge")
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_NAMES = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
-                    5: "IN_PROGRESS", 6: "CANCELLED"}
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_NAV_TAKEOFF = 22
-MAV_CMD_NAV_LAND = 21
-MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
-MAV_CMD_DO_SET_MODE = 176
 STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_POSITION_INT", 33, 0.5),
               ("SYS_STATUS", 1, 0.04), ("BATTERY_STATUS", 147, 0.04))
 """(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
 SPRAY_REFRESH_S = 1.0
-
-
-@dataclass(frozen=True)
-class CommandResult:
-    """Outcome of a service call: success, and a message that says why not."""
-
-    success: bool
-    message: str
-    result: int = -1
 
 
 @dataclass
@@ -73,7 +56,7 @@ class BridgeCounters:
     holds_sent: int = 0
 
 
-class Bridge:
+class Bridge(BridgeServices):
     """One drone's bridge over a :class:`MavLink`."""
 
     def __init__(self, config: BridgeConfig, key: SigningKey | None = None,
@@ -349,67 +332,6 @@ class Bridge:
         if self._spray_sent is not on or now_s - self._spray_sent_s >= SPRAY_REFRESH_S:
             self.link.send_command(spray_command(self.config, on))
             self._spray_sent, self._spray_sent_s = on, now_s
-
-    # ---- services -----------------------------------------------------------------------------
-    def command(self, cmd: CommandLong, what: str, timeout_s: float | None = None) -> CommandResult:
-        """Send a COMMAND_LONG and wait for its COMMAND_ACK (polling and ticking meanwhile)."""
-        timeout = self.config.ack_timeout_s if timeout_s is None else timeout_s
-        if not self.link_ok:
-            return CommandResult(False, f"{what}: no link to the vehicle ({self.config.connection_url})")
-        self._acks.pop(cmd.command, None)
-        self.link.send_command(cmd)
-        deadline = self.clock() + timeout
-        next_tick = self.clock() + self.config.setpoint_period_s
-        while self.clock() < deadline:
-            self.poll()
-            if cmd.command in self._acks:
-                result = self._acks.pop(cmd.command)
-                if result == MAV_RESULT_ACCEPTED:
-                    return CommandResult(True, f"{what}: accepted", result)
-                self.counters.nacks += 1
-                name = MAV_RESULT_NAMES.get(result, str(result))
-                LOG.warning("%s refused by the vehicle: %s", what, name)
-                return CommandResult(False, f"{what}: refused by the vehicle ({name})", result)
-            if self.clock() >= next_tick:
-                self.tick()
-                next_tick += self.config.setpoint_period_s
-            self.sleep(0.002)
-        self.counters.ack_timeouts += 1
-        LOG.warning("%s: no COMMAND_ACK within %.1f s", what, timeout)
-        return CommandResult(False, f"{what}: no COMMAND_ACK within {timeout:.1f} s")
-
-    def arm(self) -> CommandResult:
-        """MAV_CMD_COMPONENT_ARM_DISARM param1 = 1."""
-        return self.command(CommandLong(MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0, 0, 0, 0, 0, 0)), "arm")
-
-    def disarm(self) -> CommandResult:
-        """MAV_CMD_COMPONENT_ARM_DISARM param1 = 0."""
-        return self.command(CommandLong(MAV_CMD_COMPONENT_ARM_DISARM, (0.0, 0, 0, 0, 0, 0, 0)), "disarm")
-
-    def set_mode(self, name: str) -> CommandResult:
-        """MAV_CMD_DO_SET_MODE with the custom mode of ``name`` (ArduPilot or PX4 numbering)."""
-        try:
-            p1, p2, p3 = set_mode_params(self.config.autopilot, name)
-        except BridgeConfigError as exc:
-            return CommandResult(False, f"set_mode: {exc}")
-        return self.command(CommandLong(MAV_CMD_DO_SET_MODE, (p1, p2, p3, 0, 0, 0, 0)), f"set_mode {name}")
-
-    def takeoff(self, altitude_m: float) -> CommandResult:
-        """MAV_CMD_NAV_TAKEOFF to ``altitude_m`` above home (ArduPilot: param7 relative altitude)."""
-        if not (math.isfinite(altitude_m) and 0.5 <= altitude_m <= 120.0):
-            return CommandResult(False, f"takeoff: altitude {altitude_m} m outside 0.5..120 m")
-        # PX4 takes NaN for "current" yaw/lat/lon; ArduPilot ignores params 1-6.
-        unset = math.nan if self.config.autopilot is Autopilot.PX4 else 0.0
-        params = (0.0, 0.0, 0.0, unset, unset, unset, float(altitude_m))
-        return self.command(CommandLong(MAV_CMD_NAV_TAKEOFF, params), f"takeoff to {altitude_m:.1f} m")
-
-    def land(self) -> CommandResult:
-        """MAV_CMD_NAV_LAND at the current position."""
-        return self.command(CommandLong(MAV_CMD_NAV_LAND, (0.0, 0, 0, 0, 0, 0, 0)), "land")
-
-    def return_to_launch(self) -> CommandResult:
-        """MAV_CMD_NAV_RETURN_TO_LAUNCH."""
-        return self.command(CommandLong(MAV_CMD_NAV_RETURN_TO_LAUNCH, (0.0, 0, 0, 0, 0, 0, 0)), "return")
 
     def close(self) -> None:
         """Spray off (best effort) and close the link."""
