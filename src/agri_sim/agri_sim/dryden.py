@@ -169,7 +169,8 @@ SERIES_EPS_MAX = 0.5
 """Below this eps the noise covariance of the second-order filter is summed as a series
 (its closed form loses digits to cancellation for small eps: Q_11 ~ 4/3 eps^3)."""
 SERIES_TERMS = 28
-"""Terms of that series: the last is below 1e-25 of the first at eps = 0.5."""
+"""Most terms of that series (the 28th is below 1e-25 of the first at eps = 0.5); it stops
+once a term is below 1e-18 of the sum (5-7 terms at the simulator's eps ~ 1e-4..1e-2)."""
 SQRT3 = math.sqrt(3.0)
 
 
@@ -189,8 +190,12 @@ def _second_order(eps: float) -> tuple[float, float, float, float, float, float,
         c = 4.0  # 4 (-2)^n / n!
         pw = eps  # eps^(n + 1)
         for n in range(SERIES_TERMS):
-            q11 += c * pw * eps * eps / (n + 3)
-            q22 += c * (pw / (n + 1) - 2.0 * pw * eps / (n + 2) + pw * eps * eps / (n + 3))
+            t11 = c * pw * eps * eps / (n + 3)
+            t22 = c * (pw / (n + 1) - 2.0 * pw * eps / (n + 2) + pw * eps * eps / (n + 3))
+            q11 += t11
+            q22 += t22
+            if abs(t11) <= 1e-18 * q11 and abs(t22) <= 1e-18 * q22:
+                break  # alternating, decreasing terms (2 eps < n + 1): the rest is below the last
             c *= -2.0 / (n + 1)
             pw *= eps
     else:
