@@ -59,19 +59,22 @@ def test_kernel_matches_numpy_reference(tau_s: float, seed: int, n: int) -> None
     np.testing.assert_allclose(ck, cr, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize(("rate_lo", "rate_hi"), [(12.0, 28.0), (100.0, 250.0)])
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 40))
-def test_kernel_matches_reference_in_fast_spins_and_short_gusts(seed: int, n: int) -> None:
-    """The exact-trig fall-backs: a yaw rate of 100-250 rad/s moves yaw by 1-2.5 rad within a
-    control period (far beyond TRIG_DELTA_MAX, where the polynomials would be off by up to 1e-8),
-    and 20-60 ms gusts sweep their phase too fast for them."""
+def test_kernel_matches_reference_in_fast_spins_and_short_gusts(rate_lo: float, rate_hi: float, seed: int,
+                                                                n: int) -> None:
+    """The fall-backs: a yaw rate of 12-28 rad/s moves yaw by 0.12-0.28 rad within a control period,
+    beyond FAST_DELTA_MAX (the fused path's polynomials), so the staged path redoes those substeps;
+    100-250 rad/s moves it by 1-2.5 rad, beyond TRIG_DELTA_MAX too (where the polynomials would be
+    off by up to 1e-8: exact trig); and 20-60 ms gusts sweep their phase too fast for them."""
     vp = VehicleParams()
     params = PlantParams.from_vehicle(vp)
     rng = np.random.default_rng(seed)
     x = _random_state(rng, n, vp)
     x[:, 6:8] = rng.uniform(-0.05, 0.05, (n, 2))
     x[:, 9:11] = rng.uniform(-5.0, 5.0, (n, 2))
-    x[:, 11] = rng.uniform(100.0, 250.0, n) * rng.choice([-1.0, 1.0], n)
+    x[:, 11] = rng.uniform(rate_lo, rate_hi, n) * rng.choice([-1.0, 1.0], n)
     landed = np.zeros(n, dtype=bool)
     cmd = np.column_stack([rng.uniform(0, 800, n), np.zeros((n, 3)), np.ones(n)])
     dist = DisturbanceProcess(DisturbanceConfig(seed=seed), n)
@@ -85,5 +88,6 @@ def test_kernel_matches_reference_in_fast_spins_and_short_gusts(seed: int, n: in
     xr, lr, cr = x.copy(), landed.copy(), np.zeros(n)
     kernels.advance(xk, lk, cmd, gust, dist.steady, turb, noise, 0.0, 0.001, 10, params.vector, ck, work)
     advance_reference(xr, lr, cmd, gust, dist.steady, turb, noise, 0.0, 0.001, 10, params, cr)
-    assert np.all(np.abs(xr[:, 11] * 0.01) > 3 * kernels.TRIG_DELTA_MAX)  # the fall-back was needed
+    bound = kernels.FAST_DELTA_MAX if rate_hi < 50.0 else 3 * kernels.TRIG_DELTA_MAX
+    assert np.all(np.abs(xr[:, 11] * 0.01) > bound)  # the fall-back was needed
     np.testing.assert_allclose(xk, xr, rtol=0, atol=1e-12 * max(1.0, float(np.abs(xr).max())))
