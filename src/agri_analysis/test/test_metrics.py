@@ -191,9 +191,9 @@ def test_separation_only_counts_airborne_shared_times() -> None:
     # interpolated between its states around drone 0's times: 0.05 s behind at 10 m/s, 0.1 m aside
     assert s2.min_m == pytest.approx(math.hypot(0.5, 0.1))
     assert (s2.drone_a, s2.drone_b) == (0, 2)
-    gappy = series(3, line(0, 10, 5.2, 11), False, t0=0.05)
-    gappy = DroneSeries(3, gappy.t_s * 10.0, gappy.step, gappy.position_m, gappy.spraying, gappy.landed)
-    assert math.isinf(min_separation((a, gappy)).min_m)  # 1 s between its states: not interpolated
+    gappy = series(3, line(0, 10, 5.2, 11), False)
+    gappy = DroneSeries(3, 0.013 + gappy.t_s * 10.0, gappy.step, gappy.position_m, gappy.spraying, gappy.landed)
+    assert math.isinf(min_separation((a, gappy)).min_m)  # 1 s between its states, none shared: not interpolated
 
 
 @settings(max_examples=50, deadline=None)
