@@ -12,40 +12,66 @@ from __future__ import annotations
 
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 
 import numpy as np
 
 
-def main() -> int:
-    """Warm each package's kernels; print the seconds each took."""
-    from agri_common.types import DroneStateCore, Phase, ReferencePoint
-    from agri_common.vehicle import VehicleParams
-    from agri_formation.fanout import warm_up as warm_formation
-    from agri_sim.disturbance import DisturbanceConfig
-    from agri_sim.fleet import FleetSim
-    from agri_smc_controller.pid import PidController
-    from agri_smc_controller.smc import SmcController
-
-    steps: list[tuple[str, float]] = []
+def _planner() -> float:
     t0 = time.perf_counter()
     import agri_planner.planner  # noqa: F401 - eager kernels: compiled or loaded at import
 
-    steps.append(("planner", time.perf_counter() - t0))
+    return time.perf_counter() - t0
+
+
+def _sim() -> float:
+    from agri_common.vehicle import VehicleParams
+    from agri_sim.disturbance import DisturbanceConfig
+    from agri_sim.fleet import FleetSim
+
     t0 = time.perf_counter()
     homes = np.zeros((2, 3))
     homes[1, 0] = 6.0
     for gusts in ("one_minus_cos", "dryden"):
         FleetSim(VehicleParams(), DisturbanceConfig(seed=0, gust_model=gusts), 2, homes)  # warms up in __init__
-    steps.append(("sim", time.perf_counter() - t0))
+    return time.perf_counter() - t0
+
+
+def _controllers() -> float:
+    from agri_common.types import DroneStateCore, Phase, ReferencePoint
+    from agri_common.vehicle import VehicleParams
+    from agri_smc_controller.pid import PidController
+    from agri_smc_controller.smc import SmcController
+
     t0 = time.perf_counter()
     state = DroneStateCore(position_m=np.zeros(3), velocity_mps=np.zeros(3), attitude_rad=np.zeros(3),
                            body_rate_radps=np.zeros(3), mass_kg=VehicleParams().dry_mass_kg)
     ref = ReferencePoint(position_m=np.array([0.0, 0.0, 1.0]), phase=Phase.TAKEOFF)
     for ctrl in (SmcController(), PidController()):
         ctrl.update(0.0, state, ref)
-    steps.append(("controllers", time.perf_counter() - t0))
-    steps.append(("formation", warm_formation()))
-    print(", ".join(f"{name} {s:.1f} s" for name, s in steps))
+    return time.perf_counter() - t0
+
+
+def _formation() -> float:
+    from agri_formation.fanout import warm_up
+
+    return float(warm_up())
+
+
+def _rest() -> list[tuple[str, float]]:
+    return [("planner", _planner()), ("controllers", _controllers()), ("formation", _formation())]
+
+
+def main() -> int:
+    """Warm each package's kernels, the simulator's in a second process (it is the longest: ~55 s
+    of the ~110 s on a fresh clone here; two cores halve the wall time); print the seconds each took."""
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
+        sim = pool.submit(_sim)
+        steps = _rest()
+        steps.insert(1, ("sim", sim.result()))
+    print(", ".join(f"{name} {s:.1f} s" for name, s in steps) + f"; {time.perf_counter() - t0:.1f} s wall")
     return 0
 
 
