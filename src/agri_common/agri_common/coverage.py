@@ -124,15 +124,13 @@ def polygon_mask(poly: Polygon, xs: FloatArray, ys: FloatArray) -> BoolArray:
     return mask
 
 
-def make_grid(
+def grid_axes(
     field: Field, resolution_m: float = DEFAULT_RESOLUTION_M, pad_m: float = 10.0,
     bounds_m: tuple[float, float, float, float] | None = None,
-) -> CoverageGrid:
-    """Raster the field: which cells are inside it and which are excluded.
-
-    ``bounds_m`` (min_x, min_y, max_x, max_y) restricts the raster to a window; its
-    cells are those of the whole-field raster (same lattice), so counts agree.
-    """
+) -> tuple[float, float, FloatArray, FloatArray]:
+    """Lower-left corner (x0, y0) and cell-centre coordinates (xs, ys) of the raster of
+    :func:`make_grid`: the field's bounds padded by ``pad_m``, or the window ``bounds_m`` of that
+    same lattice."""
     if not (np.isfinite(resolution_m) and resolution_m > 0):
         raise CoverageError(f"resolution_m must be > 0, got {resolution_m}")
     minx, miny, maxx, maxy = field.bounds_m
@@ -151,6 +149,20 @@ def make_grid(
         y0 += i0 * resolution_m
     xs = (x0 + (np.arange(nx) + 0.5) * resolution_m).astype(np.float64)
     ys = (y0 + (np.arange(ny) + 0.5) * resolution_m).astype(np.float64)
+    return x0, y0, xs, ys
+
+
+def make_grid(
+    field: Field, resolution_m: float = DEFAULT_RESOLUTION_M, pad_m: float = 10.0,
+    bounds_m: tuple[float, float, float, float] | None = None,
+) -> CoverageGrid:
+    """Raster the field: which cells are inside it and which are excluded.
+
+    ``bounds_m`` (min_x, min_y, max_x, max_y) restricts the raster to a window; its
+    cells are those of the whole-field raster (same lattice), so counts agree.
+    """
+    x0, y0, xs, ys = grid_axes(field, resolution_m, pad_m, bounds_m)
+    ny, nx = ys.size, xs.size
     in_field = polygon_mask(field.boundary, xs, ys)
     excluded = np.zeros_like(in_field)
     for ob in field.obstacles:

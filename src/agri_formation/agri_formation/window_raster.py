@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agri_common.coverage import CoverageGrid
-from agri_common.errors import CoverageError
+from agri_common.coverage import CoverageGrid, grid_axes
 from agri_common.field import Field
 from agri_common.jit import jit
 from agri_common.types import BoolArray, FloatArray
@@ -55,20 +54,8 @@ def _disc_mask(cx: float, cy: float, r: float, xs: FloatArray, ys: FloatArray, m
 def window_grid(field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float]) -> CoverageGrid:
     """``agri_common.coverage.make_grid(field, resolution_m, bounds_m=bounds_m)``, cell for
     cell, with the scanline and the discs in numba (the numpy form walks rows in Python)."""
-    minx, miny = field.bounds_m[0], field.bounds_m[1]
-    pad_m = 10.0  # make_grid's default
-    x0, y0 = minx - pad_m, miny - pad_m
-    bx0, by0, bx1, by1 = (float(v) for v in bounds_m)
-    if not (np.all(np.isfinite([bx0, by0, bx1, by1])) and bx1 > bx0 and by1 > by0):
-        raise CoverageError(f"bounds_m must be a finite (min_x, min_y, max_x, max_y), got {bounds_m}")
-    j0 = int(np.floor((bx0 - x0) / resolution_m))
-    i0 = int(np.floor((by0 - y0) / resolution_m))
-    nx = int(np.ceil((bx1 - x0) / resolution_m)) - j0
-    ny = int(np.ceil((by1 - y0) / resolution_m)) - i0
-    x0 += j0 * resolution_m
-    y0 += i0 * resolution_m
-    xs = (x0 + (np.arange(nx) + 0.5) * resolution_m).astype(np.float64)
-    ys = (y0 + (np.arange(ny) + 0.5) * resolution_m).astype(np.float64)
+    x0, y0, xs, ys = grid_axes(field, resolution_m, bounds_m=bounds_m)  # make_grid's lattice and window
+    ny, nx = ys.size, xs.size
     in_field = np.zeros((ny, nx), dtype=np.bool_)
     for ring in (field.boundary.exterior, *field.boundary.interiors):
         _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, in_field)
