@@ -91,11 +91,13 @@ def test_killed_controller_holds_its_drone_and_the_others_finish(tmp_path: Path)
     assert (first_hold_step - last_cmd_step) / CONTROL_RATE_HZ <= 0.5
 
 
-@pytest.mark.parametrize(("layout", "victim"), [("split", "recorder"), ("composed", "lockstep_fleet")])
+@pytest.mark.parametrize(("layout", "victim"), [("composed", "lockstep_fleet")])
 def test_sigkilled_recorder_loses_at_most_a_second(tmp_path: Path, layout: str, victim: str) -> None:
-    """SIGKILL the process that writes the bag mid-mission (the recorder; in the composed layout
-    the lockstep_fleet that hosts it): the fleet stops with a non-zero exit, and the repaired bag
-    holds everything received up to at most ~1 s (wall) before the kill."""
+    """SIGKILL the process that writes the bag mid-mission (in the default composed layout the
+    lockstep_fleet that hosts the recorder): the fleet stops with a non-zero exit, and the repaired
+    bag holds everything received up to at most ~1 s (wall) before the kill. Measured 0.050 s; with
+    ("split", "recorder") 0.012 s (left out of CI for time: test_recorder_node.py SIGKILLs a
+    separate recorder_node)."""
     from mcap.reader import make_reader
 
     from agri_analysis.bag_repair import find_mcap, repair_bag

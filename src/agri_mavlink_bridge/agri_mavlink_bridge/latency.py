@@ -13,7 +13,10 @@ removes the lag that would otherwise cost ``speed * latency`` of tracking (7 cm 
 Clock offset (as MAVROS does with TIMESYNC): a reply's ``tc1`` is the vehicle's clock (ns since
 boot) when it answered, taken to be the middle of the round trip; ``tc1 - (sent + received) / 2``
 is the vehicle-minus-local offset. The reply with the shortest round trip of the window gives the
-estimate (the least-delayed exchange bounds the error by half its round trip). With it a telemetry
+estimate (the least-delayed exchange bounds the error by half its round trip). A reply whose
+offset disagrees with the estimate by more than both exchanges' half round trips (+1 ms) means a
+clock jumped (a SITL or simulated vehicle slips its clock when it falls behind; an autopilot
+reboots): the history is dropped and the estimate restarts from that reply. With it a telemetry
 message's ``time_boot_ms`` maps to the local monotonic time it was sampled: states are stamped
 with when the vehicle measured them, not when a loaded host got round to reading them.
 """
@@ -43,6 +46,7 @@ class LatencyEstimator:
     _offsets: deque[tuple[float, float]] = field(default_factory=deque)  # (round trip s, vehicle - local s)
     replies: int = 0
     ignored: int = 0
+    clock_jumps: int = 0
 
     def request(self, now_s: float) -> int:
         """The ts1 (ns) of a TIMESYNC request sent now (at most 8 kept outstanding)."""
@@ -63,7 +67,13 @@ class LatencyEstimator:
         while len(self._rtts) > self.window:
             self._rtts.popleft()
         if tc1_ns > 0:
-            self._offsets.append((now_s - sent, tc1_ns * 1e-9 - 0.5 * (sent + now_s)))
+            rtt, offset = now_s - sent, tc1_ns * 1e-9 - 0.5 * (sent + now_s)
+            if self._offsets:
+                best_rtt, best = min(self._offsets)
+                if abs(offset - best) > 0.5 * (rtt + best_rtt) + 1e-3:
+                    self._offsets.clear()  # a clock jumped: the older exchanges describe another offset
+                    self.clock_jumps += 1
+            self._offsets.append((rtt, offset))
             while len(self._offsets) > self.window:
                 self._offsets.popleft()
         self.replies += 1

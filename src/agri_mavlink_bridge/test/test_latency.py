@@ -82,3 +82,23 @@ def test_time_boot_ms_maps_to_local_time_and_unwraps() -> None:
     assert local == pytest.approx(100.970, abs=1.5e-3)
     assert est.local_time_s(boot_ms_now - 5000, 101.0) is None  # 5 s old: not trusted
     assert est.local_time_s(boot_ms_now + 5000, 101.0) is None  # from the future: not trusted
+
+
+def test_a_vehicle_clock_that_slips_resets_the_offset() -> None:
+    """A simulated vehicle that falls behind lets its clock slip (SITL does): the stale least-delayed
+    reply must not keep the old offset for the rest of the window."""
+    est = LatencyEstimator()
+    t = 100.0
+    for rtt in (0.004, 0.010, 0.012):  # offset 5.0 s, best reply first
+        ts1 = est.request(t)
+        assert est.on_reply(ts1, t + rtt, round((t + 0.5 * rtt + 5.0) * 1e9))
+        t += 1.0
+    assert est.clock_offset_s == pytest.approx(5.0, abs=1e-6)
+    ts1 = est.request(t)  # the vehicle's clock slipped 0.34 s behind
+    assert est.on_reply(ts1, t + 0.020, round((t + 0.010 + 5.0 - 0.34) * 1e9))
+    assert est.clock_jumps == 1
+    assert est.clock_offset_s == pytest.approx(4.66, abs=1e-6)
+    ts1 = est.request(t + 1.0)  # a consistent, slower reply does not count as a jump
+    assert est.on_reply(ts1, t + 1.030, round((t + 1.012 + 4.66) * 1e9))
+    assert est.clock_jumps == 1
+    assert est.clock_offset_s == pytest.approx(4.66, abs=1e-6)
