@@ -67,6 +67,23 @@ def takeoff_plan(traj: Trajectory) -> tuple[float, float]:
     return float(traj.t_s[k]), float(traj.position_m[k, 2] - traj.position_m[0, 2])
 
 
+LATE_TOLERANCE_S = 0.5
+"""A drone ready this long after the fleet start has missed it (below: a tick's jitter, it is on time)."""
+
+
+def due_start_s(fleet_start_s: float, now_s: float) -> float | None:
+    """For a drone ready at ``now_s``: the instant its first post-take-off sample is due, once it is
+    (the fleet start, or ``now_s`` with an error when it is more than ``LATE_TOLERANCE_S`` late);
+    None while the start is unknown (NaN) or ahead."""
+    if math.isnan(fleet_start_s) or now_s < fleet_start_s:
+        return None
+    if now_s - fleet_start_s > LATE_TOLERANCE_S:
+        LOG.error("ready %.1f s after the fleet start: flying the reference on its own clock, late (the planned "
+                  "separation to the others does not hold)", now_s - fleet_start_s)
+        return now_s
+    return fleet_start_s
+
+
 def landing_time_s(traj: Trajectory) -> float:
     """Reference time at which the LANDING phase starts (its end if it has none)."""
     landing = np.flatnonzero(traj.phase == int(Phase.LANDING))
@@ -165,15 +182,9 @@ class AutoStart:
                     self._go(Stage.FLYING)
             elif not snap.armed:
                 self._go(Stage.ARM)
-        if self.stage is Stage.READY and not math.isnan(self.fleet_start_s):
-            start = self.fleet_start_s
-            if start < now_s:
-                LOG.error("auto start: ready %.1f s after the fleet start: flying the reference on its own clock, "
-                          "late (the planned separation to the others does not hold)", now_s - start)
-                start = now_s
-            if now_s >= start:
-                self.flight_start_s = start - t_first
-                self._go(Stage.FLYING)
+        if self.stage is Stage.READY and (start := due_start_s(self.fleet_start_s, now_s)) is not None:
+            self.flight_start_s = start - t_first
+            self._go(Stage.FLYING)
         if self.stage is Stage.FLYING and now_s - self.flight_start_s >= landing_time_s(traj):
             self._go(Stage.LANDING)
         if self.stage is Stage.LANDING:

@@ -21,7 +21,7 @@ import logging
 import math
 
 from agri_common.trajectory import Trajectory
-from agri_mavlink_bridge.autostart import takeoff_plan
+from agri_mavlink_bridge.autostart import due_start_s, takeoff_plan
 from agri_mavlink_bridge.telemetry import VehicleSnapshot
 
 LOG = logging.getLogger("agri_mavlink_bridge.fleet_start")
@@ -55,12 +55,5 @@ class FleetStartGate:
         if not self.ready and snap.armed and snap.mode == guided_mode and climbed >= height - self.climb_tolerance_m:
             self.ready = True
             LOG.info("ready: armed, %s, %.2f m up (take-off height %.2f m)", guided_mode, climbed, height)
-        if not self.ready or math.isnan(self.fleet_start_s):
-            return
-        start = self.fleet_start_s
-        if start < now_s - 0.5:
-            LOG.error("ready %.1f s after the fleet start: flying the reference on its own clock, late (the planned "
-                      "separation to the others does not hold)", now_s - start)
-            start = now_s
-        if now_s >= start:
+        if self.ready and (start := due_start_s(self.fleet_start_s, now_s)) is not None:
             self.flight_start_s = start - t_first
