@@ -85,4 +85,5 @@ def test_segments_clear_is_the_closest_point_test(
 
 
 def _segment(a: np.ndarray, b: np.ndarray) -> Point | LineString:
-    return Point(a) if np.all(a == b) else LineString([a, b])
+    # shapely's distance to a segment of subnormal length is inf (hypothesis found 2.2e-311 m): a point then
+    return Point(a) if float(np.hypot(*(b - a))) < 1e-12 else LineString([a, b])
