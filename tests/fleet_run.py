@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,7 +73,7 @@ def run_fleet(out: Path, *args: str, timeout_s: float = 300.0) -> FleetRun:
     try:
         text, _ = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, 2)
+        os.killpg(proc.pid, signal.SIGTERM)
         text, _ = proc.communicate(timeout=60)
         text += f"\n(test: fleet.sh killed after {timeout_s} s)"
     return FleetRun(out, proc.returncode, text)

@@ -13,6 +13,7 @@ The kill test flies a small field (60 x 30 m, one pass) to stay short.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import time
 from pathlib import Path
@@ -28,6 +29,7 @@ pytestmark = pytest.mark.graph
 
 VICTIM = 4
 CONTROL_RATE_HZ = 100.0
+KILL_TEST_MAX_RTF = 4.0
 
 
 
@@ -40,6 +42,16 @@ def test_broken_field_file_refuses_take_off(tmp_path: Path) -> None:
     assert str(bad) in run.output
     assert not list(run.logs.glob("*.log")), "no node may start with a broken field"
     assert not run.bag.exists()
+
+
+def _sim_per_wall(mission_log: str) -> float:
+    """Sim seconds per wall second between mission_node's first and last progress line in flight."""
+    points = [(float(m.group(1)), float(m.group(2))) for m in
+              re.finditer(r"^\[INFO\] \[(\d+\.\d+)\] \[mission\]: progress .* sim +(\d+\.\d+) s$",
+                          mission_log, re.MULTILINE) if float(m.group(2)) > 0.0]
+    assert len(points) >= 3, mission_log[-2000:]
+    (w0, s0), (w1, s1) = points[0], points[-1]
+    return (s1 - s0) / (w1 - w0)
 
 
 def _wait_for(predicate: object, timeout_s: float) -> bool:
@@ -63,7 +75,7 @@ def test_killed_controller_holds_its_drone_and_the_others_finish(tmp_path: Path)
         text, _ = proc.communicate(timeout=240.0)
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
+            os.killpg(proc.pid, signal.SIGTERM)
             proc.communicate(timeout=60.0)
     assert proc.returncode == 1, text  # a node died: non-zero, after the others landed
     assert f"controller_{VICTIM} died" in text
@@ -104,21 +116,25 @@ def test_sigkilled_recorder_loses_at_most_a_second(tmp_path: Path, layout: str, 
 
     field = fleet_run.small_field(tmp_path)
     out = tmp_path / "run"
-    proc = fleet_run.start_fleet(out, "--field", str(field), "--layout", layout)
+    # Paced: unpaced, the small mission (59 s of sim) flew in ~2 s of wall on an idle machine and could
+    # end between mission_node's once-a-second progress line and the kill (then nothing is killed mid-run).
+    # At 4x its spraying pass lasts ~4 s of wall.
+    proc = fleet_run.start_fleet(out, "--field", str(field), "--layout", layout, "--max-rtf", str(KILL_TEST_MAX_RTF))
     run = fleet_run.FleetRun(out, 0, "")
     try:
         assert _wait_for(lambda: "SPRAYx5" in run.log("mission"), 240.0), run.log("mission")[-2000:]
-        time.sleep(1.0)
+        time.sleep(0.5)
         pid = int((out / "logs" / f"{victim}.pid").read_text())
         kill_ns = time.time_ns()
         os.kill(pid, signal.SIGKILL)
         text, _ = proc.communicate(timeout=120.0)
     finally:
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
+            os.killpg(proc.pid, signal.SIGTERM)
             proc.communicate(timeout=60.0)
     assert proc.returncode == 1, text
     assert f"{victim} died" in text
+    assert _sim_per_wall(run.log("mission")) <= KILL_TEST_MAX_RTF * 1.1, "the pace limit held the lockstep"
     repaired = repair_bag(run.bag, tmp_path / "repaired")
     assert repaired.messages > 0
     with find_mcap(tmp_path / "repaired").open("rb") as fh:

@@ -68,7 +68,7 @@ def _fly_and_watch(out: Path, field: Path, layout: str) -> tuple[object, dict[in
                                  *r.state.body_rate_radps) for r in recs]
             time.sleep(0.002)
         if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
+            os.killpg(proc.pid, signal.SIGTERM)
         text, _ = proc.communicate(timeout=60.0)
         node.destroy_node()
     finally:

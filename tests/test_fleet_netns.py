@@ -95,7 +95,7 @@ def test_mission_across_two_hosts(tmp_path: Path, netns_pair: tuple[str, str, st
     finally:
         for proc in (ground, air):
             if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
+                os.killpg(proc.pid, signal.SIGTERM)
                 proc.wait(timeout=60.0)
     out = (tmp_path / "ground.out").read_text(errors="replace")
     assert rc == 0, out[-2000:] + (tmp_path / "air.out").read_text(errors="replace")[-2000:]

@@ -127,6 +127,8 @@ class FleetOptions:
     measure_roundtrip: bool = False
     exit_on_complete: bool = True
     max_sim_time_s: float = 0.0
+    max_real_time_factor: float = 0.0
+    """Sim backend: the lockstep runs at most this much faster than the wall clock (0: no limit)."""
     group: Group = Group.ALL
     layout: Layout = Layout.SPLIT
 
@@ -138,6 +140,10 @@ class FleetOptions:
             raise FleetConfigError(f"solo_controllers {bad} are not drones of a fleet of {self.n_drones}")
         if not self.params_file.is_file():
             raise FleetConfigError(f"{self.params_file}: parameter file not found")
+        if not self.max_real_time_factor >= 0.0 or self.max_real_time_factor == float("inf"):
+            raise FleetConfigError(f"max real-time factor must be finite and >= 0, got {self.max_real_time_factor}")
+        if self.max_real_time_factor > 0.0 and self.backend is not Backend.SIM:
+            raise FleetConfigError("a max real-time factor applies to the sim backend only (MAVLink runs in real time)")
 
 
 def homes_m(n_drones: int) -> np.ndarray:
@@ -210,6 +216,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
     }))
     sim_params: dict[str, object] = {
         "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
+        "max_real_time_factor": float(opts.max_real_time_factor),
     }
     if opts.bag_path and not in_process_recorder:
         sim_params["wait_for_subscribers"] = ["recorder"]  # the bag starts at state 0, however late DDS matches

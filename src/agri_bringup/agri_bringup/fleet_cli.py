@@ -3,7 +3,7 @@
     python -m agri_bringup.fleet_cli [--backend sim|mavlink-sim|mavlink] [--drones N]
         [--field FILE] [--params FILE] [--fleet-file FILE] [--bag DIR] [--seed S]
         [--solo-controllers 0,3] [--summary FILE] [--measure-roundtrip] [--no-exit]
-        [--max-sim-time S] [--group all|ground|air] [--layout auto|composed|split]
+        [--max-sim-time S] [--max-rtf R] [--group all|ground|air] [--layout auto|composed|split]
 
 Each line is ``NAME PKG EXE ROS_ARGS...`` (shlex-quoted). The field file is loaded
 first: a broken field prints one line naming the file and the problem and exits 2,
@@ -56,6 +56,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--group", choices=[g.value for g in Group], default=Group.ALL.value,
                    help="only the ground-station or the vehicle-side processes (several hosts)")
     p.add_argument("--max-sim-time", type=float, default=0.0, help="end the run at this sim time (s; 0: none)")
+    p.add_argument("--max-rtf", type=float, default=0.0,
+                   help="sim backend: run at most R times faster than real time (1: watch it live; 0: no limit)")
     p.add_argument("--layout", choices=["auto", *(x.value for x in Layout)], default="auto",
                    help="sim backend: sim and controller_container in one process (composed) or two (split); "
                         "auto (default): composed (recorded in-process), split when recording with --group "
@@ -70,6 +72,7 @@ def options_from_args(ns: argparse.Namespace) -> FleetOptions:
         params_file=ns.params.resolve(), fleet_file=ns.fleet_file.resolve(), bag_path=ns.bag, seed=ns.seed,
         solo_controllers=ns.solo_controllers, summary_file=ns.summary, measure_roundtrip=ns.measure_roundtrip,
         exit_on_complete=not ns.no_exit, max_sim_time_s=ns.max_sim_time,
+        max_real_time_factor=ns.max_rtf,
         group=Group(ns.group),
         layout=auto_layout(ns.bag, Group(ns.group)) if ns.layout == "auto" else Layout(ns.layout),
     )

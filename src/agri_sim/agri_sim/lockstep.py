@@ -15,6 +15,9 @@ Real-time: :class:`RealtimeWatchdog` holds a drone whose latest command is older
 than ``command_timeout_s``, and reports each start and end of such a hold once. A
 drone that never sent a command holds too (an airborne start must not fall while
 its controller starts); it is reported once its silence exceeds the timeout.
+
+Pace (``max_real_time_factor``): :class:`Pacer` spaces lockstep steps so that the
+sim runs at most that many times faster than the wall clock.
 """
 
 from __future__ import annotations
@@ -169,3 +172,33 @@ class RealtimeWatchdog:
         """(n,) drones to hold this step."""
         mask: BoolArray = self.hold_req | self.timed_out | ~self.ever
         return mask
+
+
+class Pacer:
+    """Holds a lockstep sim to at most ``max_rtf`` sim seconds per wall second.
+
+    :meth:`wait_s` says how long (wall s) to wait before the next step of ``step_s`` sim
+    seconds; :meth:`stepped` books a step taken at ``now_s``. The steps are spaced by
+    ``step_s / max_rtf`` of wall time on average: a step that comes late (the controllers
+    were slow) lets the next ones catch up by at most one spacing, so a stall is never
+    followed by a burst. ``max_rtf`` 0: no limit (every wait is 0).
+    """
+
+    def __init__(self, max_rtf: float, step_s: float) -> None:
+        if max_rtf < 0.0 or step_s <= 0.0:
+            raise SimConfigError(f"Pacer needs max_rtf >= 0 and step_s > 0, got {max_rtf!r}, {step_s!r}")
+        self.spacing_s = step_s / max_rtf if max_rtf > 0.0 else 0.0
+        self._due_s: float | None = None
+
+    def wait_s(self, now_s: float) -> float:
+        """Wall seconds until the next step is due (0 when it is due now)."""
+        return 0.0 if self._due_s is None else max(self._due_s - now_s, 0.0)
+
+    def stepped(self, now_s: float) -> None:
+        """Book a step taken at ``now_s`` (wall s)."""
+        if self.spacing_s <= 0.0:
+            return
+        if self._due_s is None:
+            self._due_s = now_s + self.spacing_s
+        else:  # late by more than a spacing: the next step is due at once, then the spacing again
+            self._due_s = max(self._due_s + self.spacing_s, now_s)

@@ -74,6 +74,9 @@ class SimNodeConfig:
     the run from its first step, however late DDS discovery matches it."""
     wait_for_subscribers_timeout_s: float = 30.0
     """The gate opens anyway after this long (wall s), with a warning; 0 waits for ever."""
+    max_real_time_factor: float = 0.0
+    """Lockstep: at most this many sim seconds per wall second (a run to watch live, or a test that
+    must act mid-mission); 0: as fast as the controllers answer. Real-time mode runs at 1 anyway."""
 
 
 START_GATE_PARAM = "wait_for_subscribers"
@@ -90,6 +93,8 @@ BASE_SPECS = (
     ParamSpec("state_transport", "both", "state topics: drone (/drone_<i>/state), fleet (/fleet/state) or both"),
     ParamSpec("wait_for_subscribers_timeout_s", 30.0,
               "start gate: open after this long even if a wait_for_subscribers node is missing (wall s; 0: never)"),
+    ParamSpec("max_real_time_factor", 0.0,
+              "lockstep: at most this many sim seconds per wall second (0: as fast as the controllers answer)"),
     ParamSpec("touchdown_speed_mps", 1.0, "ground contact at or below this speed is a landing (m/s)"),
     ParamSpec("seed", 0, "seed of every random disturbance"),
     ParamSpec("vehicle_file", "", "vehicle YAML (agri_common.vehicle.load_vehicle); '' for the defaults"),
@@ -196,11 +201,18 @@ def build_config(values: Mapping[str, Any]) -> SimNodeConfig:
     gate_timeout_s = _number(values, "wait_for_subscribers_timeout_s")
     if gate_timeout_s < 0.0:
         raise SimConfigError(f"parameter wait_for_subscribers_timeout_s={gate_timeout_s!r} must be >= 0 (0: never)")
+    max_rtf = _number(values, "max_real_time_factor")
+    if max_rtf < 0.0:
+        raise SimConfigError(f"parameter max_real_time_factor={max_rtf!r} must be >= 0 (0: no limit)")
+    if max_rtf > 0.0 and not bool(values["lockstep"]):
+        raise SimConfigError("parameter max_real_time_factor applies to lockstep only (lockstep:=false runs in "
+                             "real time); leave it 0")
     return SimNodeConfig(
         n_drones=n, vehicle=vehicle, disturbance=disturbance, sim=sim, initial_positions_m=pos,
         initial_yaw_rad=yaw, lockstep=bool(values["lockstep"]), resend_period_s=timeouts["resend_period_s"],
         command_timeout_s=timeouts["command_timeout_s"], lockstep_drone_timeout_s=lost_s,
         state_transport=transport, wait_for_subscribers=gate_names, wait_for_subscribers_timeout_s=gate_timeout_s,
+        max_real_time_factor=max_rtf,
     )
 
 

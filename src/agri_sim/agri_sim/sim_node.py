@@ -47,7 +47,7 @@ from agri_common.vehicle import VehicleParams, load_vehicle
 from agri_msgs.msg import DroneCommand, DroneState, FleetCommand, FleetState
 from agri_sim.errors import SimCommandError, SimConfigError
 from agri_sim.fleet import FleetSim
-from agri_sim.lockstep import CommandRow, LockstepGate, Offer, RealtimeWatchdog
+from agri_sim.lockstep import CommandRow, LockstepGate, Offer, Pacer, RealtimeWatchdog
 from agri_sim.node_config import (
     BASE_SPECS,
     START_GATE_PARAM,
@@ -135,6 +135,7 @@ class SimNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         now = time.monotonic()
         self.gate = LockstepGate(self.n, cfg.lockstep_drone_timeout_s)
+        self.pacer = Pacer(cfg.max_real_time_factor, cfg.sim.control_dt_s)
         self.watchdog = RealtimeWatchdog(self.n, cfg.command_timeout_s, now)
         self._last_publish_s = now
         self._gate_since_s = now
@@ -248,7 +249,12 @@ class SimNode(Node):
     def _maybe_step(self, now_s: float) -> None:
         if not self.gate.ready():
             return
+        wait_s = self.pacer.wait_s(now_s)
+        if wait_s > 0.0:  # max_real_time_factor: at most one step spacing (control_dt / factor)
+            time.sleep(wait_s)
+            now_s = time.monotonic()
         self._step(self.gate.cmd, self.gate.hold_mask())
+        self.pacer.stepped(now_s)
         self.gate.begin(self.sim.step_index, now_s)
 
     def _step(self, cmd: Any, hold: Any) -> None:

@@ -10,7 +10,7 @@ import pytest
 
 from agri_common.vehicle import VehicleParams
 from agri_sim.errors import SimConfigError
-from agri_sim.lockstep import CommandRow, LockstepGate, Offer, RealtimeWatchdog
+from agri_sim.lockstep import CommandRow, LockstepGate, Offer, Pacer, RealtimeWatchdog
 from agri_sim.node_config import StateTransport, build_config, parameter_specs
 
 
@@ -140,8 +140,44 @@ def test_defaults_build_the_paper_scenario() -> None:
         ({"lockstep_drone_timeout_s": -0.1}, "lockstep_drone_timeout_s"),
         ({"seed": -3}, "seed"),
         ({"disturbance.gust_peak_mps": 1.0}, "gust_peak_mps"),
+        ({"max_real_time_factor": -1.0}, "max_real_time_factor"),
+        ({"max_real_time_factor": 5.0, "lockstep": False}, "lockstep only"),
     ],
 )
 def test_non_physical_parameters_are_refused(over: dict[str, Any], match: str) -> None:
     with pytest.raises(SimConfigError, match=match):
         build_config(_values(**over))
+
+
+def test_pacer_without_a_limit_never_waits() -> None:
+    p = Pacer(0.0, 0.01)
+    for k in range(5):
+        p.stepped(1.0)
+        assert p.wait_s(1.0 + 1e-9 * k) == 0.0
+
+
+def test_pacer_spaces_steps_by_step_over_factor() -> None:
+    p = Pacer(5.0, 0.01)  # 10 ms of sim per step at 5x: 2 ms of wall per step
+    assert p.wait_s(10.0) == 0.0  # the first step goes at once
+    p.stepped(10.0)
+    assert p.wait_s(10.0) == pytest.approx(0.002)
+    assert p.wait_s(10.0015) == pytest.approx(0.0005)
+    now = 10.0
+    for _ in range(100):  # a loop that sleeps as told runs at exactly the factor
+        now += p.wait_s(now)
+        p.stepped(now)
+    assert now == pytest.approx(10.2)
+
+
+def test_pacer_after_a_stall_catches_up_by_one_spacing_only() -> None:
+    p = Pacer(1.0, 0.01)
+    p.stepped(0.0)
+    p.stepped(5.0)  # the controllers were silent for 5 s
+    assert p.wait_s(5.0) == pytest.approx(0.0)  # one step of catch-up
+    p.stepped(5.0)
+    assert p.wait_s(5.0) == pytest.approx(0.01)  # then the spacing again: no burst
+
+
+def test_pacer_refuses_a_negative_factor() -> None:
+    with pytest.raises(SimConfigError, match="max_rtf"):
+        Pacer(-1.0, 0.01)
