@@ -14,6 +14,8 @@ import pytest
 
 from agri_common.launch import die_with_parent_prefix, process_running
 
+pytestmark = pytest.mark.realtime  # wall-clock timing: ./agri test runs it alone, not beside other tests
+
 PARENT = """
 import sys, time
 from pathlib import Path

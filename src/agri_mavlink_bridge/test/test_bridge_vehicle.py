@@ -29,6 +29,8 @@ from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
 from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
 
+pytestmark = pytest.mark.realtime  # wall-clock timing: ./agri test runs it alone, not beside other tests
+
 
 def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:

@@ -26,6 +26,7 @@ pytestmark = [
     pytest.mark.skipif(not SITL, reason="AGRI_ARDUPILOT_SITL is not set (path of an arducopter SITL binary); "
                                         "the project does not build SITL"),
     pytest.mark.slow,
+    pytest.mark.realtime,
 ]
 
 
