@@ -44,6 +44,7 @@ from agri_formation.raster_kernels import (
     new_share,
     stamp_passes,
 )
+from agri_formation.section_kernels import window_kernel
 from agri_formation.window_raster import box_columns, window_grid
 
 SEARCH_RESOLUTION_M = 0.2
@@ -163,13 +164,33 @@ def section_control(
         xw, yw = x[:, w], y[:, w]
         near = (xw >= lo_x) & (xw <= hi_x) & (yw >= lo_y) & (yw <= hi_y)
         cand = cand_all[:, w] & (xw >= box[0]) & (xw <= box[2]) & (yw >= box[1]) & (yw <= box[3])
-        out[:, w] = _window(grid, np.ascontiguousarray(xy_m[:, w, :2]), out[:, w], spray[:, w] & near, cand,
-                            near=near, radius_m=radius_m, min_new_fraction=min_new_fraction,
-                            min_run_m=min_run_m)
+        out[:, w] = window_flags(grid, np.ascontiguousarray(xy_m[:, w, :2]), out[:, w], spray[:, w] & near, cand,
+                                 near=near, radius_m=radius_m, min_new_fraction=min_new_fraction,
+                                 min_run_m=min_run_m)
     return out
 
 
-def _window(
+def window_flags(
+    grid: CoverageGrid, xy_m: FloatArray, out: BoolArray, spray: BoolArray, cand: BoolArray, *, near: BoolArray,
+    radius_m: float, min_new_fraction: float, min_run_m: float,
+) -> BoolArray:
+    """Valve flags of one window's samples: the per-sample rule, then the stretch descent, in
+    one kernel (:func:`agri_formation.section_kernels.window_kernel`; the flags of
+    :func:`window_reference`)."""
+    sprayable = (grid.in_field & ~grid.excluded).ravel()
+    cells = np.flatnonzero(sprayable).astype(np.int64)
+    index = np.full(sprayable.shape[0], -1, dtype=np.int64)  # flat cell -> sprayable cell
+    index[cells] = np.arange(cells.shape[0])
+    flags = np.array(out, dtype=np.bool_, order="C")
+    window_kernel(grid.x0_m, grid.y0_m, grid.resolution_m, grid.shape[0], grid.shape[1],
+                  np.ascontiguousarray(xy_m[..., :2], dtype=np.float64), flags,
+                  np.ascontiguousarray(spray, dtype=np.bool_), np.ascontiguousarray(cand, dtype=np.bool_),
+                  np.ascontiguousarray(near, dtype=np.bool_), index, cells, radius_m, min_new_fraction,
+                  int(np.ceil(min_run_m / grid.resolution_m)), _DESCENT_ROUNDS)
+    return flags
+
+
+def window_reference(
     grid: CoverageGrid, xy_m: FloatArray, out: BoolArray, spray: BoolArray, cand: BoolArray, *, near: BoolArray,
     radius_m: float, min_new_fraction: float, min_run_m: float,
 ) -> BoolArray:

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
 from agri_common.field import field_from_dict
+from agri_formation import section
 from agri_formation.lateral import envelope, runs
 from agri_formation.raster_kernels import pass_counts
 from agri_formation.section import best_gap, section_control
@@ -112,3 +113,36 @@ def test_envelope_is_the_max_of_its_bumps(seed: int) -> None:
     np.testing.assert_allclose(out, np.maximum(ref, req), rtol=0, atol=1e-12)
     assert np.all(out >= req)
     assert out.max(initial=0.0) <= req.max(initial=0.0) + 1e-12
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(10.0, 34.0), st.floats(36.0, 42.0), st.floats(0.8, 2.5), st.floats(0.5, 0.95), st.booleans())
+def test_window_kernel_gives_the_reference_flags(px: float, py: float, radius: float, fraction: float,
+                                                  two: bool) -> None:
+    # A pole near lane 39 (lanes 33, 39, 45), the middle drone dipping below it; with ``two``
+    # the upper drone dips above a second pole as well, so two detours share the window.
+    obstacles = [{"name": "p", "center": [px, py], "radius_m": radius}]
+    if two:
+        obstacles.append({"name": "q", "center": [44.0 - px, 44.5], "radius_m": 1.0})
+    fld = field_from_dict({"name": "poles", "keepout_margin_m": 1.0, "boundary": [[0, 30], [44, 30], [44, 48], [0, 48]],
+                           "obstacles": obstacles})
+    x = np.arange(-6.0, 50.0, 0.05)
+    r = radius + 1.25
+    lanes = [np.full_like(x, 33.0), np.full_like(x, 39.0), np.full_like(x, 45.0)]
+    dip = np.abs(x - px) < r
+    lanes[1][dip] = np.minimum(39.0, py - np.sqrt(r * r - (x[dip] - px) ** 2))
+    if two:
+        up = np.abs(x - (44.0 - px)) < 2.25
+        lanes[2][up] = np.maximum(45.0, 44.5 + np.sqrt(2.25**2 - (x[up] - (44.0 - px)) ** 2))
+    xy = np.stack([np.stack([x, lane], 1) for lane in lanes])
+    spray = np.ones(xy.shape[:2], dtype=np.bool_)
+    spray[:, x > 47.0] = False
+    detour = np.abs(xy[..., 1] - np.array([33.0, 39.0, 45.0])[:, None]) > 1e-3
+    kernel = section_control(fld, xy, spray, detour, radius_m=3.0, min_new_fraction=fraction)
+    window_flags = section.window_flags
+    try:
+        section.window_flags = section.window_reference
+        reference = section_control(fld, xy, spray, detour, radius_m=3.0, min_new_fraction=fraction)
+    finally:
+        section.window_flags = window_flags
+    np.testing.assert_array_equal(kernel, reference)

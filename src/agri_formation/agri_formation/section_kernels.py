@@ -1,0 +1,267 @@
+"""Section control of one window in one numba kernel: the per-sample rule, then the
+stretch descent (:mod:`agri_formation.section` describes both).
+
+:func:`window_kernel` is :func:`agri_formation.section._window_reference` (the Python
+form it replaced, kept for the tests) step for step: the same stampings
+(:func:`agri_formation.raster_kernels._stamp_passes`), probes, shares, first/last
+probes, stretch searches and acceptance tests in the same order, so the valve flags
+are identical. What it saves is the glue between those kernels (copies, masks and
+memo keys per search, ~70 calls per window on the paper's field); a pass that the
+reference took from its memo is stamped again here (a few tens of microseconds).
+
+The probes (:func:`probes_kernel`) use IEEE arithmetic (:func:`agri_common.jit.jit`):
+``floor(ell / step)`` must round as numpy's does.
+"""
+
+# ruff: noqa: PLR0917  (numba kernels take positional arguments only)
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agri_common.jit import jit
+from agri_common.types import BoolArray, FloatArray, IntArray
+from agri_formation.raster_kernels import (
+    _first_last,
+    _new_share,
+    _stamp_passes,
+    best_gap_parts_kernel,
+    miscount_kernel,
+)
+
+
+@jit
+def probes_kernel(xy: FloatArray, step: float) -> tuple[FloatArray, IntArray]:
+    """:func:`agri_formation.section._probes`: the samples about ``step`` of path apart (the
+    first always) and, per sample, its probe (``np.hypot``, a sequential ``cumsum``)."""
+    m = xy.shape[0]
+    keep = np.zeros(m, dtype=np.bool_)
+    probe_of = np.empty(m, dtype=np.int64)
+    ell = 0.0
+    prev = 0.0  # floor(0 / step)
+    count = 0
+    for k in range(m):
+        if k > 0:
+            ell += math.hypot(xy[k, 0] - xy[k - 1, 0], xy[k, 1] - xy[k - 1, 1])
+        f = math.floor(ell / step)
+        keep[k] = k == 0 or f - prev > 0.0
+        prev = f
+        if keep[k]:
+            count += 1
+        probe_of[k] = count - 1
+    probes = np.empty((count, 2))
+    t = 0
+    for k in range(m):
+        if keep[k]:
+            probes[t, 0], probes[t, 1] = xy[k, 0], xy[k, 1]
+            t += 1
+    return probes, probe_of
+
+
+@jit
+def _run_around(spray_row: BoolArray, d0: int, d1: int) -> tuple[int, int]:
+    """:func:`agri_formation.section._run_around`."""
+    r0 = 0
+    for k in range(d0 - 1, -1, -1):
+        if not spray_row[k]:
+            r0 = k + 1
+            break
+    r1 = spray_row.shape[0]
+    for k in range(d1, spray_row.shape[0]):
+        if not spray_row[k]:
+            r1 = k
+            break
+    return r0, r1
+
+
+@jit
+def _stamp(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy_i: FloatArray, flags_i: BoolArray, near_i: BoolArray,
+    lo: int, hi: int, cut_lo: int, cut_hi: int, r: float, on: BoolArray, counts: IntArray, mark: IntArray, pid: int,
+    index: IntArray,
+) -> int:
+    """``counts`` (zeroed here) of the passes of ``flags_i & near_i`` on the samples
+    ``lo <= k < hi`` outside ``cut_lo <= k < cut_hi``; returns the last pass id."""
+    for k in range(on.shape[0]):
+        on[k] = flags_i[k] and near_i[k] and k >= lo and k < hi and (k < cut_lo or k >= cut_hi)
+    for c in range(counts.shape[0]):
+        counts[c] = 0
+    return _stamp_passes(x0, y0, res, ny, nx, xy_i, on, r, res, counts, mark, pid, index)
+
+
+@jit
+def _rule(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, cand: BoolArray,
+    near: BoolArray, index: IntArray, cells: IntArray, r: float, min_new_fraction: float, mark: IntArray,
+) -> int:
+    """The per-sample rule (:func:`agri_formation.section.fraction_rule`) on ``flags``; returns
+    the last pass id."""
+    n, w = flags.shape
+    n_cells, n_sp = index.shape[0], cells.shape[0]
+    pid = 0
+    on = np.empty(w, dtype=np.bool_)
+    row = np.empty(w, dtype=np.bool_)
+    counts = np.zeros(n_sp, dtype=np.int64)
+    lane_cov = np.zeros((n, n_cells), dtype=np.bool_)  # each drone's lane passes, flat
+    lanes = np.zeros(n_cells, dtype=np.int64)  # how many drones' lanes cover each cell
+    for i in range(n):
+        for k in range(w):
+            row[k] = flags[i, k] and not cand[i, k]
+        pid = _stamp(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, 0, 0, r, on, counts, mark, pid, index)
+        for c in range(n_sp):
+            if counts[c] > 0:
+                lane_cov[i, cells[c]] = True
+                lanes[cells[c]] += 1
+    committed = np.zeros(n_cells, dtype=np.bool_)
+    sprayable = np.empty(n_cells, dtype=np.bool_)
+    for c in range(n_cells):
+        sprayable[c] = index[c] >= 0
+    covered = np.empty(n_cells, dtype=np.bool_)
+    pts = np.empty((w, 2))
+    idx = np.empty(w, dtype=np.int64)
+    for i in range(n):
+        m = 0
+        for k in range(w):
+            if cand[i, k]:
+                idx[m] = k
+                pts[m, 0], pts[m, 1] = xy[i, k, 0], xy[i, k, 1]
+                m += 1
+        if m == 0:
+            continue
+        for c in range(n_cells):
+            covered[c] = committed[c] or lanes[c] - lane_cov[i, c] > 0
+        probes, probe_of = probes_kernel(pts[:m], res)
+        share = np.zeros(probes.shape[0])
+        _new_share(x0, y0, res, ny, nx, probes, r, sprayable, covered, share)
+        for t in range(m):
+            flags[i, idx[t]] = share[probe_of[t]] >= min_new_fraction
+        for k in range(w):
+            row[k] = flags[i, k] and cand[i, k]
+        pid = _stamp(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, 0, 0, r, on, counts, mark, pid, index)
+        for c in range(n_sp):
+            if counts[c] > 0:
+                committed[cells[c]] = True
+    return pid
+
+
+@jit
+def _detours(cand: BoolArray) -> IntArray:
+    """The runs of ``cand``, drone by drone, as rows (drone, start, stop)."""
+    n, w = cand.shape
+    out = np.empty((n * (w // 2 + 1), 3), dtype=np.int64)
+    t = 0
+    for i in range(n):
+        k = 0
+        while k < w:
+            if not cand[i, k]:
+                k += 1
+                continue
+            d0 = k
+            while k < w and cand[i, k]:
+                k += 1
+            out[t, 0], out[t, 1], out[t, 2] = i, d0, k
+            t += 1
+    return out[:t]
+
+
+@jit
+def _descend(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, spray: BoolArray,
+    cand: BoolArray, near: BoolArray, index: IntArray, n_sp: int, r: float, n_min: int, rounds: int, mark: IntArray,
+    pid: int,
+) -> None:
+    """The stretch descent (``descend`` of :func:`agri_formation.section.window_reference`) on ``flags``."""
+    n, w = flags.shape
+    on = np.empty(w, dtype=np.bool_)
+    own = np.zeros((n, n_sp), dtype=np.int64)
+    total = np.zeros(n_sp, dtype=np.int64)
+    for i in range(n):
+        pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], 0, w, 0, 0, r, on, own[i], mark, pid, index)
+        for c in range(n_sp):
+            total[c] += own[i, c]
+    det = _detours(cand)
+    n_det = det.shape[0]
+    # Per detour: its probes and the first/last probe per cell (once), and its drone's rest /
+    # pre / post stamps, which depend only on that drone's flags: kept with the drone's
+    # version (the count of its accepted stretches) they were stamped at.
+    m_of = np.full(n_det, -1, dtype=np.int64)
+    first = np.empty((n_det, n_sp), dtype=np.int64)
+    last = np.empty((n_det, n_sp), dtype=np.int64)
+    probe_at = np.empty((n_det, w), dtype=np.int64)
+    rest = np.empty((n_det, n_sp), dtype=np.int64)
+    pre = np.empty((n_det, n_sp), dtype=np.int64)
+    post = np.empty((n_det, n_sp), dtype=np.int64)
+    stamped_at = np.full(n_det, -1, dtype=np.int64)
+    version = np.zeros(n, dtype=np.int64)
+    searched = np.full(n_det, -1, dtype=np.int64)
+    new_c = np.empty(n_sp, dtype=np.int64)
+    trial = np.empty(w, dtype=np.bool_)
+    accepted = 0
+    for _ in range(rounds):
+        changed = False
+        for t in range(n_det):
+            i, d0, d1 = det[t, 0], det[t, 1], det[t, 2]
+            if searched[t] == accepted:
+                continue
+            searched[t] = accepted
+            r0, r1 = _run_around(spray[i], d0, d1)
+            if m_of[t] < 0:
+                probes, probe_of = probes_kernel(xy[i, d0:d1], res)
+                m_of[t] = probes.shape[0]
+                for c in range(n_sp):
+                    first[t, c] = probes.shape[0]
+                    last[t, c] = -1
+                _first_last(x0, y0, res, ny, nx, probes, r, first[t], last[t], index)
+                for k in range(d1 - d0):
+                    probe_at[t, k] = probe_of[k]
+            if stamped_at[t] != version[i]:
+                stamped_at[t] = version[i]
+                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], 0, w, r0, r1, r, on, rest[t], mark, pid,
+                             index)
+                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, d0, 0, 0, r, on, pre[t], mark, pid,
+                             index)
+                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], d1, r1, 0, 0, r, on, post[t], mark, pid,
+                             index)
+            m = m_of[t]
+            a, b = best_gap_parts_kernel(total, own[i], rest[t], pre[t], post[t], first[t], last[t], m, n_min,
+                                         0 if d0 > r0 else n_min, 0 if r1 > d1 else n_min)
+            for k in range(w):
+                trial[k] = flags[i, k]
+            same = True
+            for k in range(d0, d1):
+                p = probe_at[t, k - d0]
+                trial[k] = spray[i, k] and (p < a or p >= b)
+                same = same and trial[k] == flags[i, k]
+            if same:
+                continue
+            pid = _stamp(x0, y0, res, ny, nx, xy[i], trial, near[i], 0, w, 0, 0, r, on, new_c, mark, pid, index)
+            if miscount_kernel(total, own[i], new_c) < miscount_kernel(total, own[i], own[i]):
+                for k in range(w):
+                    flags[i, k] = trial[k]
+                for c in range(n_sp):
+                    total[c] += new_c[c] - own[i, c]
+                    own[i, c] = new_c[c]
+                changed = True
+                version[i] += 1
+                accepted += 1
+                searched[t] = accepted
+        if not changed:
+            break
+
+
+def window_kernel(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, spray: BoolArray,
+    cand: BoolArray, near: BoolArray, index: IntArray, cells: IntArray, r: float, min_new_fraction: float,
+    n_min: int, rounds: int,
+) -> None:
+    """Valve flags of one window's samples into ``flags`` (n, W), which holds the base flags.
+
+    ``xy`` (n, W, 2) the drones' samples in the window, ``spray`` the base flags near the
+    window, ``cand`` the detouring samples decided here, ``near`` the samples whose discs
+    can reach the window's raster; ``index`` maps a flat cell to its sprayable cell (-1:
+    none) and ``cells`` a sprayable cell back to its flat cell. Two kernels called from
+    Python (a kernel calling both would compile both again, ~2 s more at build time)."""
+    mark = np.zeros(index.shape[0], dtype=np.int64)
+    pid = _rule(x0, y0, res, ny, nx, xy, flags, cand, near, index, cells, r, min_new_fraction, mark)
+    _descend(x0, y0, res, ny, nx, xy, flags, spray, cand, near, index, cells.shape[0], r, n_min, rounds, mark, pid)
