@@ -20,9 +20,10 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from agri_common.field import Field
-from agri_common.types import BoolArray, FloatArray
+from agri_common.types import BoolArray, FloatArray, IntArray
+from agri_formation.bounds_kernels import active_kernel, bounds_kernel, widest_kernel
 from agri_formation.config import FormationConfig
-from agri_formation.kernels import best_split_kernel, inside_runs_kernel, keepout_chords_kernel, sweeps_kernel
+from agri_formation.kernels import inside_runs_kernel, keepout_chords_kernel, sweeps_kernel
 from agri_formation.lateral import bump_half_width, field_limits, runs
 
 _INSIDE_TOL_M = 1e-9
@@ -55,9 +56,10 @@ def solve_line(offsets: FloatArray, lower: FloatArray, upper: FloatArray, spacin
 def lateral_bounds(
     origin_m: FloatArray, axis: FloatArray, offsets: FloatArray, field: Field, *,
     regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
-) -> tuple[FloatArray, FloatArray, list[tuple[int, int]]]:
+) -> tuple[FloatArray, FloatArray, IntArray]:
     """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N), and the
-    half-open runs of samples where some bound is set (everywhere else they are -inf/inf).
+    runs of samples where some bound is set, as rows (keep-out, start, stop), half-open
+    (everywhere else the bounds are -inf/inf).
 
     ``regions`` is (field plus margin while spraying, field plus turn margin); the
     region of a sample follows ``spraying``.
@@ -67,35 +69,22 @@ def lateral_bounds(
     upper = np.full((n, N), np.inf)
     centers, radii = keepout_discs(field, cfg.tracking_buffer_m)
     if radii.size == 0:
-        return lower, upper, []
+        return lower, upper, np.zeros((0, 3), dtype=np.int64)
     c = np.empty((N, radii.size))
     h = np.empty_like(c)
     w = np.empty_like(c)
     keepout_chords_kernel(np.ascontiguousarray(origin_m), np.ascontiguousarray(axis), centers, radii, c, h, w)
     a, b = c - h, c + h
-    touched: list[tuple[int, int]] = []
-    for k, r0, r1 in inside_runs_kernel(a, b, h, np.ascontiguousarray(offsets, dtype=np.float64),
-                                        _INSIDE_TOL_M).tolist():
-        cut = np.isfinite(h[r0:r1, k])
-        inside_k = cut[None, :] & (offsets[:, None] > a[r0:r1, k] + _INSIDE_TOL_M) & (
-            offsets[:, None] < b[r0:r1, k] - _INSIDE_TOL_M)
-        ks = r0 + int(np.argmin(np.abs(w[r0:r1, k])))
-        blocked = np.any(inside_k, axis=1)
-        idx = np.flatnonzero(blocked)
-        region = regions[0] if spraying[ks] else regions[1]
-        lo_f, hi_f = field_limits(origin_m[ks:ks + 1], axis[ks:ks + 1], region)
-        chords = np.array([(a[ks, j], b[ks, j]) for j in range(radii.size) if np.isfinite(h[ks, j])],
-                          dtype=np.float64).reshape(-1, 2)
-        split = best_split_kernel(offsets, idx, float(a[ks, k]), float(b[ks, k]), float(lo_f[0]), float(hi_f[0]),
-                                  chords, blocked, cfg.min_separation_m, cfg.clear_lane_weight)
-        for rank, i in enumerate(idx):
-            sel = inside_k[i]
-            if rank < split:
-                upper[i, r0:r1] = np.where(sel, np.minimum(upper[i, r0:r1], a[r0:r1, k]), upper[i, r0:r1])
-            else:
-                lower[i, r0:r1] = np.where(sel, np.maximum(lower[i, r0:r1], b[r0:r1, k]), lower[i, r0:r1])
-        touched.append((r0, r1))
-    return lower, upper, touched
+    off = np.ascontiguousarray(offsets, dtype=np.float64)
+    found = inside_runs_kernel(a, b, h, off, _INSIDE_TOL_M)
+    ks = widest_kernel(found, w)
+    lo_f, hi_f = np.empty(ks.shape[0]), np.empty(ks.shape[0])
+    for r, sel in ((0, spraying[ks]), (1, ~spraying[ks])):
+        if np.any(sel):
+            lo_f[sel], hi_f[sel] = field_limits(origin_m[ks[sel]], axis[ks[sel]], regions[r])
+    bounds_kernel(found, a, b, h, off, ks, lo_f, hi_f, _INSIDE_TOL_M, cfg.min_separation_m, cfg.clear_lane_weight,
+                  lower, upper)
+    return lower, upper, found
 
 
 def deform_lateral(
@@ -110,13 +99,7 @@ def deform_lateral(
     # make, change: elsewhere every requirement is zero (the lanes are >= min_separation_m
     # apart) and no bump reaches.
     active = np.zeros(origin_m.shape[0], dtype=np.bool_)
-    r_max = 0.0
-    for r0, r1 in touched:
-        lo, up = lower[:, r0:r1], upper[:, r0:r1]
-        excess = np.maximum(np.where(np.isfinite(lo), lo - offsets[:, None], 0.0),
-                            np.where(np.isfinite(up), offsets[:, None] - up, 0.0))
-        r_max = max(r_max, float(excess.max(initial=0.0)))
-        active[r0:r1] |= np.any(excess > 0.0, axis=0)
+    r_max = active_kernel(touched, lower, upper, np.ascontiguousarray(offsets, dtype=np.float64), active)
     if r_max <= 0.0:
         return result
     reach = float(bump_half_width(np.array([r_max]), cfg.detour_slope, cfg.detour_min_width_m,
