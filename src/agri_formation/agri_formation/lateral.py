@@ -99,8 +99,38 @@ _KERNEL_CURVATURE = 6.0  # max |K''|
 
 @njit
 def _bump_max(coord: FloatArray, cols: IntArray, r: FloatArray, w: FloatArray, out: FloatArray) -> None:
-    """``out = max(out, r_t K((coord - coord[cols_t]) / w_t))`` over the bumps t, each only
-    over the samples within its half-width."""
+    """``out = max(out, r_t K((coord - coord[cols_t]) / w_t))`` over the bumps t, each over the
+    samples within its half-width, but only where it can be the max.
+
+    The half-width grows with the height, and K decreases with ``|u|``: a bump at least as
+    high as t and no farther from a sample than t's centre is at least t's value there. So
+    the bumps go highest first, and each one's walk outwards from its centre stops at the
+    first centre of a bump already done (from there on that bump is at least as high;
+    beyond its reach both are zero). The max is the one over every bump, up to the rounding
+    of K (exact where K rounds monotonically: on the paper's fields the plans are
+    bit-identical)."""
+    n = coord.shape[0]
+    done = np.zeros(n, dtype=np.bool_)
+    for t in np.argsort(-r, kind="mergesort"):
+        j = cols[t]
+        rt, wt, c = r[t], w[t], coord[j]
+        out[j] = max(out[j], rt)
+        k = j - 1
+        while k >= 0 and c - coord[k] < wt and not done[k]:
+            u = (c - coord[k]) / wt
+            out[k] = max(out[k], rt * (1.0 - u * u * (3.0 - 2.0 * u)))
+            k -= 1
+        k = j + 1
+        while k < n and coord[k] - c < wt and not done[k]:
+            u = (coord[k] - c) / wt
+            out[k] = max(out[k], rt * (1.0 - u * u * (3.0 - 2.0 * u)))
+            k += 1
+        done[j] = True
+
+
+@njit
+def _bump_max_every(coord: FloatArray, cols: IntArray, r: FloatArray, w: FloatArray, out: FloatArray) -> None:
+    """:func:`_bump_max` evaluating every bump at every sample in its reach (the reference)."""
     n = coord.shape[0]
     for t in range(cols.shape[0]):
         j = cols[t]

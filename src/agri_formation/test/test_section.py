@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, make_grid
 from agri_common.field import field_from_dict
 from agri_formation import section
-from agri_formation.lateral import envelope, runs
+from agri_formation.lateral import _bump_max, _bump_max_every, bump_half_width, envelope, runs
 from agri_formation.raster_kernels import pass_counts
 from agri_formation.section import best_gap, section_control
 
@@ -146,3 +146,22 @@ def test_window_kernel_gives_the_reference_flags(px: float, py: float, radius: f
     finally:
         section.window_flags = window_flags
     np.testing.assert_array_equal(kernel, reference)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_pruned_bumps_give_every_bumps_max(seed: int, smooth: bool) -> None:
+    rng = np.random.default_rng(seed)
+    m = 400
+    coord = np.cumsum(rng.uniform(0.0, 0.1, m))  # repeated coordinates too
+    if smooth:  # a detour's requirement: one chord-shaped hump
+        x = np.linspace(-1.5, 1.5, m)
+        req = np.where(np.abs(x) < 1.0, rng.uniform(1.0, 9.0) * np.sqrt(np.maximum(1.0 - x * x, 0.0)), 0.0)
+    else:
+        req = np.where(rng.random(m) < 0.3, rng.uniform(0.0, 5.0, m), 0.0)
+    cols = np.flatnonzero(req > 0.0)
+    widths = bump_half_width(req[cols], 2.5, 1.0, 1.5)
+    pruned, every = np.zeros(m), np.zeros(m)
+    _bump_max(coord, cols, req[cols], widths, pruned)
+    _bump_max_every(coord, cols, req[cols], widths, every)
+    np.testing.assert_allclose(pruned, every, rtol=0.0, atol=1e-12)
