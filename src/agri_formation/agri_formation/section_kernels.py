@@ -22,13 +22,7 @@ import numpy as np
 
 from agri_common.jit import jit
 from agri_common.types import BoolArray, FloatArray, IntArray
-from agri_formation.raster_kernels import (
-    _first_last,
-    _new_share,
-    _stamp_passes,
-    best_gap_parts_kernel,
-    miscount_kernel,
-)
+from agri_formation.raster_kernels import _best_stretch, _first_last, _new_share, _stamp_passes
 
 
 @jit
@@ -166,12 +160,53 @@ def _detours(cand: BoolArray) -> IntArray:
 
 
 @jit
+def _gap_on_cells(
+    total: IntArray, own_run: IntArray, pre: IntArray, post: IntArray, first: IntArray, last: IntArray,
+    cells: IntArray, m: int, min_gap: int, min_piece_start: int, min_piece_end: int,
+) -> tuple[int, int]:
+    """:func:`agri_formation.raster_kernels.best_gap_parts_kernel` with ``rest = own - own_run``
+    (the drone's passes outside its run around the detour), over the ``cells`` its run can
+    reach: every other cell has no pass of the run (``pre``, ``post`` zero, no probe), so it
+    adds the same count to every stretch and to none, and the best stretch is the same."""
+    size = m + 2
+    c0 = np.zeros((size, size), dtype=np.int64)
+    c1 = np.zeros((size, size), dtype=np.int64)
+    n1 = 0
+    n2 = 0
+    no_gap = 0
+    for q in range(cells.shape[0]):
+        c = cells[q]
+        other = total[c] - own_run[c]
+        f = 0 if pre[c] > 0 else first[c] + 1
+        lp = m + 1 if post[c] > 0 else last[c] + 1
+        covered = f <= m or lp == m + 1
+        if other >= 2:
+            n2 += 1
+            no_gap += 1
+        elif other == 1:
+            n1 += 1
+            c1[f, lp] += 1
+            if covered:
+                no_gap += 1
+        else:
+            c0[f, lp] += 1
+            if not covered:
+                no_gap += 1
+    return _best_stretch(c0, c1, n1, n2, no_gap, m, min_gap, min_piece_start, min_piece_end)
+
+
+@jit
 def _descend(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, spray: BoolArray,
     cand: BoolArray, near: BoolArray, index: IntArray, n_sp: int, r: float, n_min: int, rounds: int, mark: IntArray,
     pid: int,
 ) -> None:
-    """The stretch descent (``descend`` of :func:`agri_formation.section.window_reference`) on ``flags``."""
+    """The stretch descent (``descend`` of :func:`agri_formation.section.window_reference`) on ``flags``.
+
+    A detour's run (the drone's spray-on run around it) is a set of whole passes: a trial
+    stretch changes only that run's passes, so only the cells the run can reach (discs of
+    radius ``r + 2 res`` at its samples, a superset) are counted, and the drone's other
+    passes are ``own - own_run``; the searches and acceptance tests are the whole window's."""
     n, w = flags.shape
     on = np.empty(w, dtype=np.bool_)
     own = np.zeros((n, n_sp), dtype=np.int64)
@@ -182,14 +217,17 @@ def _descend(
             total[c] += own[i, c]
     det = _detours(cand)
     n_det = det.shape[0]
-    # Per detour: its probes and the first/last probe per cell (once), and its drone's rest /
-    # pre / post stamps, which depend only on that drone's flags: kept with the drone's
-    # version (the count of its accepted stretches) they were stamped at.
+    # Per detour (once): its run, the cells that run can reach, its probes and the first/last
+    # probe per cell; and the run's own / pre / post stamps, which depend only on its drone's
+    # flags: kept with the drone's version (the count of its accepted stretches).
     m_of = np.full(n_det, -1, dtype=np.int64)
+    run = np.empty((n_det, 2), dtype=np.int64)
+    reach = np.empty((n_det, n_sp), dtype=np.int64)
+    reach_n = np.zeros(n_det, dtype=np.int64)
     first = np.empty((n_det, n_sp), dtype=np.int64)
     last = np.empty((n_det, n_sp), dtype=np.int64)
     probe_at = np.empty((n_det, w), dtype=np.int64)
-    rest = np.empty((n_det, n_sp), dtype=np.int64)
+    own_run = np.empty((n_det, n_sp), dtype=np.int64)
     pre = np.empty((n_det, n_sp), dtype=np.int64)
     post = np.empty((n_det, n_sp), dtype=np.int64)
     stamped_at = np.full(n_det, -1, dtype=np.int64)
@@ -205,8 +243,15 @@ def _descend(
             if searched[t] == accepted:
                 continue
             searched[t] = accepted
-            r0, r1 = _run_around(spray[i], d0, d1)
             if m_of[t] < 0:
+                r0, r1 = _run_around(spray[i], d0, d1)
+                run[t, 0], run[t, 1] = r0, r1
+                pid = _stamp(x0, y0, res, ny, nx, xy[i], spray[i], near[i], r0, r1, 0, 0, r + 2.0 * res, on, new_c,
+                             mark, pid, index)
+                for c in range(n_sp):
+                    if new_c[c] > 0:
+                        reach[t, reach_n[t]] = c
+                        reach_n[t] += 1
                 probes, probe_of = probes_kernel(xy[i, d0:d1], res)
                 m_of[t] = probes.shape[0]
                 for c in range(n_sp):
@@ -215,17 +260,19 @@ def _descend(
                 _first_last(x0, y0, res, ny, nx, probes, r, first[t], last[t], index)
                 for k in range(d1 - d0):
                     probe_at[t, k] = probe_of[k]
+            r0, r1 = run[t, 0], run[t, 1]
+            cells = reach[t, :reach_n[t]]
             if stamped_at[t] != version[i]:
                 stamped_at[t] = version[i]
-                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], 0, w, r0, r1, r, on, rest[t], mark, pid,
-                             index)
+                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, r1, 0, 0, r, on, own_run[t], mark,
+                             pid, index)
                 pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, d0, 0, 0, r, on, pre[t], mark, pid,
                              index)
                 pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], d1, r1, 0, 0, r, on, post[t], mark, pid,
                              index)
             m = m_of[t]
-            a, b = best_gap_parts_kernel(total, own[i], rest[t], pre[t], post[t], first[t], last[t], m, n_min,
-                                         0 if d0 > r0 else n_min, 0 if r1 > d1 else n_min)
+            a, b = _gap_on_cells(total, own_run[t], pre[t], post[t], first[t], last[t], cells, m, n_min,
+                                 0 if d0 > r0 else n_min, 0 if r1 > d1 else n_min)
             for k in range(w):
                 trial[k] = flags[i, k]
             same = True
@@ -235,13 +282,23 @@ def _descend(
                 same = same and trial[k] == flags[i, k]
             if same:
                 continue
-            pid = _stamp(x0, y0, res, ny, nx, xy[i], trial, near[i], 0, w, 0, 0, r, on, new_c, mark, pid, index)
-            if miscount_kernel(total, own[i], new_c) < miscount_kernel(total, own[i], own[i]):
+            pid = _stamp(x0, y0, res, ny, nx, xy[i], trial, near[i], r0, r1, 0, 0, r, on, new_c, mark, pid, index)
+            # Mis-sprayed cells with the trial run against now (equal outside the run's reach).
+            bad_new, bad_now = 0, 0
+            for q in range(cells.shape[0]):
+                c = cells[q]
+                if total[c] - own_run[t, c] + new_c[c] != 1:
+                    bad_new += 1
+                if total[c] != 1:
+                    bad_now += 1
+            if bad_new < bad_now:
                 for k in range(w):
                     flags[i, k] = trial[k]
-                for c in range(n_sp):
-                    total[c] += new_c[c] - own[i, c]
-                    own[i, c] = new_c[c]
+                for q in range(cells.shape[0]):
+                    c = cells[q]
+                    delta = new_c[c] - own_run[t, c]
+                    total[c] += delta
+                    own[i, c] += delta
                 changed = True
                 version[i] += 1
                 accepted += 1
