@@ -18,46 +18,106 @@ from agri_common.types import BoolArray, FloatArray
 
 
 @jit
+def _min4(x: FloatArray, cx: float, cy: float) -> float:
+    """Smallest ``(x - cx)**2 + (y - cy)**2`` over the rows (x, y, ...) of ``x`` (L, >=2), in
+    four interleaved running minima (independent chains; a minimum is exact in any order)."""
+    m0 = m1 = m2 = m3 = np.inf
+    n = x.shape[0]
+    q = 0
+    while q + 4 <= n:
+        dx, dy = x[q, 0] - cx, x[q, 1] - cy
+        d0 = dx * dx + dy * dy
+        dx, dy = x[q + 1, 0] - cx, x[q + 1, 1] - cy
+        d1 = dx * dx + dy * dy
+        dx, dy = x[q + 2, 0] - cx, x[q + 2, 1] - cy
+        d2 = dx * dx + dy * dy
+        dx, dy = x[q + 3, 0] - cx, x[q + 3, 1] - cy
+        d3 = dx * dx + dy * dy
+        m0 = d0 if d0 < m0 else m0
+        m1 = d1 if d1 < m1 else m1
+        m2 = d2 if d2 < m2 else m2
+        m3 = d3 if d3 < m3 else m3
+        q += 4
+    while q < n:
+        dx, dy = x[q, 0] - cx, x[q, 1] - cy
+        d0 = dx * dx + dy * dy
+        m0 = d0 if d0 < m0 else m0
+        q += 1
+    return min(m0, m1, m2, m3)
+
+
+@jit
 def clearance_min_kernel(positions: FloatArray, centers: FloatArray, radii: FloatArray) -> tuple[float, int, int]:
     """Smallest ``|p - c| - r`` over every sample and keep-out, and a (drone, sample) where it
-    is reached. Per keep-out the smallest squared distance is found and its root taken once:
-    ``sqrt`` and the subtraction are monotone (correctly rounded), so the value is the
-    element-wise form's exactly."""
+    is reached (the first in drone-major order, found after the minimum). Per keep-out the
+    smallest squared distance is found and its root taken once: ``sqrt`` and the
+    subtraction are monotone (correctly rounded), so the value is the element-wise form's
+    exactly."""
     n, m = positions.shape[0], positions.shape[1]
-    best, bi, bk = np.inf, 0, 0
+    flat = positions.reshape(n * m, positions.shape[2])
+    best, bj, b2 = np.inf, -1, np.inf
     for j in range(centers.shape[0]):
-        cx, cy = centers[j, 0], centers[j, 1]
-        d2_min, ji, jk = np.inf, 0, 0
-        for i in range(n):
-            for k in range(m):
-                dx = positions[i, k, 0] - cx
-                dy = positions[i, k, 1] - cy
-                d2 = dx * dx + dy * dy
-                if d2 < d2_min:
-                    d2_min, ji, jk = d2, i, k
+        d2_min = _min4(flat, centers[j, 0], centers[j, 1])
         d = math.sqrt(d2_min) - radii[j]
         if d < best:
-            best, bi, bk = d, ji, jk
-    return best, bi, bk
+            best, bj, b2 = d, j, d2_min
+    if bj >= 0:
+        cx, cy = centers[bj, 0], centers[bj, 1]
+        for q in range(n * m):
+            dx, dy = flat[q, 0] - cx, flat[q, 1] - cy
+            if dx * dx + dy * dy == b2:
+                return best, q // m, q % m
+    return best, 0, 0
 
 
 @jit
 def separation_min_kernel(positions: FloatArray) -> tuple[float, int]:
-    """Smallest distance between two drones at equal time, and a sample where it is reached
-    (the root of the smallest squared distance: the element-wise form's value exactly)."""
+    """Smallest distance between two drones at equal time, and the first sample where it is
+    reached (the root of the smallest squared distance: the element-wise form's value
+    exactly). Pair by pair, in two interleaved running minima with the first sample of each."""
     n, m, dim = positions.shape
     best2, bk = np.inf, 0
-    for k in range(m):
-        for i in range(n):
-            for j in range(i + 1, n):
+    for i in range(n):
+        for j in range(i + 1, n):
+            m0 = m1 = np.inf
+            k0 = k1 = 0
+            k = 0
+            while k + 2 <= m:
+                d = positions[i, k, 0] - positions[j, k, 0]
+                e = positions[i, k + 1, 0] - positions[j, k + 1, 0]
+                d2 = d * d
+                e2 = e * e
+                for c in range(1, dim):
+                    d = positions[i, k, c] - positions[j, k, c]
+                    e = positions[i, k + 1, c] - positions[j, k + 1, c]
+                    d2 += d * d
+                    e2 += e * e
+                if d2 < m0:
+                    m0, k0 = d2, k
+                if e2 < m1:
+                    m1, k1 = e2, k + 1
+                k += 2
+            if k < m:
                 d = positions[i, k, 0] - positions[j, k, 0]
                 d2 = d * d
                 for c in range(1, dim):
                     d = positions[i, k, c] - positions[j, k, c]
                     d2 += d * d
-                if d2 < best2:
-                    best2, bk = d2, k
+                if d2 < m0:
+                    m0, k0 = d2, k
+            p2, pk = _pick(m0, k0, m1, k1)
+            best2, bk = _pick(best2, bk, p2, pk)
     return math.sqrt(best2), bk
+
+
+@jit
+def _pick(m0: float, k0: int, m1: float, k1: int) -> tuple[float, int]:
+    """The smaller of two running minima and the first sample where it is reached."""
+    if m1 < m0:
+        return m1, k1
+    if m0 < m1:
+        return m0, k0
+    return m0, min(k0, k1)
 
 
 @jit

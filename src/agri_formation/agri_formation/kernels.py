@@ -287,18 +287,21 @@ def derivatives_kernel(t: FloatArray, positions: FloatArray, step: float, vel: F
     n, big_n = positions.shape[0], positions.shape[1]
     uni = step > 0.0 or _uniform(t, 0, big_n)
     dxu = step if step > 0.0 else t[1] - t[0]
-    if uni:
+    if uni:  # each drone's (N, 3) samples as one contiguous row: the same formula per element
         two = 2.0 * dxu
+        e = 3 * big_n
         for i in range(n):
+            p, v, g = positions[i].reshape(e), vel[i].reshape(e), acc[i].reshape(e)
+            for q in range(3, e - 3):
+                v[q] = (p[q + 3] - p[q - 3]) / two
             for c in range(3):
-                for k in range(1, big_n - 1):
-                    vel[i, k, c] = (positions[i, k + 1, c] - positions[i, k - 1, c]) / two
-                vel[i, 0, c] = (positions[i, 1, c] - positions[i, 0, c]) / dxu
-                vel[i, big_n - 1, c] = (positions[i, big_n - 1, c] - positions[i, big_n - 2, c]) / dxu
-                for k in range(1, big_n - 1):
-                    acc[i, k, c] = (vel[i, k + 1, c] - vel[i, k - 1, c]) / two
-                acc[i, 0, c] = (vel[i, 1, c] - vel[i, 0, c]) / dxu
-                acc[i, big_n - 1, c] = (vel[i, big_n - 1, c] - vel[i, big_n - 2, c]) / dxu
+                v[c] = (p[3 + c] - p[c]) / dxu
+                v[e - 3 + c] = (p[e - 3 + c] - p[e - 6 + c]) / dxu
+            for q in range(3, e - 3):
+                g[q] = (v[q + 3] - v[q - 3]) / two
+            for c in range(3):
+                g[c] = (v[3 + c] - v[c]) / dxu
+                g[e - 3 + c] = (v[e - 3 + c] - v[e - 6 + c]) / dxu
         return
     f = np.empty(big_n)
     v = np.empty(big_n)
