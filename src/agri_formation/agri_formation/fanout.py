@@ -35,7 +35,7 @@ from agri_formation.checks import (
 from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.deform import deform_lateral
 from agri_formation.errors import FormationConfigError, FormationError
-from agri_formation.kernels import arclength_kernel
+from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.section import base_spray, section_control
@@ -113,7 +113,8 @@ def formation_part(
         arclength_kernel(np.ascontiguousarray(ls.xy_m), ell)
         s = deform_lateral(ls.xy_m, axis, ell, offsets, field=field, regions=regions,
                            spraying=spraying, cfg=cfg)
-        pos = ls.xy_m[None] + s[:, :, None] * axis[None]
+        pos = np.empty((s.shape[0], ls.n, 3))
+        positions_kernel(np.ascontiguousarray(ls.xy_m), s, np.ascontiguousarray(axis), ls.z_m, pos)
         return axis, s, pos
 
     ls0 = LeaderSamples.from_trajectory(leader)
@@ -126,8 +127,7 @@ def formation_part(
                                   cfg=cfg)
         if done:
             break
-    z = np.broadcast_to(ls1.z_m[None, :, None], (cfg.n_drones, ls1.n, 1))
-    return FormationPart(ls1, axis, s, np.concatenate([pos, z], axis=2))
+    return FormationPart(ls1, axis, s, pos)
 
 
 def _concat(segments: list[Segment], n: int) -> tuple[FloatArray, FloatArray]:

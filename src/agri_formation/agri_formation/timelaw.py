@@ -24,7 +24,8 @@ import numpy as np
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, UInt8Array
 from agri_formation.config import FormationConfig
-from agri_formation.kernels import derivatives_kernel, interp_rows_kernel, kinematics_kernel
+from agri_formation.diff_kernels import derivatives_kernel, kinematics_kernel
+from agri_formation.kernels import interp_rows_kernel, scatter_max_kernel
 from agri_formation.lateral import envelope
 
 _ACCEL_SHARE = 0.9
@@ -67,13 +68,12 @@ def kinematics(
     Only the stretches where a drone's offset from the leader changes (padded by a few
     samples) are differenced per drone; elsewhere every drone moves as the leader does,
     so its speed is the leader's and nothing moves relative to it
-    (:func:`agri_formation.kernels.kinematics_kernel`).
+    (:func:`agri_formation.diff_kernels.kinematics_kernel`).
     """
     n = t_s.shape[0]
     speed, acc = np.empty(n), np.empty(n)
     moving = np.empty(n, dtype=np.bool_)
-    kinematics_kernel(np.ascontiguousarray(t_s, dtype=np.float64),
-                      np.ascontiguousarray(positions_m[..., :2], dtype=np.float64),
+    kinematics_kernel(np.ascontiguousarray(t_s, dtype=np.float64), np.ascontiguousarray(positions_m, dtype=np.float64),
                       np.ascontiguousarray(leader_xy_m, dtype=np.float64), speed, acc, moving)
     return speed, acc, moving
 
@@ -83,7 +83,7 @@ def warp_factor(
 ) -> FloatArray:
     """(N,) clock stretch sigma >= 1 over the leader's time ``tau_s``.
 
-    ``positions_m`` is (n, N, 2), the drones' paths, and ``leader_xy_m`` (N, 2) the
+    ``positions_m`` is (n, N, >=2), the drones' paths, and ``leader_xy_m`` (N, 2) the
     leader's, both sampled at ``tau_s``. Where no drone moves relative to the leader
     the leader's own time law (the planner's) stands.
     """
@@ -106,7 +106,7 @@ def refine_warp(
 ) -> tuple[FloatArray, bool]:
     """Stretch ``sigma`` (over ``tau_s``) where the retimed samples still break a limit.
 
-    ``positions_m`` (n, M, 2) and ``leader_xy_m`` (M, 2) are sampled at the new times
+    ``positions_m`` (n, M, >=2) and ``leader_xy_m`` (M, 2) are sampled at the new times
     ``t_j`` that came from leader times ``tau_j``. Where a drone moving relative to the
     leader exceeds the acceleration budget or the speed limit, the clock is slowed by
     the acceleration excess (a smooth bend's acceleration scales as 1 / sigma^2, a
@@ -127,7 +127,7 @@ def refine_warp(
     # margin; only where a limit is exceeded (not a blanket stretch elsewhere).
     idx = np.clip(np.searchsorted(tau_j, tau_s), 0, tau_j.shape[0] - 1)
     peak = np.zeros(tau_s.shape[0])
-    np.maximum.at(peak, np.clip(np.searchsorted(tau_s, tau_j), 0, tau_s.shape[0] - 1), ratio)
+    scatter_max_kernel(peak, np.clip(np.searchsorted(tau_s, tau_j), 0, tau_s.shape[0] - 1), ratio)
     near = np.maximum.reduce([ratio[idx], ratio[np.maximum(idx - 1, 0)], peak, np.concatenate([peak[1:], [0.0]])])
     excess = np.where(near > 1.0 + 1e-3, sigma * near * 1.02 - sigma, 0.0)
     return sigma + envelope(excess, tau_s, cfg.warp_rate_per_s, cfg.warp_width_s), False
@@ -163,7 +163,7 @@ def derivatives(t_s: FloatArray, positions_m: FloatArray) -> tuple[FloatArray, F
 
     Uniform sample times (every reference of the fan-out) take the constant-step
     formula, equal to the general one to rounding
-    (:func:`agri_formation.kernels.derivatives_kernel`).
+    (:func:`agri_formation.diff_kernels.derivatives_kernel`).
     """
     if t_s.shape[0] < 3:
         z = np.zeros_like(positions_m)
