@@ -90,9 +90,15 @@ def test_state_zero_waits_for_the_named_subscriber(tmp_path: Path) -> None:
     late: Listener | None = None
     try:
         with _sim(tmp_path, wait_for_subscribers=["late_watch"], wait_for_subscribers_timeout_s=0.0) as proc:
-            other.spin_for(4.0)  # ample for discovery: the sim is up and matched, yet silent
+            # up (it said so) and discovered (its publishers seen here), then silent for 2 s more
+            end = time.monotonic() + 120.0  # a loaded machine took > 4 s to start it
+            while ("start gate" not in proc.output() or other.node.count_publishers("/fleet/state") < 1) \
+                    and time.monotonic() < end:
+                other.spin_for(0.1)
+            assert "start gate" in proc.output(), proc.output()
+            assert other.node.count_publishers("/fleet/state") >= 1, "the sim's publisher was never discovered"
+            other.spin_for(2.0)
             assert other.steps == set(), proc.output()
-            assert "start gate" in proc.output()
             late = Listener("late_watch", TOPICS[:1])  # on /fleet/state only: not enough
             end = time.monotonic() + 2.0
             while time.monotonic() < end:
