@@ -234,14 +234,13 @@ def warm_up() -> float:
 
     from agri_common.field import field_from_dict
     from agri_formation.demo_leader import boustrophedon_leader
-    from agri_formation.raster_kernels import best_gap_parts_kernel, miscount_kernel
+    from agri_formation.kernels import scatter_max_kernel
 
     t0 = time.perf_counter()
     fld = field_from_dict({"name": "warm-up", "boundary": [[0, 0], [40, 0], [40, 18], [0, 18]],
                            "obstacles": [{"name": "pole", "center": [20, 4], "radius_m": 1.0}]})
     fan_out(boustrophedon_leader((0.0, 40.0), (9.0,)), fld, FormationConfig(n_drones=3))
-    # Kernels of section control's descent that so small a plan may not reach.
-    cells = np.zeros(4, dtype=np.int64)
-    miscount_kernel(cells, cells, cells)
-    best_gap_parts_kernel(cells, cells, cells, cells, cells, cells, cells, 1, 1, 0, 0)
+    # A refinement round's kernel, which so small a plan may not need (section control's
+    # kernels compile whole on its first window).
+    scatter_max_kernel(np.zeros(4), np.zeros(4, dtype=np.int64), np.zeros(4))
     return time.perf_counter() - t0
