@@ -45,7 +45,7 @@ from agri_formation.raster_kernels import (
     stamp_passes,
 )
 from agri_formation.section_kernels import window_kernel
-from agri_formation.window_raster import box_columns, window_grid
+from agri_formation.window_raster import box_columns, run_boxes, window_grid
 
 SEARCH_RESOLUTION_M = 0.2
 """Raster of the section-control search (m); the coverage report uses 0.1 m."""
@@ -73,11 +73,7 @@ def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolAr
 
 def detour_windows(xy_m: FloatArray, detour: BoolArray, pad_m: float) -> list[tuple[float, float, float, float]]:
     """Bounding boxes (min_x, min_y, max_x, max_y) of the detour runs, padded, overlapping ones merged."""
-    boxes: list[list[float]] = []
-    for i in range(xy_m.shape[0]):
-        for a, b in runs(detour[i]):
-            p = xy_m[i, a:b]
-            boxes.append([*(p.min(axis=0) - pad_m), *(p.max(axis=0) + pad_m)])
+    boxes: list[list[float]] = run_boxes(xy_m, np.ascontiguousarray(detour, dtype=np.bool_), pad_m).tolist()
     merged = True
     while merged:
         merged = False

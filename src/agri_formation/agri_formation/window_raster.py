@@ -84,3 +84,34 @@ def box_columns(xy: FloatArray, x_lo: float, y_lo: float, x_hi: float, y_hi: flo
                 stop = k + 1
                 break
     return max(first, 0), stop
+
+
+@jit
+def run_boxes(xy: FloatArray, mask: BoolArray, pad: float) -> FloatArray:
+    """Per run of ``mask[i]`` (drone by drone), the bounding box (min_x, min_y, max_x, max_y)
+    of the drone's samples ``xy[i]`` on it, grown by ``pad``."""
+    n, m = mask.shape
+    count = 0
+    for i in range(n):
+        for k in range(m):
+            if mask[i, k] and (k == 0 or not mask[i, k - 1]):
+                count += 1
+    out = np.empty((count, 4))
+    t = -1
+    for i in range(n):
+        for k in range(m):
+            if not mask[i, k]:
+                continue
+            x, y = xy[i, k, 0], xy[i, k, 1]
+            if k == 0 or not mask[i, k - 1]:
+                t += 1
+                out[t, 0], out[t, 1], out[t, 2], out[t, 3] = x, y, x, y
+            else:
+                out[t, 0], out[t, 1] = min(out[t, 0], x), min(out[t, 1], y)
+                out[t, 2], out[t, 3] = max(out[t, 2], x), max(out[t, 3], y)
+    for t in range(count):
+        out[t, 0] -= pad
+        out[t, 1] -= pad
+        out[t, 2] += pad
+        out[t, 3] += pad
+    return out
