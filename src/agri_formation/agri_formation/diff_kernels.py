@@ -204,3 +204,10 @@ def derivatives_kernel(t: FloatArray, positions: FloatArray, step: float, vel: F
             for k in range(big_n):
                 vel[i, k, c] = v[k]
                 acc[i, k, c] = g[k]
+
+
+@jit
+def gradient_kernel(f: FloatArray, t: FloatArray, out: FloatArray) -> None:
+    """``np.gradient(f, t)`` of one row (>= 2 samples) into ``out``."""
+    uni = _uniform(t, 0, t.shape[0])
+    _diff_row(f, t, uni, t[1] - t[0], out)

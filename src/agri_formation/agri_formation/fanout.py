@@ -34,6 +34,7 @@ from agri_formation.checks import (
 )
 from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.deform import deform_lateral
+from agri_formation.diff_kernels import gradient_kernel
 from agri_formation.errors import FormationConfigError, FormationError
 from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
@@ -199,7 +200,9 @@ def fan_out(
     vel, acc = derivatives(t, positions)
     yaw_mid = part.leader.yaw_rad
     yaw_u = np.concatenate([np.full(n_pre, yaw_mid[0]), yaw_mid, np.full(n_post, yaw_mid[-1])])
-    yaw_rate = np.gradient(yaw_u, t) if t.size > 2 else np.zeros_like(t)
+    yaw_rate = np.zeros_like(t)
+    if t.size > 2:
+        gradient_kernel(yaw_u, t, yaw_rate)  # np.gradient(yaw_u, t)
     yaw = np.angle(np.exp(1j * yaw_u))
 
     offsets = np.asarray(cfg.offsets_m)

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from agri_common.coverage import make_grid
 from agri_common.field import field_from_dict
+from agri_formation.diff_kernels import gradient_kernel
 from agri_formation.raster_kernels import first_last_probe, new_share
 from agri_formation.window_raster import window_grid
 
@@ -67,3 +68,15 @@ def test_first_last_probe_and_new_share_match_brute_force(seed: int) -> None:
     n_new = (cover & sprayable & ~covered).sum(axis=1)
     want = np.where(n_sp > 0, n_new / np.maximum(n_sp, 1), 0.0)
     np.testing.assert_allclose(new_share(grid, probes, 3.0, sprayable, covered), want, rtol=1e-12, atol=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_gradient_kernel_is_numpys_gradient(seed: int, uniform: bool) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 80))
+    t = np.arange(n) * 0.01 if uniform else np.cumsum(rng.uniform(1e-3, 1.0, n))
+    f = rng.normal(size=n)
+    out = np.empty(n)
+    gradient_kernel(f, t, out)
+    np.testing.assert_array_equal(out, np.gradient(f, t))
