@@ -22,7 +22,7 @@ lands. Asserted from the bag and the run's summary:
   slip, because the offset estimate kept the pre-slip reply for its 16 s window (now a
   jump resets it), and a real stall leaves the drones physically behind for a moment, so
   the max gets room. The MAVLink tracking itself is measured on a fake clock (agri_sim
-  test_mavlink_vehicle_mission, <= 0.1 m). Against the first command's clock a bag read 83 m.
+  tests/test_mavlink_mission_cosim.py, <= 0.1 m). Against the first command's clock a bag read 83 m.
 
 A one-pass field (60 x 18 m, 3 drones) keeps it near 90 s of wall time.
 """

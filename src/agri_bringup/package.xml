@@ -11,6 +11,9 @@
   <exec_depend>agri_analysis</exec_depend>
   <exec_depend>agri_sim</exec_depend>
   <exec_depend>agri_smc_controller</exec_depend>
+  <exec_depend>agri_mavlink_bridge</exec_depend>
+  <exec_depend>agri_planner</exec_depend>
+  <exec_depend>agri_formation</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>agri_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
