@@ -1,5 +1,6 @@
 """The section-control raster kernels against their plain forms: the window raster, the
-first/last covering probe, the per-probe new share, cell for cell."""
+first/last covering probe, the per-probe new share, cell for cell; and the references'
+``np.gradient`` kernel."""
 
 from __future__ import annotations
 
