@@ -260,3 +260,13 @@ def scatter_max_kernel(out: FloatArray, idx: IntArray, values: FloatArray) -> No
     """``np.maximum.at(out, idx, values)``."""
     for q in range(idx.shape[0]):
         out[idx[q]] = max(out[idx[q]], values[q])
+
+
+@jit
+def leg_kernel(start: FloatArray, end: FloatArray, lam: FloatArray, out: FloatArray) -> None:
+    """``out[i, k] = start[i] + lam[k] (end[i] - start[i])`` (n, M, 3), numpy's broadcast
+    of :func:`agri_formation.mission.leg` (the difference, then the product, then the sum)."""
+    for i in range(start.shape[0]):
+        for k in range(lam.shape[0]):
+            for c in range(3):
+                out[i, k, c] = start[i, c] + lam[k] * (end[i, c] - start[i, c])

@@ -24,6 +24,7 @@ import numpy as np
 from agri_common.types import FloatArray, Phase
 from agri_formation.config import MissionConfig
 from agri_formation.errors import FormationConfigError, FormationError
+from agri_formation.kernels import leg_kernel
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,9 @@ def leg(start_m: FloatArray, end_m: FloatArray, *, speed_mps: float, accel_mps2:
     """Straight synchronised leg of every drone from ``start_m`` to ``end_m`` ((n, 3) each)."""
     dist = float(np.max(np.linalg.norm(end_m - start_m, axis=1)))
     lam = progress_profile(dist, speed_mps, accel_mps2, dt_s)
-    pos = start_m[:, None, :] + lam[None, :, None] * (end_m - start_m)[:, None, :]
+    pos = np.empty((start_m.shape[0], lam.shape[0], 3))
+    leg_kernel(np.ascontiguousarray(start_m, dtype=np.float64), np.ascontiguousarray(end_m, dtype=np.float64), lam,
+               pos)  # start + lam (end - start)
     return Segment(pos, phase)
 
 

@@ -1,6 +1,6 @@
 """The section-control raster kernels against their plain forms: the window raster, the
 first/last covering probe, the per-probe new share, cell for cell; and the references'
-``np.gradient`` kernel."""
+``np.gradient`` and the mission legs' kernels."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from agri_common.coverage import make_grid
 from agri_common.field import field_from_dict
 from agri_formation.diff_kernels import gradient_kernel
+from agri_formation.kernels import leg_kernel
 from agri_formation.raster_kernels import first_last_probe, new_share
 from agri_formation.window_raster import window_grid
 
@@ -81,3 +82,15 @@ def test_gradient_kernel_is_numpys_gradient(seed: int, uniform: bool) -> None:
     out = np.empty(n)
     gradient_kernel(f, t, out)
     np.testing.assert_array_equal(out, np.gradient(f, t))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_leg_kernel_is_numpys_broadcast(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(1, 6)), int(rng.integers(1, 300))
+    a, b = rng.uniform(-100, 100, (n, 3)), rng.uniform(-100, 100, (n, 3))
+    lam = np.sort(rng.random(m))
+    out = np.empty((n, m, 3))
+    leg_kernel(a, b, lam, out)
+    np.testing.assert_array_equal(out, a[:, None, :] + lam[None, :, None] * (b - a)[:, None, :])
