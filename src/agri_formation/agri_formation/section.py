@@ -45,7 +45,7 @@ from agri_formation.raster_kernels import (
     stamp_passes,
 )
 from agri_formation.section_kernels import window_kernel
-from agri_formation.window_raster import box_columns, run_boxes, window_grid
+from agri_formation.window_raster import box_columns, run_boxes, window_grid, window_masks
 
 SEARCH_RESOLUTION_M = 0.2
 """Raster of the section-control search (m); the coverage report uses 0.1 m."""
@@ -152,17 +152,13 @@ def section_control(
     out = spray.copy()
     cand_all = detour & spray
     res = SEARCH_RESOLUTION_M
-    x, y = xy_m[..., 0], xy_m[..., 1]
     for box in detour_windows(xy_m, cand_all, 2.0 * radius_m + res):
         grid = window_grid(field, res, box)
-        lo_x, lo_y, hi_x, hi_y = box[0] - radius_m, box[1] - radius_m, box[2] + radius_m, box[3] + radius_m
-        w = slice(*box_columns(xy_m, lo_x, lo_y, hi_x, hi_y))  # the samples of the window, all drones
-        xw, yw = x[:, w], y[:, w]
-        near = (xw >= lo_x) & (xw <= hi_x) & (yw >= lo_y) & (yw <= hi_y)
-        cand = cand_all[:, w] & (xw >= box[0]) & (xw <= box[2]) & (yw >= box[1]) & (yw <= box[3])
-        out[:, w] = window_flags(grid, np.ascontiguousarray(xy_m[:, w, :2]), out[:, w], spray[:, w] & near, cand,
-                                 near=near, radius_m=radius_m, min_new_fraction=min_new_fraction,
-                                 min_run_m=min_run_m)
+        reach = (box[0] - radius_m, box[1] - radius_m, box[2] + radius_m, box[3] + radius_m)
+        w0, w1 = box_columns(xy_m, *reach)  # the samples of the window, all drones
+        xy_w, near, cand, spray_near = window_masks(xy_m, cand_all, spray, w0, w1, np.array(box), np.array(reach))
+        out[:, w0:w1] = window_flags(grid, xy_w, out[:, w0:w1], spray_near, cand, near=near, radius_m=radius_m,
+                                     min_new_fraction=min_new_fraction, min_run_m=min_run_m)
     return out
 
 

@@ -115,3 +115,25 @@ def run_boxes(xy: FloatArray, mask: BoolArray, pad: float) -> FloatArray:
         out[t, 2] += pad
         out[t, 3] += pad
     return out
+
+
+@jit
+def window_masks(
+    xy: FloatArray, cand_all: BoolArray, spray: BoolArray, w0: int, w1: int, box: FloatArray, reach: FloatArray,
+) -> tuple[FloatArray, BoolArray, BoolArray, BoolArray]:
+    """The samples ``w0 <= k < w1`` of a window: the drones' (x, y) (n, W, 2), ``near`` (inside
+    the closed ``reach`` box, so a disc there can touch the window's raster), ``cand``
+    (``cand_all`` inside the closed ``box``) and ``spray & near``."""
+    n, w = xy.shape[0], w1 - w0
+    pts = np.empty((n, w, 2))
+    near = np.empty((n, w), dtype=np.bool_)
+    cand = np.empty((n, w), dtype=np.bool_)
+    spray_near = np.empty((n, w), dtype=np.bool_)
+    for i in range(n):
+        for q in range(w):
+            x, y = xy[i, w0 + q, 0], xy[i, w0 + q, 1]
+            pts[i, q, 0], pts[i, q, 1] = x, y
+            near[i, q] = x >= reach[0] and x <= reach[2] and y >= reach[1] and y <= reach[3]
+            cand[i, q] = cand_all[i, w0 + q] and x >= box[0] and x <= box[2] and y >= box[1] and y <= box[3]
+            spray_near[i, q] = spray[i, w0 + q] and near[i, q]
+    return pts, near, cand, spray_near
