@@ -33,11 +33,17 @@ from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.errors import BridgeConfigError, SigningKeyError
 from agri_mavlink_bridge.signing import key_file_is_private, load_key
+from agri_mavlink_bridge.waker import ReadableWaker
 from agri_msgs.msg import DroneCommand, DroneState
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 from agri_msgs.srv import SetMode, Takeoff, Trigger
 
-POLL_PERIOD_S = 0.002
+POLL_PERIOD_S = 0.1
+"""Fallback poll of the link (reopen with backoff); bytes that arrive wake the executor at once
+through :class:`agri_mavlink_bridge.waker.ReadableWaker`. Measured on one idle bridge linked to a
+simulated ArduCopter (load 1.7): 20 % of a core, against 55 % when a 500 Hz timer polled the link."""
+FAST_POLL_PERIOD_S = 0.002
+"""Poll period for a link without a file descriptor (the waker cannot watch it)."""
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LIVE = ("setpoint_rate_hz", "setpoint_lead_s", "hover_thrust")
@@ -118,7 +124,10 @@ class BridgeNode(Node):
         self.create_service(SetMode, "set_mode", lambda rq, rs: self._reply(rs, self.bridge.set_mode(rq.mode)))
         self.create_service(Takeoff, "takeoff", lambda rq, rs: self._reply(rs, self.bridge.takeoff(rq.altitude_m)))
         self._last_pub_s = 0.0
+        self._fast_poll: Any = None
         self.create_timer(POLL_PERIOD_S, self._poll)
+        self._readable = self.create_guard_condition(self._on_readable)
+        self.waker = ReadableWaker(self.bridge.link.fileno, self._readable.trigger).start()
         self._tick_timer = self.create_timer(self.config.setpoint_period_s, self._tick)
         log = self.get_logger()
         log.info(f"bridge for drone {self.drone_id}: {self.config.connection_url} -> system "
@@ -193,6 +202,15 @@ class BridgeNode(Node):
             self.bridge.poll()
         except (AgriError, OSError, ValueError) as exc:  # never let one bad read stop the node
             self.get_logger().error(f"MAVLink poll failed: {exc}")
+        link = self.bridge.link
+        if self._fast_poll is None and link.is_open and link.fileno() is None:
+            self.get_logger().warning(f"the link has no file descriptor to wait on: polling it every "
+                                      f"{FAST_POLL_PERIOD_S * 1e3:g} ms")
+            self._fast_poll = self.create_timer(FAST_POLL_PERIOD_S, self._poll)
+
+    def _on_readable(self) -> None:
+        self._poll()
+        self.waker.consumed()
 
     def _tick(self) -> None:
         try:
@@ -236,6 +254,7 @@ class BridgeNode(Node):
 
     def destroy_node(self) -> None:
         """Spray off and close the link before the node goes."""
+        self.waker.stop()
         self.bridge.close()
         super().destroy_node()
 

@@ -69,6 +69,11 @@ class MavLink:
         """A connection object exists (not that a vehicle answers)."""
         return self._conn is not None
 
+    def fileno(self) -> int | None:
+        """The open connection's file descriptor (None while closed): readable when bytes wait."""
+        fd = getattr(self._conn, "fd", None)
+        return fd if isinstance(fd, int) else None
+
     def ensure_open(self, now_s: float) -> bool:
         """Open the connection when due; False while closed (retrying with backoff)."""
         if self._conn is not None:
