@@ -59,18 +59,18 @@ def _formation() -> float:
     return float(warm_up())
 
 
-def _rest() -> list[tuple[str, float]]:
-    return [("planner", _planner()), ("controllers", _controllers()), ("formation", _formation())]
+def _sim_and_controllers() -> list[tuple[str, float]]:
+    return [("sim", _sim()), ("controllers", _controllers())]
 
 
 def main() -> int:
-    """Warm each package's kernels, the simulator's in a second process (it is the longest: ~55 s
-    of the ~110 s on a fresh clone here; two cores halve the wall time); print the seconds each took."""
+    """Warm each package's kernels in two processes of about equal length (fresh clone here: sim
+    54 s + controllers 13 s, planner 21 s + formation 46 s); print the seconds each took."""
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
-        sim = pool.submit(_sim)
-        steps = _rest()
-        steps.insert(1, ("sim", sim.result()))
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+        other = pool.submit(_sim_and_controllers)
+        steps = [("planner", _planner()), ("formation", _formation())]
+        steps += other.result()
     print(", ".join(f"{name} {s:.1f} s" for name, s in steps) + f"; {time.perf_counter() - t0:.1f} s wall")
     return 0
 

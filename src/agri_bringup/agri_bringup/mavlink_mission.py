@@ -35,7 +35,6 @@ from agri_common.vehicle import VehicleParams
 from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
 from agri_sim.disturbance import DisturbanceConfig
-from agri_sim.fleet import FleetSim
 from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_cosim import CoSim, free_udp_port
 from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
@@ -103,18 +102,10 @@ def tracking_errors(times_s: FloatArray, pos_m: FloatArray, ref: Trajectory, t0_
 
 def fly_direct(refs: list[Trajectory], t_end_s: float, seed: int = DEFAULT_SEED) -> Flight:
     """The SMC controller flies ``refs`` on the sim core, in lockstep at 100 Hz, to ``t_end_s``."""
-    from agri_smc_controller.closed_loop import run_closed_loop
-    from agri_smc_controller.runtime import ControllerRuntime
+    from agri_smc_controller.closed_loop import fleet_at_references, run_closed_loop
     from agri_smc_controller.smc import SmcController
 
-    homes = np.array([r.position_m[0] for r in refs])
-    sim = FleetSim(VehicleParams(), DisturbanceConfig(seed=seed), len(refs), homes,
-                   initial_yaw_rad=np.array([r.yaw_rad[0] for r in refs]))
-    runtimes = []
-    for i, r in enumerate(refs):
-        rt = ControllerRuntime(i, SmcController())
-        rt.set_reference(r)
-        runtimes.append(rt)
+    sim, runtimes = fleet_at_references(refs, SmcController, VehicleParams(), DisturbanceConfig(seed=seed))
     log = run_closed_loop(sim, runtimes, int(t_end_s * 100) + 1)
     out = [tracking_errors(log.t_s, log.position_m[:, i], r, first_after_takeoff_s(r), t_end_s)
            for i, r in enumerate(refs)]

@@ -277,34 +277,42 @@ def _best_stretch(
 
 
 @njit
+def _tallies(m: int) -> tuple[IntArray, IntArray, IntArray]:
+    """Empty tallies of a stretch search over ``m`` probes: c0, c1 and the counts (see :func:`_tally`)."""
+    size = m + 2
+    return np.zeros((size, size), dtype=np.int64), np.zeros((size, size), dtype=np.int64), np.zeros(3, dtype=np.int64)
+
+
+@njit
+def _tally(c0: IntArray, c1: IntArray, counts: IntArray, other: int, f: int, lp: int, m: int) -> None:
+    """One cell into the tallies of a stretch search. ``other``: its passes by the other drones;
+    pass 1 covers it iff ``f <= a``, pass 2 iff ``lp > b``. ``counts``: cells with one other pass,
+    with two or more, and covered whatever the gap."""
+    covered = f <= m or lp == m + 1
+    if other >= 2:
+        counts[1] += 1
+        counts[2] += 1
+    elif other == 1:
+        counts[0] += 1
+        c1[f, lp] += 1
+        if covered:
+            counts[2] += 1
+    else:
+        c0[f, lp] += 1
+        if not covered:
+            counts[2] += 1
+
+
+@njit
 def best_gap_kernel(
     other: IntArray, pre: BoolArray, post: BoolArray, first: IntArray, last: IntArray, m: int, min_gap: int,
     min_piece_start: int, min_piece_end: int,
 ) -> tuple[int, int]:
     """The loop form of :func:`agri_formation.section.best_gap` (same arguments and result)."""
-    size = m + 2
-    c0 = np.zeros((size, size), dtype=np.int64)
-    c1 = np.zeros((size, size), dtype=np.int64)
-    n1 = 0
-    n2 = 0
-    no_gap = 0
+    c0, c1, counts = _tallies(m)
     for c in range(other.shape[0]):
-        f = 0 if pre[c] else first[c] + 1  # pass 1 covers iff f <= a
-        lp = m + 1 if post[c] else last[c] + 1  # pass 2 covers iff lp > b
-        covered = f <= m or lp == m + 1
-        if other[c] >= 2:
-            n2 += 1
-            no_gap += 1
-        elif other[c] == 1:
-            n1 += 1
-            c1[f, lp] += 1
-            if covered:
-                no_gap += 1
-        else:
-            c0[f, lp] += 1
-            if not covered:
-                no_gap += 1
-    return _best_stretch(c0, c1, n1, n2, no_gap, m, min_gap, min_piece_start, min_piece_end)
+        _tally(c0, c1, counts, other[c], 0 if pre[c] else first[c] + 1, m + 1 if post[c] else last[c] + 1, m)
+    return _best_stretch(c0, c1, counts[0], counts[1], counts[2], m, min_gap, min_piece_start, min_piece_end)
 
 
 @njit
@@ -314,30 +322,11 @@ def best_gap_parts_kernel(
 ) -> tuple[int, int]:
     """:func:`best_gap_kernel` of ``other = total - own + rest``, ``pre > 0``, ``post > 0``
     (pass counts per cell), without those vectors."""
-    size = m + 2
-    c0 = np.zeros((size, size), dtype=np.int64)
-    c1 = np.zeros((size, size), dtype=np.int64)
-    n1 = 0
-    n2 = 0
-    no_gap = 0
+    c0, c1, counts = _tallies(m)
     for c in range(total.shape[0]):
-        other = total[c] - own[c] + rest[c]
-        f = 0 if pre[c] > 0 else first[c] + 1
-        lp = m + 1 if post[c] > 0 else last[c] + 1
-        covered = f <= m or lp == m + 1
-        if other >= 2:
-            n2 += 1
-            no_gap += 1
-        elif other == 1:
-            n1 += 1
-            c1[f, lp] += 1
-            if covered:
-                no_gap += 1
-        else:
-            c0[f, lp] += 1
-            if not covered:
-                no_gap += 1
-    return _best_stretch(c0, c1, n1, n2, no_gap, m, min_gap, min_piece_start, min_piece_end)
+        _tally(c0, c1, counts, total[c] - own[c] + rest[c], 0 if pre[c] > 0 else first[c] + 1,
+               m + 1 if post[c] > 0 else last[c] + 1, m)
+    return _best_stretch(c0, c1, counts[0], counts[1], counts[2], m, min_gap, min_piece_start, min_piece_end)
 
 
 @njit

@@ -22,7 +22,7 @@ import numpy as np
 
 from agri_common.jit import jit
 from agri_common.types import BoolArray, FloatArray, IntArray
-from agri_formation.raster_kernels import _best_stretch, _first_last, _new_share, _stamp_passes
+from agri_formation.raster_kernels import _best_stretch, _first_last, _new_share, _stamp_passes, _tallies, _tally
 
 
 @jit
@@ -168,31 +168,12 @@ def _gap_on_cells(
     (the drone's passes outside its run around the detour), over the ``cells`` its run can
     reach: every other cell has no pass of the run (``pre``, ``post`` zero, no probe), so it
     adds the same count to every stretch and to none, and the best stretch is the same."""
-    size = m + 2
-    c0 = np.zeros((size, size), dtype=np.int64)
-    c1 = np.zeros((size, size), dtype=np.int64)
-    n1 = 0
-    n2 = 0
-    no_gap = 0
+    c0, c1, counts = _tallies(m)
     for q in range(cells.shape[0]):
         c = cells[q]
-        other = total[c] - own_run[c]
-        f = 0 if pre[c] > 0 else first[c] + 1
-        lp = m + 1 if post[c] > 0 else last[c] + 1
-        covered = f <= m or lp == m + 1
-        if other >= 2:
-            n2 += 1
-            no_gap += 1
-        elif other == 1:
-            n1 += 1
-            c1[f, lp] += 1
-            if covered:
-                no_gap += 1
-        else:
-            c0[f, lp] += 1
-            if not covered:
-                no_gap += 1
-    return _best_stretch(c0, c1, n1, n2, no_gap, m, min_gap, min_piece_start, min_piece_end)
+        _tally(c0, c1, counts, total[c] - own_run[c], 0 if pre[c] > 0 else first[c] + 1,
+               m + 1 if post[c] > 0 else last[c] + 1, m)
+    return _best_stretch(c0, c1, counts[0], counts[1], counts[2], m, min_gap, min_piece_start, min_piece_end)
 
 
 @jit

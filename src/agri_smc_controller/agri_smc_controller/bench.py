@@ -34,8 +34,7 @@ from agri_common.trajectory import Trajectory
 from agri_common.types import Controller
 from agri_common.vehicle import VehicleParams
 from agri_sim.disturbance import DisturbanceConfig
-from agri_sim.fleet import FleetSim
-from agri_smc_controller.closed_loop import run_closed_loop
+from agri_smc_controller.closed_loop import fleet_at_references, run_closed_loop
 from agri_smc_controller.config import PidConfig, SmcConfig, Switching
 from agri_smc_controller.metrics import tracking_metrics
 from agri_smc_controller.pid import PidController
@@ -82,15 +81,7 @@ def mission_references(field: Field) -> tuple[list[Trajectory], str]:
 def run_method(make: Callable[[], Controller], refs: Sequence[Trajectory], field: Field, seed: int,
                vehicle: VehicleParams) -> dict[str, Any]:
     """Fly every reference with fresh controllers from ``make``; metrics as a dict."""
-    n = len(refs)
-    homes = np.array([r.position_m[0] for r in refs])
-    sim = FleetSim(vehicle, DisturbanceConfig(seed=seed), n, homes,
-                   initial_yaw_rad=np.array([r.yaw_rad[0] for r in refs]))
-    runtimes = []
-    for i, ref in enumerate(refs):
-        rt = ControllerRuntime(i, make())
-        rt.set_reference(ref)
-        runtimes.append(rt)
+    sim, runtimes = fleet_at_references(refs, make, vehicle, DisturbanceConfig(seed=seed))
     steps = int((max(r.duration_s for r in refs) + SETTLE_S) * CONTROL_RATE_HZ)
     t0 = time.perf_counter()
     log = run_closed_loop(sim, runtimes, steps)

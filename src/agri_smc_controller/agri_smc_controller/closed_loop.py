@@ -12,7 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agri_common.types import BoolArray, ControlCommand, DroneStateCore, FloatArray, UInt8Array
+from agri_common.trajectory import Trajectory
+from agri_common.types import BoolArray, ControlCommand, Controller, DroneStateCore, FloatArray, UInt8Array
+from agri_common.vehicle import VehicleParams
+from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.fleet import FleetSim
 from agri_smc_controller.runtime import ControllerRuntime
 
@@ -49,6 +52,20 @@ class ClosedLoopLog:
     def error_m(self) -> FloatArray:
         """(N, n) distance between position and reference (m)."""
         return np.asarray(np.linalg.norm(self.position_m - self.reference_m, axis=-1))
+
+
+def fleet_at_references(refs: Sequence[Trajectory], make: Callable[[], Controller], vehicle: VehicleParams,
+                        disturbance: DisturbanceConfig) -> tuple[FleetSim, list[ControllerRuntime]]:
+    """A fleet sim with each drone at its reference's first position and yaw, and one runtime per
+    drone holding its reference with a fresh controller from ``make``."""
+    homes = np.array([r.position_m[0] for r in refs])
+    sim = FleetSim(vehicle, disturbance, len(refs), homes, initial_yaw_rad=np.array([r.yaw_rad[0] for r in refs]))
+    runtimes = []
+    for i, ref in enumerate(refs):
+        rt = ControllerRuntime(i, make())
+        rt.set_reference(ref)
+        runtimes.append(rt)
+    return sim, runtimes
 
 
 def run_closed_loop(sim: FleetSim, runtimes: Sequence[ControllerRuntime], n_steps: int,
