@@ -30,6 +30,7 @@ from std_msgs.msg import Bool
 
 from agri_bringup.errors import MissionConfigError
 from agri_bringup.mission_monitor import FleetMonitor, FleetReport, MonitorConfig, Outcome
+from agri_bringup.start_barrier import StartBarrier
 from agri_msgs.msg import FleetCommand, FleetState, MissionStatus
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -99,14 +100,13 @@ class MissionNode(Node):
         if bool(p("measure_roundtrip").value):
             self.create_subscription(FleetState, "/fleet/state", self._on_state_raw, RELIABLE_10, raw=True)
             self.create_subscription(FleetCommand, "/fleet/command", self._on_command_raw, RELIABLE_10, raw=True)
-        self._ready: dict[int, float] = {}  # drone -> wall (monotonic) time it reported ready
-        self._start_sent = False
         self._start_pub = None
         self.start_delay_s = float(p("start_delay_s").value)
-        self.start_timeout_s = float(p("start_barrier_timeout_s").value)
+        self.barrier: StartBarrier | None = None
         if bool(p("start_barrier").value):
-            if not (self.start_delay_s >= 0.0 and self.start_timeout_s > 0.0):
-                raise MissionConfigError("start_delay_s must be >= 0 and start_barrier_timeout_s > 0")
+            if not self.start_delay_s >= 0.0:
+                raise MissionConfigError("start_delay_s must be >= 0")
+            self.barrier = StartBarrier(self.config.n_drones, float(p("start_barrier_timeout_s").value))
             self._start_pub = self.create_publisher(Time, "/fleet/start", LATCHED_1)
             for i in range(self.config.n_drones):
                 self.create_subscription(Bool, f"/drone_{i}/ready", lambda m, i=i: self._on_ready(i, m), LATCHED_1)
@@ -139,28 +139,25 @@ class MissionNode(Node):
             self._finish(self.monitor.report(wall, self._last[0]), *self._last)
 
     def _on_ready(self, drone_id: int, msg: Bool) -> None:
-        if msg.data and drone_id not in self._ready:
-            self._ready[drone_id] = time.monotonic()
+        if self.barrier is None:
+            return
+        if msg.data and self.barrier.mark_ready(drone_id, time.monotonic()):
             self.get_logger().info(f"drone {drone_id}: ready at its take-off height "
-                                   f"({len(self._ready)} of {self.config.n_drones})")
+                                   f"({len(self.barrier.ready_since_s)} of {self.config.n_drones})")
         self._check_start_barrier()
 
     def _check_start_barrier(self) -> None:
         """Publish /fleet/start once every drone is ready (or, after the timeout, the ready ones are)."""
-        if self._start_pub is None or self._start_sent or not self._ready:
+        if self._start_pub is None or self.barrier is None or (opened := self.barrier.check(time.monotonic())) is None:
             return
-        n = self.config.n_drones
-        waited_s = time.monotonic() - min(self._ready.values())
-        if len(self._ready) < n and waited_s < self.start_timeout_s:
-            return
-        if len(self._ready) < n:
-            missing = sorted(set(range(n)) - set(self._ready))
-            self.get_logger().error(f"start barrier: drones {missing} not ready after {waited_s:.0f} s: starting "
-                                    "the others; a late drone flies on its own clock")
+        if opened.missing:
+            self.get_logger().error(f"start barrier: drones {list(opened.missing)} not ready after "
+                                    f"{opened.waited_s:.0f} s: starting the others; a late drone flies on its own "
+                                    "clock")
         start = self.get_clock().now() + Duration(nanoseconds=round(self.start_delay_s * 1e9))
         self._start_pub.publish(start.to_msg())
-        self._start_sent = True
-        self.get_logger().info(f"fleet start in {self.start_delay_s:.1f} s ({len(self._ready)} drones ready)")
+        self.get_logger().info(f"fleet start in {self.start_delay_s:.1f} s "
+                               f"({len(self.barrier.ready_since_s)} drones ready)")
 
     def _on_state_raw(self, data: bytes) -> None:
         self._state_wall.setdefault(cdr_step(data), time.perf_counter())

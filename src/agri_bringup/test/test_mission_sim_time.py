@@ -4,7 +4,7 @@ run at the first status past the limit, with a real-time factor from first to la
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -15,15 +15,9 @@ from agri_msgs.msg import MissionStatus
 
 
 @pytest.fixture
-def node(tmp_path: Path) -> Iterator[MissionNode]:
-    rclpy.init(args=["--ros-args", "-p", "n_drones:=2", "-p", f"summary_file:={tmp_path / 's.json'}",
-                     "-p", "max_sim_time_s:=3.0", "-p", "use_sim_time:=false"])
-    n = MissionNode()
-    try:
-        yield n
-    finally:
-        n.destroy_node()
-        rclpy.try_shutdown()
+def node(mission_node: Callable[..., MissionNode], tmp_path: Path) -> MissionNode:
+    return mission_node("n_drones:=2", f"summary_file:={tmp_path / 's.json'}", "max_sim_time_s:=3.0",
+                        "use_sim_time:=false")
 
 
 def status(drone_id: int, t_s: float, phase: int = MissionStatus.PHASE_SPRAY) -> MissionStatus:
