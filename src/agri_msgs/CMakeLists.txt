@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Field.msg"
   "msg/MissionStatus.msg"
   "msg/PlanInfo.msg"
+  "msg/FleetHold.msg"
   "srv/SetMode.srv"
   "srv/Takeoff.srv"
   "srv/Trigger.srv"

@@ -18,9 +18,10 @@ from nav_msgs.msg import Path
 from shapely.geometry import Polygon
 
 from agri_common.field import Field, GeoOrigin, Obstacle
+from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore, FloatArray
-from agri_msgs.msg import DroneCommand, DroneState, TrajectoryPoint
+from agri_msgs.msg import DroneCommand, DroneState, FleetHold, TrajectoryPoint
 from agri_msgs.msg import Field as FieldMsg
 from agri_msgs.msg import Obstacle as ObstacleMsg
 from agri_msgs.msg import Trajectory as TrajectoryMsg
@@ -230,3 +231,22 @@ def path_msg(traj: Trajectory, frame_id: str = "map", stride: int = PATH_STRIDE)
         poses.append(ps)
     msg.poses = poses
     return msg
+
+
+def fleet_hold_to_msg(clock: FleetClock, stamp: Time | None = None) -> FleetHold:
+    """agri_msgs/FleetHold of a hold history whose instants are seconds of the stamp's time base."""
+    msg = FleetHold()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.instants = [seconds_to_time(t) for t in clock.instants_s]
+    msg.holds = list(clock.holds)
+    msg.ramp_s = float(clock.ramp_s)
+    msg.reason = clock.reason
+    return msg
+
+
+def fleet_hold_from_msg(msg: Any, offset_s: float = 0.0) -> FleetClock:
+    """The hold history of an agri_msgs/FleetHold, every instant plus ``offset_s`` (to convert the
+    stamps' time base into the consumer's clock). Raises FleetClockError on a malformed history."""
+    return FleetClock(tuple(time_to_ns(t) * 1e-9 + offset_s for t in msg.instants),
+                      tuple(bool(h) for h in msg.holds), float(msg.ramp_s), str(msg.reason))

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from agri_common.field import field_from_dict
+from agri_common.fleet_clock import FleetClock
 from agri_common.msg_convert import (
     command_from_msg,
     command_to_msg,
     duration_to_seconds,
     field_from_msg,
+    fleet_hold_from_msg,
+    fleet_hold_to_msg,
     field_to_msg,
     seconds_to_duration,
     state_from_msg,
@@ -64,3 +68,12 @@ def test_field_round_trip() -> None:
     assert back.keepout_margin_m == 1.5
     assert back.no_spray_zones[0].equals(f.no_spray_zones[0])
     assert back.origin is None
+
+
+def test_fleet_hold_round_trip_moves_the_instants_into_the_consumers_time_base() -> None:
+    clock = FleetClock((1_700_000_010.25, 1_700_000_030.5), (True, False), ramp_s=2.5, reason="drone 1: link lost")
+    msg = fleet_hold_to_msg(clock)
+    back = fleet_hold_from_msg(msg, offset_s=-1_700_000_000.0)
+    assert back.holds == (True, False)
+    assert back.ramp_s == 2.5 and back.reason == "drone 1: link lost"
+    assert back.instants_s == pytest.approx((10.25, 30.5), abs=1e-6)

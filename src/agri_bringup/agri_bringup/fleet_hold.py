@@ -1,0 +1,135 @@
+"""The fleet hold supervisor (ROS-free; mission_node's ``fleet_hold`` for the MAVLink backends).
+
+The formation's separation holds at equal reference time, so the fleet must stop as one
+when any drone stops flying its reference, and go on as one. Each bridge reports whether
+it is flying its reference (``/drone_<i>/flight_ok``: link up, streaming the reference in
+GUIDED/OFFBOARD, no failsafe hold). The supervisor:
+
+- watches a drone once it has reported ok after the fleet start (a drone still taking off,
+  or one the start barrier left behind, cannot hold the others), until its mission is done
+  (landing, landed, or 100 %);
+- holds the fleet when a watched drone reports not ok, or reports nothing for
+  ``stale_s`` (a dead bridge);
+- resumes it once every watched drone has been ok for ``resume_after_s`` without a break.
+
+Every decision appends an instant to the fleet's hold history
+(:class:`agri_common.fleet_clock.FleetClock`), which mission_node publishes on
+``/fleet/hold``; the controllers and bridges ramp their one reference clock down and up
+through it. Times are seconds of one clock (wall time in the MAVLink backends).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from agri_bringup.errors import MissionConfigError
+from agri_common.fleet_clock import DEFAULT_RAMP_S, FleetClock
+
+
+@dataclass(frozen=True)
+class HoldConfig:
+    """Supervisor parameters (s)."""
+
+    n_drones: int
+    stale_s: float = 1.5
+    """No report for this long: the drone's bridge is taken as dead (its 2 Hz report missed 3 times)."""
+    resume_after_s: float = 2.0
+    """Every watched drone ok for this long before the fleet goes on (a flapping link does not
+    start and stop the fleet every second)."""
+    ramp_s: float = DEFAULT_RAMP_S
+
+    def __post_init__(self) -> None:
+        if self.n_drones < 1:
+            raise MissionConfigError(f"fleet hold needs n_drones >= 1, got {self.n_drones}")
+        for name in ("stale_s", "resume_after_s", "ramp_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise MissionConfigError(f"fleet hold {name} must be > 0 and finite, got {value!r}")
+
+
+@dataclass(frozen=True)
+class HoldEvent:
+    """A decision: the new hold history, and what to log."""
+
+    clock: FleetClock
+    hold: bool
+    drones: tuple[int, ...]
+    """The drones that caused a hold (empty for a resume)."""
+    message: str
+
+
+class FleetHoldSupervisor:
+    """Hold and resume decisions for one fleet (see the module doc)."""
+
+    def __init__(self, config: HoldConfig) -> None:
+        self.config = config
+        self._ok: dict[int, bool] = {}
+        self._heard_s: dict[int, float] = {}
+        self.watched: set[int] = set()
+        self.done: set[int] = set()
+        self._instants: list[float] = []
+        self._holds: list[bool] = []
+        self._reason = ""
+        self._all_ok_since_s: float | None = None
+
+    @property
+    def holding(self) -> bool:
+        """The fleet is held."""
+        return bool(self._holds) and self._holds[-1]
+
+    @property
+    def clock(self) -> FleetClock:
+        """The hold history so far."""
+        return FleetClock(tuple(self._instants), tuple(self._holds), self.config.ramp_s, self._reason)
+
+    def on_health(self, drone_id: int, ok: bool, now_s: float) -> None:
+        """Drone ``drone_id``'s bridge reports whether it flies its reference."""
+        if not 0 <= drone_id < self.config.n_drones:
+            return
+        self._ok[drone_id] = ok
+        self._heard_s[drone_id] = now_s
+        if ok:
+            self.watched.add(drone_id)
+
+    def mark_done(self, drone_id: int) -> None:
+        """Drone ``drone_id`` has finished its reference (landing or landed): it no longer holds the fleet."""
+        self.done.add(drone_id)
+
+    def bad(self, now_s: float) -> dict[int, str]:
+        """Watched drones that do not fly their reference, and why."""
+        out: dict[int, str] = {}
+        for i in sorted(self.watched - self.done):
+            quiet_s = now_s - self._heard_s.get(i, -math.inf)
+            if quiet_s > self.config.stale_s:
+                out[i] = f"no report from its bridge for {quiet_s:.1f} s"
+            elif not self._ok.get(i, False):
+                out[i] = "not flying its reference (link lost, failsafe hold or not in GUIDED)"
+        return out
+
+    def step(self, now_s: float) -> HoldEvent | None:
+        """Decide at ``now_s``: a hold, a resume, or nothing (None)."""
+        bad = self.bad(now_s)
+        if not self.holding:
+            if not bad:
+                return None
+            self._reason = "; ".join(f"drone {i}: {why}" for i, why in bad.items())
+            self._append(now_s, True)
+            self._all_ok_since_s = None
+            return HoldEvent(self.clock, True, tuple(bad), f"fleet hold: {self._reason}")
+        if bad:
+            self._all_ok_since_s = None
+            return None
+        if self._all_ok_since_s is None:
+            self._all_ok_since_s = now_s
+        if now_s - self._all_ok_since_s < self.config.resume_after_s:
+            return None
+        held_s = now_s - self._instants[-1]
+        self._append(now_s, False)
+        return HoldEvent(self.clock, False, (), f"fleet resumes after {held_s:.1f} s "
+                                                 f"(every drone flying its reference for {self.config.resume_after_s:.1f} s)")
+
+    def _append(self, now_s: float, hold: bool) -> None:
+        t = max(now_s, self._instants[-1]) if self._instants else now_s
+        self._instants.append(t)
+        self._holds.append(hold)
