@@ -39,6 +39,7 @@ from agri_formation.errors import FormationConfigError, FormationError
 from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
 from agri_formation.mission import Segment, wrap_mission
+from agri_formation.publish import fleet_trajectories
 from agri_formation.section import base_spray, section_control
 from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, retime, warp_factor
 
@@ -215,13 +216,8 @@ def fan_out(
         spray_mid = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
                                     min_new_fraction=cfg.section_min_new_fraction)
     spray[:, mid] = spray_mid
-    trajs = tuple(
-        Trajectory(
-            t_s=t, position_m=positions[i], velocity_mps=vel[i], acceleration_mps2=acc[i], yaw_rad=yaw,
-            yaw_rate_radps=yaw_rate, spray=spray[i], phase=phase, drone_id=i, plan_id=leader.plan_id,
-        )
-        for i in range(n)
-    )
+    trajs = fleet_trajectories(t, positions, vel, acc, yaw_rad=yaw, yaw_rate_radps=yaw_rate, spray=spray, phase=phase,
+                               plan_id=leader.plan_id)
     return FormationPlan(
         trajectories=trajs, deformed=tuple(bool(np.any(detour[i])) for i in range(n)), formation_slice=mid,
         min_clearance_m=min(clr_mid, min_clearance_m(field, pre_pos), min_clearance_m(field, post_pos)),
