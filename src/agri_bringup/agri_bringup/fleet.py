@@ -131,8 +131,21 @@ class FleetOptions:
     """Sim backend: the lockstep runs at most this much faster than the wall clock (0: no limit)."""
     group: Group = Group.ALL
     layout: Layout = Layout.SPLIT
+    link_outages: tuple[str, ...] = ()
+    """mavlink-sim backend: ``DRONE:START_S:DURATION_S`` radio dropouts of the simulated vehicles."""
 
     def __post_init__(self) -> None:
+        if self.link_outages and self.backend is not Backend.MAVLINK_SIM:
+            raise FleetConfigError("link outages are fault injection of the mavlink-sim backend's vehicles")
+        for text in self.link_outages:
+            parts = text.split(":")
+            try:
+                drone, start_s, duration_s = int(parts[0]), float(parts[1]), float(parts[2])
+            except (ValueError, IndexError):
+                raise FleetConfigError(f"link outage {text!r}: expected DRONE:START_S:DURATION_S") from None
+            if len(parts) != 3 or not 0 <= drone < self.n_drones or not duration_s > 0.0 or not start_s >= 0.0:
+                raise FleetConfigError(f"link outage {text!r}: needs a drone of the fleet, a start >= 0 and a "
+                                       "duration > 0")
         if not 1 <= self.n_drones <= 64:
             raise FleetConfigError(f"n_drones must be in 1..64, got {self.n_drones}")
         bad = [i for i in self.solo_controllers if not 0 <= i < self.n_drones]
@@ -213,6 +226,8 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         "status_clock": "sim" if lockstep else "wall",
         # MAVLink vehicles start together: one /fleet/start once every bridge is at its take-off height
         "start_barrier": not lockstep,
+        # ... and hold as one: a drone that stops flying its reference stops the fleet's reference clock
+        "fleet_hold": not lockstep,
     }))
     sim_params: dict[str, object] = {
         "n_drones": n, "seed": opts.seed, "initial_positions": [float(v) for v in homes.reshape(-1)],
@@ -231,6 +246,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
             out.append(_spec("mavlink_vehicle", "agri_sim", "mavlink_vehicle", opts, {
                 "n_drones": n, "seed": opts.seed, "homes_m": [float(v) for v in homes.reshape(-1)],
                 "base_port": MAVLINK_SIM_BASE_PORT, "port_step": MAVLINK_SIM_PORT_STEP, "boot": "quick",
+                **({"link_outages": ",".join(opts.link_outages)} if opts.link_outages else {}),
             }))
             urls = [f"udpout:127.0.0.1:{MAVLINK_SIM_BASE_PORT + i * MAVLINK_SIM_PORT_STEP}" for i in ids]
         else:

@@ -58,6 +58,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--max-sim-time", type=float, default=0.0, help="end the run at this sim time (s; 0: none)")
     p.add_argument("--max-rtf", type=float, default=0.0,
                    help="sim backend: run at most R times faster than real time (1: watch it live; 0: no limit)")
+    p.add_argument("--link-outage", action="append", default=[], metavar="DRONE:START_S:DURATION_S",
+                   help="mavlink-sim backend, fault injection: cut a drone's radio link both ways for DURATION_S "
+                        "from vehicle time START_S (s since the vehicles started); repeatable")
     p.add_argument("--layout", choices=["auto", *(x.value for x in Layout)], default="auto",
                    help="sim backend: sim and controller_container in one process (composed) or two (split); "
                         "auto (default): composed (recorded in-process), split when recording with --group "
@@ -72,7 +75,7 @@ def options_from_args(ns: argparse.Namespace) -> FleetOptions:
         params_file=ns.params.resolve(), fleet_file=ns.fleet_file.resolve(), bag_path=ns.bag, seed=ns.seed,
         solo_controllers=ns.solo_controllers, summary_file=ns.summary, measure_roundtrip=ns.measure_roundtrip,
         exit_on_complete=not ns.no_exit, max_sim_time_s=ns.max_sim_time,
-        max_real_time_factor=ns.max_rtf,
+        max_real_time_factor=ns.max_rtf, link_outages=tuple(ns.link_outage),
         group=Group(ns.group),
         layout=auto_layout(ns.bag, Group(ns.group)) if ns.layout == "auto" else Layout(ns.layout),
     )

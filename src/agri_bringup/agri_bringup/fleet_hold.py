@@ -126,8 +126,9 @@ class FleetHoldSupervisor:
             return None
         held_s = now_s - self._instants[-1]
         self._append(now_s, False)
-        return HoldEvent(self.clock, False, (), f"fleet resumes after {held_s:.1f} s "
-                                                 f"(every drone flying its reference for {self.config.resume_after_s:.1f} s)")
+        back_s = self.config.resume_after_s
+        return HoldEvent(self.clock, False, (),
+                         f"fleet resumes after {held_s:.1f} s (every drone flying its reference for {back_s:.1f} s)")
 
     def _append(self, now_s: float, hold: bool) -> None:
         t = max(now_s, self._instants[-1]) if self._instants else now_s

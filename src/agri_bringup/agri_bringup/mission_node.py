@@ -29,9 +29,11 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 
 from agri_bringup.errors import MissionConfigError
+from agri_bringup.fleet_hold import FleetHoldSupervisor, HoldConfig
 from agri_bringup.mission_monitor import FleetMonitor, FleetReport, MonitorConfig, Outcome
 from agri_bringup.start_barrier import StartBarrier
-from agri_msgs.msg import FleetCommand, FleetState, MissionStatus
+from agri_common.msg_convert import fleet_hold_to_msg
+from agri_msgs.msg import FleetCommand, FleetHold, FleetState, MissionStatus
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 EXIT_COMPLETE, EXIT_LOSSES = 0, 3
@@ -47,6 +49,7 @@ _PARAMS: dict[str, tuple[Any, str]] = {
                             "time (MAVLink backends): mission time is then counted from the first status"),
 }
 CLOCKS = ("sim", "wall")
+_DONE_PHASES = (MissionStatus.PHASE_LANDING, MissionStatus.PHASE_LANDED)
 _BARRIER: dict[str, tuple[Any, str]] = {
     "start_barrier": (False, "MAVLink backends: once every drone's bridge reports 'ready' (at its take-off height), "
                              "publish one /fleet/start for the whole fleet"),
@@ -55,6 +58,16 @@ _BARRIER: dict[str, tuple[Any, str]] = {
                                        "the ready ones anyway, with an error"),
 }
 _PARAMS.update(_BARRIER)
+_HOLD: dict[str, tuple[Any, str]] = {
+    "fleet_hold": (False, "MAVLink backends: hold the whole fleet on /fleet/hold when a drone's bridge stops flying "
+                          "its reference (/drone_<i>/flight_ok), and resume it when every drone is back"),
+    "fleet_hold_stale_s": (1.5, "fleet hold: a bridge silent this long (wall s) is taken as not flying"),
+    "fleet_hold_resume_after_s": (2.0, "fleet hold: every drone flying for this long (wall s) before the fleet "
+                                       "goes on"),
+    "fleet_hold_ramp_s": (3.0, "fleet hold: seconds for the reference clock to ramp from full speed to a stop (and "
+                               "back); 3 s: at most 2 m/s^2 of deceleration along the path at the 4 m/s cruise"),
+}
+_PARAMS.update(_HOLD)
 LATCHED_1 = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -111,6 +124,16 @@ class MissionNode(Node):
             for i in range(self.config.n_drones):
                 self.create_subscription(Bool, f"/drone_{i}/ready", lambda m, i=i: self._on_ready(i, m), LATCHED_1)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.hold: FleetHoldSupervisor | None = None
+        if bool(p("fleet_hold").value):
+            self.hold = FleetHoldSupervisor(HoldConfig(
+                self.config.n_drones, stale_s=float(p("fleet_hold_stale_s").value),
+                resume_after_s=float(p("fleet_hold_resume_after_s").value), ramp_s=float(p("fleet_hold_ramp_s").value)))
+            self._hold_pub = self.create_publisher(FleetHold, "/fleet/hold", LATCHED_1)
+            for i in range(self.config.n_drones):
+                self.create_subscription(Bool, f"/drone_{i}/flight_ok", lambda m, i=i: self._on_flight_ok(i, m),
+                                         RELIABLE_10)
+            self._hold_timer = self.create_timer(0.1, self._check_fleet_hold, clock=steady)
         self._timer = self.create_timer(period_s, self._tick, clock=steady)
         self.get_logger().info(f"watching {self.config.n_drones} drones")
 
@@ -131,12 +154,30 @@ class MissionNode(Node):
             self._last = (stamp_s, wall)
             if self._first is None:
                 self._first = self._last
+        if self.hold is not None and (int(msg.phase) in _DONE_PHASES or float(msg.progress_pct) >= 100.0):
+            self.hold.mark_done(drone_id)
         if not self.monitor.on_status(drone_id, int(msg.phase), float(msg.progress_pct), str(msg.detail),
                                       wall, sim_s=self._sim_s()):
             self.get_logger().warning(f"drone {drone_id}: status with unknown phase {msg.phase}",
                                       throttle_duration_sec=5.0)
         if self.exit_code is None and 0.0 < self.max_sim_time_s <= self._last[0]:
             self._finish(self.monitor.report(wall, self._last[0]), *self._last)
+
+    def _ros_s(self) -> float:
+        return float(self.get_clock().now().nanoseconds) * 1e-9
+
+    def _on_flight_ok(self, drone_id: int, msg: Bool) -> None:
+        if self.hold is not None:
+            self.hold.on_health(drone_id, bool(msg.data), self._ros_s())
+
+    def _check_fleet_hold(self) -> None:
+        if self.hold is None or (event := self.hold.step(self._ros_s())) is None:
+            return
+        if event.hold:
+            self.get_logger().error(f"{event.message}: every drone holds on the reference clock")
+        else:
+            self.get_logger().info(event.message)
+        self._hold_pub.publish(fleet_hold_to_msg(event.clock, stamp=self.get_clock().now().to_msg()))
 
     def _on_ready(self, drone_id: int, msg: Bool) -> None:
         if self.barrier is None:
@@ -208,6 +249,8 @@ class MissionNode(Node):
             "end_monotonic_s": wall_s,
             "dead_drones": list(rep.dead),
             "phases": [d.phase.name if d.phase else None for d in rep.drones],
+            "fleet_holds": sum(self.hold.clock.holds) if self.hold is not None else 0,
+            "fleet_hold_lost_s": self.hold.clock.lost_s(self._ros_s()) if self.hold is not None else 0.0,
             "roundtrip_count": int(rtt_ms.size),
             "roundtrip_median_ms": float(np.median(rtt_ms)) if rtt_ms.size else None,
             "roundtrip_p99_ms": float(np.percentile(rtt_ms, 99)) if rtt_ms.size else None,

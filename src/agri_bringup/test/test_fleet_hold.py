@@ -19,9 +19,12 @@ def test_one_drone_off_its_reference_holds_the_fleet_and_all_back_resumes_it() -
     assert sup.step(0.0) is None
     _flying(sup, 0.5, bad=(1,))
     ev = sup.step(0.5)
-    assert ev is not None and ev.hold and ev.drones == (1,)
+    assert ev is not None
+    assert ev.hold
+    assert ev.drones == (1,)
     assert "drone 1" in ev.message
-    assert ev.clock.holding and ev.clock.instants_s == (0.5,)
+    assert ev.clock.holding
+    assert ev.clock.instants_s == (0.5,)
     assert sup.step(0.6) is None  # no second hold while holding
     _flying(sup, 1.0)
     assert sup.step(1.0) is None
@@ -35,7 +38,9 @@ def test_one_drone_off_its_reference_holds_the_fleet_and_all_back_resumes_it() -
     assert sup.step(4.9) is None
     _flying(sup, 5.0)
     ev = sup.step(5.0)
-    assert ev is not None and not ev.hold and ev.clock.instants_s == (0.5, 5.0)
+    assert ev is not None
+    assert not ev.hold
+    assert ev.clock.instants_s == (0.5, 5.0)
     assert ev.clock.holds == (True, False)
     assert not sup.holding
 
@@ -46,7 +51,9 @@ def test_a_silent_bridge_holds_the_fleet() -> None:
     sup.on_health(0, True, 1.5)
     assert sup.step(1.5) is None
     ev = sup.step(1.6)
-    assert ev is not None and ev.hold and ev.drones == (1,)
+    assert ev is not None
+    assert ev.hold
+    assert ev.drones == (1,)
     assert "no report" in ev.message
 
 

@@ -31,7 +31,9 @@ def test_a_hold_stops_the_reference_and_a_resume_gives_back_full_speed() -> None
     # the stop ramp flies half its duration of reference; the rest of the hold is lost whole
     assert c.reference_time_s(10.0 + ramp, 0.0) == pytest.approx(10.0 + ramp / 2)
     assert c.reference_time_s(19.0, 0.0) == pytest.approx(10.0 + ramp / 2)
-    assert c.held_at(19.0) and c.held_at(20.0 + ramp / 2) and not c.held_at(20.0 + ramp)
+    assert c.held_at(19.0)
+    assert c.held_at(20.0 + ramp / 2)
+    assert not c.held_at(20.0 + ramp)
     assert c.rate(20.0 + ramp) == 1.0
     # symmetric ramps: what is lost is exactly the time between hold and resume
     assert c.lost_s(40.0) == pytest.approx(10.0)
@@ -70,7 +72,8 @@ def test_warp_scales_the_feed_forward_and_shuts_the_valve_near_a_standstill() ->
     assert w.yaw_rate_radps == pytest.approx(0.1)
     assert w.spray
     stopped = c.warp(ref, 2 * DEFAULT_RAMP_S)
-    assert not stopped.spray and np.allclose(stopped.velocity_mps, 0.0)
+    assert not stopped.spray
+    assert np.allclose(stopped.velocity_mps, 0.0)
     assert SPRAY_MIN_RATE > 0.0
 
 

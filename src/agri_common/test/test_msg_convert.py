@@ -12,9 +12,9 @@ from agri_common.msg_convert import (
     command_to_msg,
     duration_to_seconds,
     field_from_msg,
+    field_to_msg,
     fleet_hold_from_msg,
     fleet_hold_to_msg,
-    field_to_msg,
     seconds_to_duration,
     state_from_msg,
     state_to_msg,
@@ -75,5 +75,6 @@ def test_fleet_hold_round_trip_moves_the_instants_into_the_consumers_time_base()
     msg = fleet_hold_to_msg(clock)
     back = fleet_hold_from_msg(msg, offset_s=-1_700_000_000.0)
     assert back.holds == (True, False)
-    assert back.ramp_s == 2.5 and back.reason == "drone 1: link lost"
+    assert back.ramp_s == 2.5
+    assert back.reason == "drone 1: link lost"
     assert back.instants_s == pytest.approx((10.25, 30.5), abs=1e-6)

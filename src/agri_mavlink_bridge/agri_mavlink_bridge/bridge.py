@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore
 from agri_mavlink_bridge.autostart import AutoStart
@@ -73,6 +74,10 @@ class Bridge(BridgeServices):
         self.decision = FailsafeDecision(LinkState.NO_LINK, HoldReason.NONE, spray_on=False)
         self._reference: Trajectory | None = None
         self._reference_start_s = 0.0
+        self._fleet_clock = FleetClock()
+        self.flying_reference = False
+        """The last tick streamed the reference (link up, no failsafe hold, the vehicle taking setpoints):
+        what ``flight_ok`` reports to the fleet hold supervisor."""
         self._hold: Setpoint | None = None
         self._spray_sent: bool | None = None
         self._spray_sent_s = -math.inf
@@ -101,6 +106,11 @@ class Bridge(BridgeServices):
         """The drone's reference trajectory; ``start_s`` is the monotonic time of t = 0 (now if None)."""
         self._reference = traj
         self._reference_start_s = self.clock() if start_s is None else start_s
+
+    def on_fleet_hold(self, clock: FleetClock) -> None:
+        """The fleet's hold history, its instants in this bridge's clock (monotonic s): the streamed
+        reference stops and goes on with the fleet (:mod:`agri_common.fleet_clock`)."""
+        self._fleet_clock = clock
 
     def on_fleet_start(self, start_s: float) -> None:
         """The fleet's one start time (monotonic s; ``wait_for_fleet_start``)."""
@@ -232,6 +242,7 @@ class Bridge(BridgeServices):
         have_ref = self._reference is not None or self.config.setpoint_mode is SetpointMode.ATTITUDE
         d = self.failsafe.tick(now, have_reference=have_ref)
         self.decision = d
+        self.flying_reference = False
         if d.link_lost:
             LOG.error("HEARTBEAT lost for %.1f s on %s: link down, spray taken as off",
                       self.failsafe.link_down_for_s(now), self.config.connection_url)
@@ -282,6 +293,7 @@ class Bridge(BridgeServices):
             sp = self._active_setpoint(now)
             if sp is not None and streaming:
                 self._send_setpoint(sp)
+                self.flying_reference = True
         self._update_spray(d.spray_on, now)
         return d
 
@@ -318,8 +330,9 @@ class Bridge(BridgeServices):
         if self.start_gate is not None and not self.start_gate.streaming:
             return None
         start = self._flight_start_s()
-        lead = setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
-        return position_target(self._reference.sample(now_s - start + lead))
+        t = now_s + setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
+        clock = self._fleet_clock
+        return position_target(clock.warp(self._reference.sample(clock.reference_time_s(t, start)), t))
 
     def _send_setpoint(self, sp: Setpoint) -> None:
         self.link.send_setpoint(sp)

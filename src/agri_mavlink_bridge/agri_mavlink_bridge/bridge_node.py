@@ -7,6 +7,9 @@ time of the streamed reference's t = 0, once known; the controller's
 ``start_from_vehicle`` runs its reference clock from it); subscribes
 ``command`` and ``reference``; serves ``arm``, ``disarm``, ``land``,
 ``return`` (agri_msgs/Trigger), ``set_mode`` (SetMode) and ``takeoff`` (Takeoff).
+``flight_ok`` (std_msgs/Bool, 2 Hz and on change: streaming the reference) feeds
+mission_node's fleet hold; ``/fleet/hold`` (agri_msgs/FleetHold) stops and restarts the
+streamed reference with the fleet's.
 The signing key is read from ``key_file``; only the path is a parameter.
 """
 
@@ -28,13 +31,20 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 
 from agri_common.errors import AgriError, TrajectoryError
-from agri_common.msg_convert import command_from_msg, state_to_msg, time_to_ns, trajectory_from_msg
+from agri_common.fleet_clock import FleetClockError
+from agri_common.msg_convert import (
+    command_from_msg,
+    fleet_hold_from_msg,
+    state_to_msg,
+    time_to_ns,
+    trajectory_from_msg,
+)
 from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.errors import BridgeConfigError, SigningKeyError
 from agri_mavlink_bridge.signing import key_file_is_private, load_key
 from agri_mavlink_bridge.waker import ReadableWaker
-from agri_msgs.msg import DroneCommand, DroneState
+from agri_msgs.msg import DroneCommand, DroneState, FleetHold
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 from agri_msgs.srv import SetMode, Takeoff, Trigger
 
@@ -44,6 +54,8 @@ through :class:`agri_mavlink_bridge.waker.ReadableWaker`. Measured on one idle b
 simulated ArduCopter (load 1.7): 20 % of a core, against 55 % when a 500 Hz timer polled the link."""
 FAST_POLL_PERIOD_S = 0.002
 """Poll period for a link without a file descriptor (the waker cannot watch it)."""
+FLIGHT_OK_PERIOD_S = 0.5
+"""``flight_ok`` is re-sent this often (and on every change): mission_node takes 1.5 s of silence as a dead bridge."""
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LIVE = ("setpoint_rate_hz", "setpoint_lead_s", "hover_thrust")
@@ -117,6 +129,9 @@ class BridgeNode(Node):
             self.create_subscription(Time, "/fleet/start", self._on_fleet_start, REFERENCE_QOS)
         self.create_subscription(DroneCommand, "command", self._on_command, STATE_QOS)
         self.create_subscription(TrajectoryMsg, "reference", self._on_reference, REFERENCE_QOS)
+        self._ok_pub = self.create_publisher(Bool, "flight_ok", STATE_QOS)
+        self._ok_sent: tuple[bool, float] = (False, -1.0)
+        self.create_subscription(FleetHold, "/fleet/hold", self._on_fleet_hold, REFERENCE_QOS)
         self.create_service(Trigger, "arm", lambda rq, rs: self._reply(rs, self.bridge.arm()))
         self.create_service(Trigger, "disarm", lambda rq, rs: self._reply(rs, self.bridge.disarm()))
         self.create_service(Trigger, "land", lambda rq, rs: self._reply(rs, self.bridge.land()))
@@ -223,6 +238,20 @@ class BridgeNode(Node):
         self._publish_reference_start()
         if self.config.wait_for_fleet_start:
             self._publish_ready()
+        ok, now = self.bridge.flying_reference, time.monotonic()
+        if ok != self._ok_sent[0] or now - self._ok_sent[1] >= FLIGHT_OK_PERIOD_S:
+            self._ok_sent = (ok, now)
+            self._ok_pub.publish(Bool(data=ok))
+
+    def _on_fleet_hold(self, msg: Any) -> None:
+        offset_s = time.monotonic() - self.get_clock().now().nanoseconds * 1e-9
+        try:
+            clock = fleet_hold_from_msg(msg, offset_s)
+        except FleetClockError as exc:
+            self.get_logger().error(f"ignoring /fleet/hold: {exc}")
+            return
+        self.bridge.on_fleet_hold(clock)
+        self.get_logger().warning(f"fleet hold: {clock.reason}" if clock.holding else "fleet resumes")
 
     def _on_fleet_start(self, msg: Time) -> None:
         age_s = (self.get_clock().now().nanoseconds - time_to_ns(msg)) * 1e-9

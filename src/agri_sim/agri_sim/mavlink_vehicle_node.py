@@ -23,7 +23,7 @@ from agri_mavlink_bridge.signing import load_key
 from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.errors import SimConfigError
 from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig, parse_parm_file
-from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
+from agri_sim.mavlink_vehicle_server import LinkOutage, ServerConfig, VehicleServer
 
 PARAMS: dict[str, tuple[Any, str]] = {
     "n_drones": (1, "number of simulated vehicles (one MAVLink port each)"),
@@ -41,6 +41,8 @@ PARAMS: dict[str, tuple[Any, str]] = {
     "params_file": ("", "ArduPilot parameter file (NAME VALUE lines) applied over the tune, as SITL --defaults"),
     "disturbance": ("default", "'default' (3 m/s wind, gusts, drag) or 'calm'"),
     "seed": (0, "disturbance seed"),
+    "link_outages": ("", "fault injection: radio dropouts DRONE:START_S:DURATION_S[,...] in vehicle time "
+                         "(s since start), both ways ('' = none)"),
     "key_file": ("", "MAVLink 2 signing key file; when set, unsigned or badly signed packets are refused"),
 }
 
@@ -82,9 +84,10 @@ class MavlinkVehicleNode(Node):
                            system_id=int(p["first_system_id"]) + i, params=cp, boot=boot)
             for i in range(n))
         key = load_key(p["key_file"]) if p["key_file"] else None
+        outages = tuple(LinkOutage.parse(x.strip()) for x in str(p["link_outages"]).split(",") if x.strip())
         self.server = VehicleServer(ServerConfig(endpoints=endpoints, homes_enu_m=homes_t,
                                                  speedup=float(p["speedup"]), disturbance=dist,
-                                                 seed=int(p["seed"])), key)
+                                                 seed=int(p["seed"]), link_outages=outages), key)
         self.server.start()
         self.get_logger().info(
             f"{n} simulated ArduCopter(s) on {', '.join(e.url for e in endpoints)}, speedup {p['speedup']}, "

@@ -55,6 +55,34 @@ class EndpointCounters:
 
 
 @dataclass(frozen=True)
+class LinkOutage:
+    """A radio dropout of one drone, both ways: nothing it sends arrives, nothing sent to it is heard
+    (fault injection for the fleet hold; vehicle time, s since the endpoint started)."""
+
+    drone: int
+    start_s: float
+    duration_s: float
+
+    def __post_init__(self) -> None:
+        if self.drone < 0 or not (math.isfinite(self.start_s) and math.isfinite(self.duration_s)) \
+                or self.duration_s <= 0.0:
+            raise SimConfigError(f"link outage {self}: needs drone >= 0, a finite start and a duration > 0")
+
+    def active(self, drone: int, t_s: float) -> bool:
+        """The outage cuts ``drone``'s link at vehicle time ``t_s``."""
+        return drone == self.drone and self.start_s <= t_s < self.start_s + self.duration_s
+
+    @classmethod
+    def parse(cls, text: str) -> LinkOutage:
+        """``DRONE:START_S:DURATION_S``."""
+        try:
+            d, t0, dur = text.split(":")
+            return cls(int(d), float(t0), float(dur))
+        except ValueError as exc:
+            raise SimConfigError(f"link outage {text!r}: expected DRONE:START_S:DURATION_S ({exc})") from exc
+
+
+@dataclass(frozen=True)
 class ServerConfig:
     """The fleet behind the endpoint: one EndpointConfig and one ENU home per drone."""
 
@@ -65,8 +93,12 @@ class ServerConfig:
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     seed: int = 0
+    link_outages: tuple[LinkOutage, ...] = ()
 
     def __post_init__(self) -> None:
+        bad = [o for o in self.link_outages if o.drone >= len(self.endpoints)]
+        if bad:
+            raise SimConfigError(f"link outages {bad} name drones outside the fleet of {len(self.endpoints)}")
         if not self.endpoints or len(self.endpoints) != len(self.homes_enu_m):
             raise SimConfigError(f"{len(self.endpoints)} endpoints but {len(self.homes_enu_m)} homes")
         if not (math.isfinite(self.speedup) and 0.1 <= self.speedup <= 50.0):
@@ -147,8 +179,13 @@ class VehicleServer:
             self._flush(i)
         return max(0.0, (self.sim.t_s + dt - now) / self.config.speedup)
 
+    def link_cut(self, i: int, t_s: float) -> bool:
+        """A configured outage cuts drone ``i``'s link at vehicle time ``t_s``."""
+        return any(o.active(i, t_s) for o in self.config.link_outages)
+
     def _read(self, i: int, conn: Any, now_s: float) -> None:
         c = self.counters[i]
+        cut = self.link_cut(i, now_s)
         for _ in range(MAX_PACKETS_PER_SERVICE):
             try:
                 msg = conn.recv_msg()
@@ -158,6 +195,8 @@ class VehicleServer:
                 return
             if msg is None:
                 return
+            if cut:  # lost on the air
+                continue
             if msg.get_type() == "BAD_DATA":
                 if "signature" in str(getattr(msg, "reason", "")).lower():
                     c.bad_signature += 1
@@ -188,6 +227,9 @@ class VehicleServer:
     def _flush(self, i: int) -> None:
         ap = self.autopilots[i]
         if not ap.outbox:
+            return
+        if self.link_cut(i, self.sim.t_s):
+            ap.outbox.clear()  # lost on the air
             return
         conn = self._conns[i]
         for msg in ap.outbox:

@@ -4,7 +4,8 @@ Subscribes ``reference`` (agri_msgs/Trajectory, transient local) and the state
 (``state`` as agri_msgs/DroneState, or ``/fleet/state`` as FleetState picking
 ``drone_id``, by the ``state_topic`` parameter), and with ``start_from_vehicle``
 ``reference_start`` (builtin_interfaces/Time, transient local: the MAVLink bridge's
-time of the reference's t = 0); publishes ``command`` and ``mission_status``.
+time of the reference's t = 0) and ``/fleet/hold`` (agri_msgs/FleetHold: the reference
+clock stops and goes on with the fleet's); publishes ``command`` and ``mission_status``.
 All the logic is :class:`ControllerRuntime` (shared with controller_container);
 this module converts messages and wires parameters.
 
@@ -28,8 +29,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from agri_common.cdr import decode_reference
 from agri_common.errors import AgriError
-from agri_common.msg_convert import command_to_msg, duration_to_seconds, state_from_msg
-from agri_msgs.msg import DroneCommand, DroneState, FleetState, MissionStatus
+from agri_common.fleet_clock import FleetClockError
+from agri_common.msg_convert import command_to_msg, duration_to_seconds, fleet_hold_from_msg, state_from_msg
+from agri_msgs.msg import DroneCommand, DroneState, FleetHold, FleetState, MissionStatus
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 from agri_smc_controller.params import PARAMETERS, ControllerSettings, ParamValue, build_settings
 from agri_smc_controller.runtime import ControllerRuntime
@@ -112,6 +114,7 @@ class ControllerNode(Node):
         self.create_subscription(TrajectoryMsg, "reference", self._on_reference, LATCHED_1, raw=True)
         if settings.runtime.start_from_vehicle:
             self.create_subscription(Time, "reference_start", self._on_reference_start, LATCHED_1)
+            self.create_subscription(FleetHold, "/fleet/hold", self._on_fleet_hold, LATCHED_1)
         topic = str(self.get_parameter("state_topic").value)
         if topic.rstrip("/").endswith("fleet/state"):
             self.create_subscription(FleetState, topic, self._on_fleet_state, RELIABLE_10)
@@ -145,6 +148,15 @@ class ControllerNode(Node):
         start_s = duration_to_seconds(msg)
         self.runtime.set_start(start_s)
         self.get_logger().info(f"reference clock: t = 0 at {start_s:.3f} s (from the vehicle side)")
+
+    def _on_fleet_hold(self, msg: FleetHold) -> None:
+        try:
+            clock = fleet_hold_from_msg(msg)  # stamped on the clock the states are stamped with
+        except FleetClockError as exc:
+            self.get_logger().error(f"ignoring /fleet/hold: {exc}")
+            return
+        self.runtime.set_fleet_clock(clock)
+        self.get_logger().warning(f"fleet hold: {clock.reason}" if clock.holding else "fleet resumes")
 
     def _on_fleet_state(self, msg: FleetState) -> None:
         for st in msg.drones:

@@ -19,7 +19,11 @@ and the lockstep bookkeeping of ARCHITECTURE.md "Lockstep protocol":
   descends at ``landing_speed_mps`` above the last point until it is landed, then
   idles on the ground with zero thrust;
 - real-time mode: :meth:`tick` commands a hold when the state is older than
-  ``state_timeout_s``.
+  ``state_timeout_s``;
+- the reference clock runs through the fleet's holds (:meth:`ControllerRuntime.set_fleet_clock`,
+  :mod:`agri_common.fleet_clock`): in a fleet hold the reference slows to a stop along its
+  path with the other drones' and goes on with them; the valve shuts near the standstill
+  and the status says "fleet hold".
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import GRAVITY_MPS2, ControlCommand, Controller, DroneStateCore, Phase, ReferencePoint
 from agri_smc_controller.errors import ControllerConfigError
@@ -101,6 +106,7 @@ class ControllerRuntime:
         self._state_used = False
         self._hover_target: ReferencePoint | None = None
         self._tracked: ReferencePoint | None = None
+        self._fleet_clock = FleetClock()
         self.stale = False
 
     def replace_controller(self, controller: Controller) -> None:
@@ -133,6 +139,10 @@ class ControllerRuntime:
             return
         self._vehicle_start_s = float(start_s)
         self._start_s = self._vehicle_start_s
+
+    def set_fleet_clock(self, clock: FleetClock) -> None:
+        """The fleet's hold history, its instants in this runtime's time base (the states' stamps)."""
+        self._fleet_clock = clock
 
     # ------------------------------------------------------------- lockstep
     @property
@@ -202,7 +212,8 @@ class ControllerRuntime:
             if self.config.start_from_vehicle:
                 return self._wait_for_start(t_s, state)
             self._start_s = t_s
-        tau = t_s - self._start_s
+        clock = self._fleet_clock
+        tau = clock.reference_time_s(t_s, self._start_s)
         progress = 100.0 * min(max(tau / traj.duration_s, 0.0), 1.0) if traj.duration_s > 0 else 100.0
         last_phase = Phase(int(traj.phase[-1]))
         if tau >= traj.duration_s:
@@ -211,12 +222,13 @@ class ControllerRuntime:
             ref = traj.sample(tau)
             self._status = StatusReport(Phase.HOLD if state.holding else ref.phase, progress, "end of trajectory")
             return self._track(t_s, state, ref)
-        ref = traj.sample(tau)
+        ref = clock.warp(traj.sample(tau), t_s)
         if state.landed and ref.phase in _GROUND_PHASES:
             self._tracked = ref
             self._status = StatusReport(Phase.LANDED, progress, "landed")
             return ground_command()
-        self._status = StatusReport(Phase.HOLD if state.holding else ref.phase, progress)
+        detail = f"fleet hold: {clock.reason}" if clock.held_at(t_s) else ""
+        self._status = StatusReport(Phase.HOLD if state.holding else ref.phase, progress, detail)
         return self._track(t_s, state, ref)
 
     def _land(self, t_s: float, state: DroneStateCore, traj: Trajectory, progress: float) -> ControlCommand:

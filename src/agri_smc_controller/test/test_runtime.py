@@ -7,6 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from agri_common.fleet_clock import DEFAULT_RAMP_S, FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore, Phase, ReferencePoint
 from agri_smc_controller.runtime import ControllerRuntime, RuntimeConfig
@@ -107,6 +108,39 @@ def test_start_from_vehicle_waits_for_the_vehicle_clock(line_traj: Callable[...,
     plain.set_start(100.0)  # without start_from_vehicle the vehicle's clock is ignored
     plain.compute(2.0, state())
     assert plain.start_time_s == 2.0
+
+
+def test_a_fleet_hold_stops_the_reference_along_its_path_and_resumes_it(
+    line_traj: Callable[..., Trajectory],
+) -> None:
+    ctrl = Recorder()
+    rt = ControllerRuntime(0, ctrl, RuntimeConfig(lockstep=False, start_from_vehicle=True))
+    traj = line_traj(speed_mps=4.0, spray=True)
+    rt.set_reference(traj)
+    rt.set_start(100.0)
+    rt.set_fleet_clock(FleetClock((105.0,), (True,), reason="drone 2: link lost"))
+    rt.compute(104.0, state())
+    assert np.allclose(ctrl.calls[-1][1].position_m, traj.sample(4.0).position_m)
+    assert rt.status().detail == ""
+    half = rt.compute(105.0 + DEFAULT_RAMP_S / 2, state())  # slowing down on the path: half speed
+    ref = ctrl.calls[-1][1]
+    assert np.allclose(ref.velocity_mps, [2.0, 0.0, 0.0])  # half the 4 m/s cruise
+    assert half.spray
+    assert rt.status().detail == "fleet hold: drone 2: link lost"
+    assert rt.status().phase is Phase.SPRAY  # its own vehicle is not in a failsafe hold
+    stopped = rt.compute(120.0, state())
+    ref = ctrl.calls[-1][1]
+    frozen = traj.sample(5.0 + DEFAULT_RAMP_S / 2).position_m
+    assert np.allclose(ref.position_m, frozen)
+    assert np.allclose(ref.velocity_mps, 0.0)
+    assert not stopped.spray  # no dosing of one spot
+    progress = rt.status().progress_pct
+    rt.compute(125.0, state())
+    assert rt.status().progress_pct == progress
+    rt.set_fleet_clock(FleetClock((105.0, 130.0), (True, False)))
+    rt.compute(130.0 + DEFAULT_RAMP_S, state())  # back at full speed, 25 s behind the plan
+    assert np.allclose(ctrl.calls[-1][1].position_m, traj.sample(130.0 + DEFAULT_RAMP_S - 100.0 - 25.0).position_m)
+    assert rt.status().detail == ""
 
 
 def test_without_reference_stays_on_the_ground_or_holds_in_place() -> None:

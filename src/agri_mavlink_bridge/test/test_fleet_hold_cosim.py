@@ -1,0 +1,130 @@
+"""A fleet hold through the bridge and the controller runtime, against a simulated ArduCopter.
+
+One fake clock (co-simulation, as SITL's lock-step). The drone flies its reference east at
+4 m/s; the fleet holds (another drone's fault), then its own radio link drops for 3 s, then
+the fleet resumes. Asserted: the streamed reference slows to a stop along the path and stays
+there (the setpoints freeze), the valve shuts, the aircraft comes to rest at the frozen point;
+during its own outage the bridge stops reporting ``flying_reference`` (what mission_node's
+supervisor watches) and reports it again once the link is back; after the resume the
+reference goes on from where it stopped, not from where the plan's clock had got to.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from agri_common.fleet_clock import FleetClock
+from agri_common.trajectory import Trajectory
+from agri_common.types import ControlCommand, Phase
+from agri_mavlink_bridge.autostart import Stage
+from agri_mavlink_bridge.setpoints import PositionTarget
+from agri_sim.mavlink_vehicle_cosim import one_vehicle
+from agri_sim.mavlink_vehicle_server import LinkOutage
+from agri_smc_controller.runtime import ControllerRuntime, RuntimeConfig
+
+pytestmark = pytest.mark.slow
+RAMP_S = 3.0
+
+
+def _east(home: tuple[float, float, float], dt_s: float = 0.05) -> Trajectory:
+    """Take off to 5 m in 5 s, then 120 m east at 4 m/s, spraying, then land at 0.5 m/s."""
+    t = np.arange(0.0, 5.0 + 30.0 + 10.0 + 1e-9, dt_s)
+    n = t.size
+    x, v, z = np.zeros(n), np.zeros(n), np.zeros(n)
+    phase = np.full(n, int(Phase.SPRAY), dtype=np.uint8)
+    for k, tk in enumerate(t):
+        if tk < 5.0:
+            u = tk / 5.0
+            z[k], phase[k] = 5.0 * u * u * (3.0 - 2.0 * u), int(Phase.TAKEOFF)
+            continue
+        tau = min(tk - 5.0, 30.0)
+        x[k], v[k], z[k] = 4.0 * tau, 4.0 if tk - 5.0 < 30.0 else 0.0, 5.0
+        if tk - 5.0 >= 30.0:
+            z[k], phase[k] = max(5.0 - 0.5 * (tk - 35.0), 0.0), int(Phase.LANDING)
+    spray = phase == int(Phase.SPRAY)
+    pos = np.column_stack([home[0] + x, np.full(n, home[1]), home[2] + z])
+    vel = np.column_stack([v, np.zeros(n), np.zeros(n)])
+    return Trajectory(t, pos, vel, np.zeros((n, 3)), np.zeros(n), np.zeros(n), spray, phase, drone_id=0)
+
+
+class _Hover:
+    def update(self, t_s: float, state: object, reference: object) -> ControlCommand:
+        z = np.zeros(3)
+        return ControlCommand(z, 392.0, z, z, spray=bool(getattr(reference, "spray", False)))
+
+    def reset(self) -> None:
+        pass
+
+
+def test_the_streamed_reference_stops_and_goes_on_with_the_fleet() -> None:
+    home = (0.0, -10.0, 0.0)
+    ref = _east(home)
+    co, bridge = one_vehicle(home)
+    assert bridge.autostart is not None
+    runtime = ControllerRuntime(0, _Hover(), RuntimeConfig(lockstep=False, start_from_vehicle=True))  # type: ignore[arg-type]
+    sprays: list[tuple[float, bool]] = []
+
+    def control() -> None:
+        start = bridge.reference_start_s
+        if start is not None and runtime.start_time_s != start:
+            runtime.set_start(start)
+        cmd = runtime.compute(co.t, bridge.state())
+        bridge.on_command(cmd)
+        sprays.append((co.t, cmd.spray))
+
+    def setpoint_xy() -> np.ndarray:
+        sp = bridge.last_setpoint
+        assert isinstance(sp, PositionTarget)
+        return np.array(sp.position_ned_m[:2])
+
+    def hold_everyone(clock: FleetClock) -> None:  # what the bridge and controller nodes do with /fleet/hold
+        bridge.on_fleet_hold(clock)
+        runtime.set_fleet_clock(clock)
+
+    try:
+        bridge.on_reference(ref)
+        runtime.set_reference(ref)
+        co.feed[0] = control
+        while bridge.autostart.stage is not Stage.FLYING and co.t < 120.0:
+            co.advance(0.1)
+        assert bridge.autostart.stage is Stage.FLYING
+        start = bridge.autostart.flight_start_s
+        co.advance(10.0)  # into the spray leg
+        assert bridge.flying_reference
+        t_hold = co.t
+        hold_everyone(FleetClock((t_hold,), (True,), ramp_s=RAMP_S, reason="drone 3: link lost"))
+        co.advance(RAMP_S + 6.0)
+        frozen = setpoint_xy()
+        co.advance(1.0)
+        assert np.allclose(setpoint_xy(), frozen)  # stopped on the path
+        tau_frozen = t_hold - start + RAMP_S / 2  # the stop ramp flies half its duration of reference
+        assert runtime.status().detail == "fleet hold: drone 3: link lost"
+        snap = bridge.snapshot()
+        assert np.linalg.norm(snap.velocity_mps[:2]) < 0.3
+        want = ref.sample(tau_frozen).position_m
+        assert np.linalg.norm(snap.position_m[:2] - want[:2]) < 0.5
+        assert not sprays[-1][1]  # no dose on one spot
+        assert bridge.flying_reference  # this drone is fine: it flies its (stopped) reference
+
+        # its own radio drops for 3 s while the fleet holds
+        co.server.config = replace(co.server.config, link_outages=(LinkOutage(0, co.t, 3.0),))
+        co.advance(2.0)
+        assert not bridge.flying_reference  # HEARTBEAT lost: mission_node keeps the fleet held
+        co.advance(2.0)
+        assert bridge.flying_reference  # back, streaming the stopped reference again
+        assert np.allclose(setpoint_xy(), frozen)
+
+        t_resume = co.t
+        hold_everyone(FleetClock((t_hold, t_resume), (True, False), ramp_s=RAMP_S))
+        co.advance(RAMP_S + 2.0)
+        tau = (co.t - start) - (t_resume - t_hold)  # the hold's time is lost, whole
+        assert runtime.status().progress_pct == pytest.approx(100.0 * tau / ref.duration_s, abs=0.5)
+        assert sprays[-1][1]
+        snap = bridge.snapshot()
+        assert snap.velocity_mps[0] == pytest.approx(4.0, abs=0.5)
+        assert np.linalg.norm(snap.position_m[:2] - ref.sample(tau).position_m[:2]) < 1.0
+    finally:
+        co.close()
