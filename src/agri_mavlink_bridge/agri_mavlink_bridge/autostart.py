@@ -33,6 +33,7 @@ from enum import Enum
 
 import numpy as np
 
+from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import Phase
 from agri_mavlink_bridge.setpoints import CommandLong
@@ -112,6 +113,9 @@ class AutoStart:
         """Monotonic time of the reference's t = 0 once FLYING (NaN before)."""
         self._next_s = -math.inf
         self._was_armed = False
+        self.fleet_clock = FleetClock()
+        """The fleet's hold history (the bridge's clock): the landing is due at the reference's LANDING
+        phase on that clock, not on the plan's (a fleet hold delays it by the hold)."""
 
     def set_fleet_start(self, start_s: float) -> None:
         """The fleet's start (monotonic s): the first post-take-off sample of every drone is due then."""
@@ -185,7 +189,8 @@ class AutoStart:
         if self.stage is Stage.READY and (start := due_start_s(self.fleet_start_s, now_s)) is not None:
             self.flight_start_s = start - t_first
             self._go(Stage.FLYING)
-        if self.stage is Stage.FLYING and now_s - self.flight_start_s >= landing_time_s(traj):
+        if self.stage is Stage.FLYING and (
+                self.fleet_clock.reference_time_s(now_s, self.flight_start_s) >= landing_time_s(traj)):
             self._go(Stage.LANDING)
         if self.stage is Stage.LANDING:
             self._was_armed = self._was_armed or snap.armed

@@ -19,7 +19,7 @@ from typing import Any
 from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore
-from agri_mavlink_bridge.autostart import AutoStart
+from agri_mavlink_bridge.autostart import AutoStart, Stage
 from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
 from agri_mavlink_bridge.fleet_start import FleetStartGate
@@ -111,6 +111,8 @@ class Bridge(BridgeServices):
         """The fleet's hold history, its instants in this bridge's clock (monotonic s): the streamed
         reference stops and goes on with the fleet (:mod:`agri_common.fleet_clock`)."""
         self._fleet_clock = clock
+        if self.autostart is not None:
+            self.autostart.fleet_clock = clock
 
     def on_fleet_start(self, start_s: float) -> None:
         """The fleet's one start time (monotonic s; ``wait_for_fleet_start``)."""
@@ -118,6 +120,14 @@ class Bridge(BridgeServices):
             self.autostart.set_fleet_start(start_s)
         if self.start_gate is not None:
             self.start_gate.set_fleet_start(start_s)
+
+    @property
+    def flight_ok(self) -> bool:
+        """What ``flight_ok`` tells the fleet hold supervisor: flying the reference, or (auto start) done
+        with it and landing or landed."""
+        if self.flying_reference:
+            return True
+        return self.autostart is not None and self.autostart.stage in (Stage.LANDING, Stage.DONE)
 
     @property
     def ready_for_fleet_start(self) -> bool:

@@ -238,7 +238,7 @@ class BridgeNode(Node):
         self._publish_reference_start()
         if self.config.wait_for_fleet_start:
             self._publish_ready()
-        ok, now = self.bridge.flying_reference, time.monotonic()
+        ok, now = self.bridge.flight_ok, time.monotonic()
         if ok != self._ok_sent[0] or now - self._ok_sent[1] >= FLIGHT_OK_PERIOD_S:
             self._ok_sent = (ok, now)
             self._ok_pub.publish(Bool(data=ok))

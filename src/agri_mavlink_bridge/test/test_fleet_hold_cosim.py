@@ -19,7 +19,7 @@ import pytest
 from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, Phase
-from agri_mavlink_bridge.autostart import Stage
+from agri_mavlink_bridge.autostart import Stage, landing_time_s
 from agri_mavlink_bridge.setpoints import PositionTarget
 from agri_sim.mavlink_vehicle_cosim import one_vehicle
 from agri_sim.mavlink_vehicle_server import LinkOutage
@@ -126,5 +126,12 @@ def test_the_streamed_reference_stops_and_goes_on_with_the_fleet() -> None:
         snap = bridge.snapshot()
         assert snap.velocity_mps[0] == pytest.approx(4.0, abs=0.5)
         assert np.linalg.norm(snap.position_m[:2] - ref.sample(tau).position_m[:2]) < 1.0
+        assert bridge.flight_ok
+        lost_s = t_resume - t_hold
+        while bridge.autostart.stage is Stage.FLYING and co.t < 200.0:
+            co.advance(0.1)
+        # the landing comes at the reference's LANDING phase on the fleet's clock: late by the hold
+        assert co.t - start - lost_s == pytest.approx(landing_time_s(ref), abs=0.15)
+        assert bridge.flight_ok  # landing is the end of its reference, not a fault: it holds nobody
     finally:
         co.close()
