@@ -85,6 +85,23 @@ def _stamp(
 
 
 @jit
+def _stamp_run(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy_i: FloatArray, flags_i: BoolArray, near_i: BoolArray,
+    lo: int, hi: int, r: float, on: BoolArray, counts: IntArray, cells: IntArray, mark: IntArray, pid: int,
+    index: IntArray,
+) -> int:
+    """:func:`_stamp` of the samples ``lo <= k < hi`` into ``counts``, zeroing only ``cells``
+    (the cells a detour's run can reach, which hold every cell these discs cover; no other
+    entry of ``counts`` is read). Only the samples of the range are visited: a pass is the
+    same run of samples, so the counts are :func:`_stamp`'s on ``cells``."""
+    for q in range(cells.shape[0]):
+        counts[cells[q]] = 0
+    for k in range(lo, hi):
+        on[k - lo] = flags_i[k] and near_i[k]
+    return _stamp_passes(x0, y0, res, ny, nx, xy_i[lo:hi], on[:hi - lo], r, res, counts, mark, pid, index)
+
+
+@jit
 def _rule(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, cand: BoolArray,
     near: BoolArray, index: IntArray, cells: IntArray, r: float, min_new_fraction: float, mark: IntArray,
@@ -229,15 +246,14 @@ def _descend(
                 run[t, 0], run[t, 1] = r0, r1
                 pid = _stamp(x0, y0, res, ny, nx, xy[i], spray[i], near[i], r0, r1, 0, 0, r + 2.0 * res, on, new_c,
                              mark, pid, index)
-                for c in range(n_sp):
+                probes, probe_of = probes_kernel(xy[i, d0:d1], res)
+                m_of[t] = probes.shape[0]
+                for c in range(n_sp):  # first/last are read on the reach only (a superset of the probes' discs)
                     if new_c[c] > 0:
                         reach[t, reach_n[t]] = c
                         reach_n[t] += 1
-                probes, probe_of = probes_kernel(xy[i, d0:d1], res)
-                m_of[t] = probes.shape[0]
-                for c in range(n_sp):
-                    first[t, c] = probes.shape[0]
-                    last[t, c] = -1
+                        first[t, c] = probes.shape[0]
+                        last[t, c] = -1
                 _first_last(x0, y0, res, ny, nx, probes, r, first[t], last[t], index)
                 for k in range(d1 - d0):
                     probe_at[t, k] = probe_of[k]
@@ -245,16 +261,16 @@ def _descend(
             cells = reach[t, :reach_n[t]]
             if stamped_at[t] != version[i]:
                 stamped_at[t] = version[i]
-                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, r1, 0, 0, r, on, own_run[t], mark,
-                             pid, index)
-                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, d0, 0, 0, r, on, pre[t], mark, pid,
-                             index)
-                pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], d1, r1, 0, 0, r, on, post[t], mark, pid,
-                             index)
+                pid = _stamp_run(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, r1, r, on, own_run[t], cells,
+                                 mark, pid, index)
+                pid = _stamp_run(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, d0, r, on, pre[t], cells, mark,
+                                 pid, index)
+                pid = _stamp_run(x0, y0, res, ny, nx, xy[i], flags[i], near[i], d1, r1, r, on, post[t], cells, mark,
+                                 pid, index)
             m = m_of[t]
             a, b = _gap_on_cells(total, own_run[t], pre[t], post[t], first[t], last[t], cells, m, n_min,
                                  0 if d0 > r0 else n_min, 0 if r1 > d1 else n_min)
-            for k in range(w):
+            for k in range(r0, r1):  # the trial differs from the flags on d0..d1 only; stamped on r0..r1
                 trial[k] = flags[i, k]
             same = True
             for k in range(d0, d1):
@@ -263,7 +279,7 @@ def _descend(
                 same = same and trial[k] == flags[i, k]
             if same:
                 continue
-            pid = _stamp(x0, y0, res, ny, nx, xy[i], trial, near[i], r0, r1, 0, 0, r, on, new_c, mark, pid, index)
+            pid = _stamp_run(x0, y0, res, ny, nx, xy[i], trial, near[i], r0, r1, r, on, new_c, cells, mark, pid, index)
             # Mis-sprayed cells with the trial run against now (equal outside the run's reach).
             bad_new, bad_now = 0, 0
             for q in range(cells.shape[0]):
@@ -273,7 +289,7 @@ def _descend(
                 if total[c] != 1:
                     bad_now += 1
             if bad_new < bad_now:
-                for k in range(w):
+                for k in range(d0, d1):
                     flags[i, k] = trial[k]
                 for q in range(cells.shape[0]):
                     c = cells[q]
