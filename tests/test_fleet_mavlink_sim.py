@@ -14,8 +14,8 @@ lands. Asserted from the bag and the run's summary:
   drones fly the plan on one clock: its 4 m separation holds in the air (without the
   barrier each drone started after its own take-off, up to 3 s apart, and two came 1.7 m
   close on the transit);
-- the report reads the flight against the announced clock: RMS tracking error <= 0.3 m,
-  max <= 2 m. This is a real-time loop of 11 processes on 2 cores; the bridges stamp each
+- the report reads the flight against the announced clock (and the fleet's hold history):
+  RMS tracking error <= 0.3 m, max <= 2 m. This is a real-time loop of 11 processes on 2 cores; the bridges stamp each
   state with when the vehicle measured it (TIMESYNC offset): 0.29-0.40 m max, 0.05-0.08 m
   RMS in four runs at load 2-5. A stalled vehicle process slips its clock (as SITL does):
   one fresh-clone CI run read 1.39 m max / 0.44 m RMS, every drone "ahead" by the 0.34 s
@@ -23,6 +23,13 @@ lands. Asserted from the bag and the run's summary:
   jump resets it), and a real stall leaves the drones physically behind for a moment, so
   the max gets room. The MAVLink tracking itself is measured on a fake clock (agri_sim
   tests/test_mavlink_mission_cosim.py, <= 0.1 m). Against the first command's clock a bag read 83 m.
+
+Fleet hold: drone 1's radio drops both ways for 3 s on the transit (``--link-outage``, 4 s after its
+first setpoint; spray is off there, so the coverage checks above stand). Asserted: mission_node holds
+the fleet once and resumes it; while held, every drone's reported progress stands still and the
+healthy drones slow to a hover; the fleet keeps its separation; drone 1 rejoins its (waiting)
+reference, and the healthy drones' tracking stays within the bounds above (drone 1's is not
+bounded during the outage: its position is unknown and its autopilot holds on its own).
 
 A one-pass field (60 x 18 m, 3 drones) keeps it near 90 s of wall time.
 """
@@ -43,6 +50,7 @@ from agri_common.msg_convert import time_to_ns
 pytestmark = pytest.mark.graph
 
 N_DRONES = 3
+FAULTY = 1
 FIELD = """\
 name: one-pass-mavlink-field
 keepout_margin_m: 1.0
@@ -55,20 +63,26 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
     field = tmp_path / "field.yaml"
     field.write_text(FIELD, encoding="utf-8")
     run = fleet_run.run_fleet(tmp_path / "run", "--backend", "mavlink-sim", "--drones", str(N_DRONES),
-                              "--field", str(field), timeout_s=400.0)
+                              "--field", str(field), "--link-outage", f"{FAULTY}:4:3", timeout_s=400.0)
     assert run.returncode == 0, run.output[-3000:]
     summary = run.summary()
     assert summary["outcome"] == "complete", summary
     assert summary["phases"] == ["LANDED"] * N_DRONES
     assert summary["clock"] == "wall"
     assert 30.0 < summary["sim_time_s"] < 300.0  # mission time, not seconds since 1970
+    assert summary["fleet_holds"] == 1, summary
+    assert 3.0 < summary["fleet_hold_lost_s"] < 20.0, summary
 
     starts: dict[int, list[float]] = {}
     statuses: dict[int, list[tuple[float, float]]] = {}
     with BagReader(run.bag) as bag:
         topics = bag.topics()
-        wanted = [t for t in topics if t.endswith(("/reference_start", "/mission_status"))]
+        wanted = [t for t in topics if t.endswith(("/reference_start", "/mission_status", "/fleet/hold"))]
+        holds = []
         for topic, _log_ns, msg in bag.messages(wanted):
+            if topic == "/fleet/hold":
+                holds.append(msg)
+                continue
             i = int(topic.split("/")[1].removeprefix("drone_"))
             if topic.endswith("/reference_start"):
                 starts.setdefault(i, []).append(time_to_ns(msg) * 1e-9)
@@ -85,16 +99,33 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
         assert max(before) == 0.0, f"drone {i}: progress ran ahead of the flight"
         assert max(pct for _t, pct in statuses[i]) == pytest.approx(100.0)
 
+    # one hold and one resume; the progress of every drone stands still in between
+    assert [list(m.holds) for m in holds] == [[True], [True, False]]
+    t_hold, t_resume = (time_to_ns(t) * 1e-9 for t in holds[-1].instants)
+    assert 3.0 < t_resume - t_hold < 20.0
+    for i in range(N_DRONES):
+        stopped = [pct for t, pct in statuses[i] if t_hold + 3.5 <= t <= t_resume]
+        assert stopped, f"drone {i}: no status while the fleet held"
+        assert max(stopped) - min(stopped) < 0.05, f"drone {i}: progress ran on in the hold"
+        assert max(pct for t, pct in statuses[i] if t > t_resume + 5.0) > max(stopped) + 1.0
+
     mission = load_mission(run.bag, progress=False)
     for i, segs in enumerate(mission.references):
         assert [s.t0_s for s in segs] == pytest.approx(starts[i])
     data = build_report(mission)
     rep = data.report
+    for d in mission.drones:  # the healthy drones hovered while held
+        if d.drone_id == FAULTY:
+            continue
+        sel = (d.t_s >= t_hold + 3.5) & (d.t_s <= t_resume)
+        step = np.linalg.norm(np.diff(d.position_m[sel, :2], axis=0), axis=1)
+        assert float(step.sum()) < 1.5, f"drone {d.drone_id} moved {step.sum():.2f} m while the fleet held"
     # spray follows the flight: the one pass is sprayed end to end (planned: ~0 % missed)
     assert rep.under_spray_pct <= 1.0, rep
     assert rep.over_spray_pct <= 1.0, rep
-    assert rep.rms_tracking_error_m <= 0.3, rep
-    assert rep.max_tracking_error_m <= 2.0, rep
+    healthy = [r for r in rep.drones if r.drone_id != FAULTY]
+    assert all(r.rms_tracking_error_m <= 0.3 for r in healthy), rep
+    assert all(r.max_tracking_error_m <= 2.0 for r in healthy), rep
     assert rep.keepout_entries == 0
     assert rep.min_separation_m >= 4.0
     sprayed = [d.spraying for d in mission.drones]

@@ -82,7 +82,7 @@ def tracking_error(series: DroneSeries, segments: tuple[ReferenceSegment, ...]) 
         sel = (series.t_s >= seg.t0_s) & (series.t_s < t_next)
         if not np.any(sel):
             continue
-        ref, phase, in_range = sample_positions(seg.trajectory, series.t_s[sel] - seg.t0_s)
+        ref, phase, in_range = sample_positions(seg.trajectory, seg.reference_times_s(series.t_s[sel]))
         d = np.linalg.norm(series.position_m[sel] - ref, axis=1)
         keep = in_range & ~np.isin(phase, [int(p) for p in EXCLUDED_PHASES])
         err[np.flatnonzero(sel)[keep]] = d[keep]
@@ -173,7 +173,7 @@ def operation_interval_s(series: DroneSeries, segments: tuple[ReferenceSegment, 
         return (float("nan"), float("nan"))
     if segments:
         start = segments[0].t0_s
-        planned_end = segments[-1].t0_s + segments[-1].trajectory.duration_s
+        planned_end = segments[-1].end_s(float(series.t_s[-1]))
     else:
         start, planned_end = float(series.t_s[0]), float(series.t_s[-1])
     after = series.t_s >= start

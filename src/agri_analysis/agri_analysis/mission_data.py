@@ -23,7 +23,10 @@ Conventions (ARCHITECTURE.md):
   ``/drone_<i>/reference_start`` (after the autopilot's own take-off; the
   controllers start their clock there too). Where a drone has announcements, a
   reference starts at the first one logged at or after it (else the last before it),
-  whatever its stamp and commands.
+  whatever its stamp and commands. Fleet holds: the last ``/fleet/hold`` in the bag is
+  the hold history every reference ran on (:class:`agri_common.fleet_clock.FleetClock`;
+  the reference time of a state is its time minus the time lost to holds since the
+  reference's start).
 """
 
 from __future__ import annotations
@@ -39,7 +42,8 @@ from tqdm import tqdm
 from agri_analysis.bag_io import NS_PER_S, BagReader
 from agri_analysis.errors import BagError, MissingTopicError
 from agri_common.field import Field
-from agri_common.msg_convert import field_from_msg, time_to_ns, trajectory_from_msg
+from agri_common.fleet_clock import FleetClock, FleetClockError
+from agri_common.msg_convert import field_from_msg, fleet_hold_from_msg, time_to_ns, trajectory_from_msg
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, IntArray
 
@@ -47,6 +51,7 @@ FIELD_TOPIC = "/fleet/field"
 PLAN_INFO_TOPIC = "/fleet/plan_info"
 FLEET_STATE_TOPIC = "/fleet/state"
 FLEET_COMMAND_TOPIC = "/fleet/command"
+FLEET_HOLD_TOPIC = "/fleet/hold"
 _DRONE_TOPIC = re.compile(r"^/drone_(\d+)/(state|reference|command|reference_start)$")
 PROGRESS_MIN_MESSAGES = 20_000
 """Bags with at least this many relevant messages show a progress bar (on a terminal)."""
@@ -71,10 +76,20 @@ class DroneSeries:
 
 @dataclass(frozen=True)
 class ReferenceSegment:
-    """A reference trajectory and the absolute time of its ``time_from_start = 0`` (s)."""
+    """A reference trajectory, the absolute time of its ``time_from_start = 0`` (s), and the fleet's
+    hold history it ran on (``/fleet/hold``; none: the identity clock)."""
 
     trajectory: Trajectory
     t0_s: float
+    clock: FleetClock = field(default_factory=FleetClock)
+
+    def reference_times_s(self, t_s: FloatArray) -> FloatArray:
+        """The reference time of each absolute time in ``t_s`` (s)."""
+        return self.clock.reference_times_s(t_s, self.t0_s)
+
+    def end_s(self, until_s: float) -> float:
+        """Absolute time at which the reference ends, with the holds recorded up to ``until_s``."""
+        return self.t0_s + self.trajectory.duration_s + self.clock.lost_s(until_s) - self.clock.lost_s(self.t0_s)
 
 
 @dataclass(frozen=True)
@@ -154,14 +169,14 @@ def _start_time(a: _Acc, log_ns: int, stamp_ns: int, first: bool) -> float | Non
     return None
 
 
-def _segments(drone_id: int, a: _Acc, source: Path) -> tuple[ReferenceSegment, ...]:
+def _segments(drone_id: int, a: _Acc, source: Path, clock: FleetClock) -> tuple[ReferenceSegment, ...]:
     out = []
     for k, (log_ns, stamp_ns, msg) in enumerate(sorted(a.refs, key=lambda r: r[0])):
         t0 = _start_time(a, log_ns, stamp_ns, first=k == 0)
         if t0 is None:
             continue  # never answered: the drone did not fly it
         try:
-            out.append(ReferenceSegment(trajectory_from_msg(msg), t0))
+            out.append(ReferenceSegment(trajectory_from_msg(msg), t0, clock))
         except ValueError as exc:
             raise BagError(f"{source}: /drone_{drone_id}/reference is malformed ({exc})") from exc
     return tuple(sorted(out, key=lambda s: s.t0_s))
@@ -172,7 +187,8 @@ def load_mission(path: str | Path, progress: bool | None = None) -> MissionData:
     with BagReader(path) as bag:
         topics = bag.topics()
         wanted = [t for t in topics if _DRONE_TOPIC.match(t)] + [
-            t for t in (FIELD_TOPIC, PLAN_INFO_TOPIC, FLEET_STATE_TOPIC, FLEET_COMMAND_TOPIC) if t in topics
+            t for t in (FIELD_TOPIC, PLAN_INFO_TOPIC, FLEET_STATE_TOPIC, FLEET_COMMAND_TOPIC, FLEET_HOLD_TOPIC)
+            if t in topics
         ]
         if FIELD_TOPIC not in topics:
             raise MissingTopicError(f"{bag.path}: no {FIELD_TOPIC} topic; the report needs the field")
@@ -181,6 +197,7 @@ def load_mission(path: str | Path, progress: bool | None = None) -> MissionData:
         total = bag.count(wanted)
         show = (total >= PROGRESS_MIN_MESSAGES) if progress is None else progress
         field_msg: Any = None
+        hold_msg: Any = None
         plans: list[PlanRecord] = []
         acc: dict[int, _Acc] = {}
         bar = tqdm(total=total, desc="reading bag", unit="msg", disable=True if not show else None, leave=False)
@@ -207,6 +224,8 @@ def load_mission(path: str | Path, progress: bool | None = None) -> MissionData:
                     _add_command(acc, c, log_ns)
             elif topic == FIELD_TOPIC:
                 field_msg = msg
+            elif topic == FLEET_HOLD_TOPIC:
+                hold_msg = msg  # each one carries the whole history so far
             elif topic == PLAN_INFO_TOPIC:
                 plans.append(PlanRecord(
                     int(msg.plan_id), str(msg.method), float(msg.planning_time_s), float(msg.path_length_m),
@@ -219,10 +238,14 @@ def load_mission(path: str | Path, progress: bool | None = None) -> MissionData:
             fld = field_from_msg(field_msg, source=f"{bag.path}:{FIELD_TOPIC}")
         except ValueError as exc:
             raise BagError(f"{bag.path}: {FIELD_TOPIC} is not a valid field ({exc})") from exc
+        try:
+            clock = FleetClock() if hold_msg is None else fleet_hold_from_msg(hold_msg)
+        except FleetClockError as exc:
+            raise BagError(f"{bag.path}: {FLEET_HOLD_TOPIC} is not a hold history ({exc})") from exc
         ids = sorted(i for i, a in acc.items() if a.states)
         if not ids:
             raise MissingTopicError(f"{bag.path}: the state topics have no message")
         return MissionData(
             source=bag.path, field=fld, drones=tuple(_series(i, acc[i]) for i in ids),
-            references=tuple(_segments(i, acc[i], bag.path) for i in ids), plans=tuple(plans),
+            references=tuple(_segments(i, acc[i], bag.path, clock) for i in ids), plans=tuple(plans),
         )

@@ -24,6 +24,7 @@ from agri_analysis.metrics import (
 from agri_analysis.mission_data import DroneSeries, MissionData, ReferenceSegment
 from agri_analysis.report import build_report
 from agri_common.field import Field, Obstacle
+from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import Phase
 
@@ -166,6 +167,21 @@ def test_tracking_error_excludes_takeoff_and_landing() -> None:
     assert int(np.count_nonzero(late.valid)) == 60
     assert not late.valid[20]
     assert late.valid[80]
+
+
+def test_tracking_error_and_operation_time_follow_the_fleet_hold_clock() -> None:
+    n = 400  # 40 s of reference: 1 m/s east
+    ref = _reference(n, [Phase.SPRAY] * n)
+    clock = FleetClock((10.0, 20.0), (True, False), ramp_s=3.0)  # a 10 s fleet hold
+    t = 0.1 * np.arange(n + 100)  # the drone flew the held clock: 10 s more
+    tau = clock.reference_times_s(t, 0.0)
+    pos = np.stack([np.minimum(tau, ref.duration_s), np.zeros(t.size), np.full(t.size, 5.0)], axis=1)
+    d = DroneSeries(0, t, np.arange(t.size), pos, np.zeros(t.size, bool), np.zeros(t.size, bool))
+    held = tracking_error(d, (ReferenceSegment(ref, 0.0, clock),))
+    assert held.max_m == pytest.approx(0.0, abs=1e-9)
+    assert tracking_error(d, (ReferenceSegment(ref, 0.0),)).max_m > 9.0  # read on the plan's clock
+    start, end = operation_interval_s(d, (ReferenceSegment(ref, 0.0, clock),))
+    assert end - start == pytest.approx(ref.duration_s + 10.0)
 
 
 def test_tracking_error_before_any_reference_is_excluded() -> None:

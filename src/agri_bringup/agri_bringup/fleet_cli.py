@@ -60,7 +60,7 @@ def parser() -> argparse.ArgumentParser:
                    help="sim backend: run at most R times faster than real time (1: watch it live; 0: no limit)")
     p.add_argument("--link-outage", action="append", default=[], metavar="DRONE:START_S:DURATION_S",
                    help="mavlink-sim backend, fault injection: cut a drone's radio link both ways for DURATION_S "
-                        "from vehicle time START_S (s since the vehicles started); repeatable")
+                        "from START_S after its first setpoint (the start of its flight on the reference); repeatable")
     p.add_argument("--layout", choices=["auto", *(x.value for x in Layout)], default="auto",
                    help="sim backend: sim and controller_container in one process (composed) or two (split); "
                         "auto (default): composed (recorded in-process), split when recording with --group "

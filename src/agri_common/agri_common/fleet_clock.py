@@ -29,8 +29,10 @@ import bisect
 import math
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from agri_common.errors import AgriError
-from agri_common.types import ReferencePoint
+from agri_common.types import FloatArray, ReferencePoint
 
 DEFAULT_RAMP_S = 3.0
 """Seconds to ramp the rate from 1 to 0 (or back)."""
@@ -152,6 +154,14 @@ class FleetClock:
     def reference_time_s(self, t_s: float, start_s: float) -> float:
         """Reference time at ``t_s`` of a reference started at ``start_s``."""
         return (t_s - start_s) - (self.lost_s(t_s) - self.lost_s(start_s))
+
+    def reference_times_s(self, t_s: FloatArray, start_s: float) -> FloatArray:
+        """:meth:`reference_time_s` of every time in ``t_s`` (analysis of recorded runs)."""
+        t = np.asarray(t_s, dtype=np.float64)
+        if not self._ramps:
+            return t - start_s
+        lost = np.fromiter((self.lost_s(float(v)) for v in t.reshape(-1)), dtype=np.float64, count=t.size)
+        return (t - start_s) - (lost.reshape(t.shape) - self.lost_s(start_s))
 
     def held_at(self, t_s: float) -> bool:
         """The fleet is in a hold at ``t_s`` (stopping, stopped, or not yet back at full rate)."""

@@ -43,6 +43,9 @@ STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_P
               ("SYS_STATUS", 1, 0.04), ("BATTERY_STATUS", 147, 0.04))
 """(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
 SPRAY_REFRESH_S = 1.0
+FLIGHT_OK_TELEMETRY_AGE_S = 0.3
+"""``flight_ok`` needs a position this fresh: 15 missed LOCAL_POSITION_NED at 50 Hz tell a dropped link
+1.2 s before the HEARTBEAT timeout does (4.8 m less of the fleet flying on at the 4 m/s cruise)."""
 
 
 @dataclass
@@ -126,7 +129,8 @@ class Bridge(BridgeServices):
         """What ``flight_ok`` tells the fleet hold supervisor: flying the reference, or (auto start) done
         with it and landing or landed."""
         if self.flying_reference:
-            return True
+            # the position stream (50 Hz) stops at once when the radio does; the HEARTBEAT timeout takes 1.5 s
+            return self.clock() - self.snapshot().position_time_s <= FLIGHT_OK_TELEMETRY_AGE_S
         return self.autostart is not None and self.autostart.stage in (Stage.LANDING, Stage.DONE)
 
     @property

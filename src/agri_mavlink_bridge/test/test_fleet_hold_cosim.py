@@ -110,9 +110,14 @@ def test_the_streamed_reference_stops_and_goes_on_with_the_fleet() -> None:
         assert bridge.flying_reference  # this drone is fine: it flies its (stopped) reference
 
         # its own radio drops for 3 s while the fleet holds
-        co.server.config = replace(co.server.config, link_outages=(LinkOutage(0, co.t, 3.0),))
-        co.advance(2.0)
-        assert not bridge.flying_reference  # HEARTBEAT lost: mission_node keeps the fleet held
+        cut = LinkOutage(0, co.t - co.server.first_setpoint_s(0), 3.0)
+        co.server.config = replace(co.server.config, link_outages=(cut,))
+        co.advance(0.5)
+        assert bridge.flying_reference  # the HEARTBEAT timeout (1.5 s) has not run out yet ...
+        assert not bridge.flight_ok  # ... but the missing positions already tell mission_node
+        co.advance(1.5)
+        assert not bridge.flying_reference  # HEARTBEAT lost
+        assert not bridge.flight_ok
         co.advance(2.0)
         assert bridge.flying_reference  # back, streaming the stopped reference again
         assert np.allclose(setpoint_xy(), frozen)

@@ -76,7 +76,8 @@ def one_vehicle(home_enu_m: tuple[float, float, float],
                 bridge_config: BridgeConfig | None = None) -> tuple[CoSim, Bridge]:
     """A co-simulation of one quick-booting ArduCopter in calm air at ``home_enu_m`` and one bridge to it
     (``bridge_config``'s URL is replaced by the endpoint's; default: ``auto_start``). Fault injection:
-    replace ``co.server.config`` with one that has ``link_outages`` (vehicle time = the fake clock)."""
+    replace ``co.server.config`` with one that has ``link_outages`` (their start counts from the drone's
+    first setpoint, ``co.server.first_setpoint_s``)."""
     from dataclasses import replace
 
     from agri_sim.disturbance import DisturbanceConfig

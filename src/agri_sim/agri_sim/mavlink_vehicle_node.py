@@ -41,8 +41,8 @@ PARAMS: dict[str, tuple[Any, str]] = {
     "params_file": ("", "ArduPilot parameter file (NAME VALUE lines) applied over the tune, as SITL --defaults"),
     "disturbance": ("default", "'default' (3 m/s wind, gusts, drag) or 'calm'"),
     "seed": (0, "disturbance seed"),
-    "link_outages": ("", "fault injection: radio dropouts DRONE:START_S:DURATION_S[,...] in vehicle time "
-                         "(s since start), both ways ('' = none)"),
+    "link_outages": ("", "fault injection: radio dropouts DRONE:START_S:DURATION_S[,...], both ways, START_S "
+                         "counted from the drone's first setpoint (its flight on the reference) ('' = none)"),
     "key_file": ("", "MAVLink 2 signing key file; when set, unsigned or badly signed packets are refused"),
 }
 

@@ -57,7 +57,8 @@ class EndpointCounters:
 @dataclass(frozen=True)
 class LinkOutage:
     """A radio dropout of one drone, both ways: nothing it sends arrives, nothing sent to it is heard
-    (fault injection for the fleet hold; vehicle time, s since the endpoint started)."""
+    (fault injection for the fleet hold). ``start_s`` counts from the drone's first setpoint (the
+    start of its flight on the reference, whenever the take-off and the fleet start took)."""
 
     drone: int
     start_s: float
@@ -68,9 +69,10 @@ class LinkOutage:
                 or self.duration_s <= 0.0:
             raise SimConfigError(f"link outage {self}: needs drone >= 0, a finite start and a duration > 0")
 
-    def active(self, drone: int, t_s: float) -> bool:
-        """The outage cuts ``drone``'s link at vehicle time ``t_s``."""
-        return drone == self.drone and self.start_s <= t_s < self.start_s + self.duration_s
+    def active(self, drone: int, since_first_setpoint_s: float) -> bool:
+        """The outage cuts ``drone``'s link this long after its first setpoint (NaN before one)."""
+        t = since_first_setpoint_s
+        return drone == self.drone and self.start_s <= t < self.start_s + self.duration_s
 
     @classmethod
     def parse(cls, text: str) -> LinkOutage:
@@ -129,6 +131,8 @@ class VehicleServer:
         """Called with (drone index, message) after each send (benchmarks: telemetry latency)."""
         self._start_wall_s = math.nan
         self._lag_s = 0.0
+        self._first_setpoint_s = [math.nan] * n
+        """Vehicle time of each drone's first setpoint (the link outages count from it)."""
 
     @property
     def n(self) -> int:
@@ -179,9 +183,15 @@ class VehicleServer:
             self._flush(i)
         return max(0.0, (self.sim.t_s + dt - now) / self.config.speedup)
 
+    def first_setpoint_s(self, i: int) -> float:
+        """Vehicle time of drone ``i``'s first setpoint (NaN before one): the link outages count from it."""
+        return self._first_setpoint_s[i]
+
     def link_cut(self, i: int, t_s: float) -> bool:
         """A configured outage cuts drone ``i``'s link at vehicle time ``t_s``."""
-        return any(o.active(i, t_s) for o in self.config.link_outages)
+        if not self.config.link_outages:
+            return False
+        return any(o.active(i, t_s - self._first_setpoint_s[i]) for o in self.config.link_outages)
 
     def _read(self, i: int, conn: Any, now_s: float) -> None:
         c = self.counters[i]
@@ -206,6 +216,8 @@ class VehicleServer:
             c.received += 1
             if msg.get_type() in ("SET_POSITION_TARGET_LOCAL_NED", "SET_ATTITUDE_TARGET"):
                 c.setpoints += 1
+                if math.isnan(self._first_setpoint_s[i]):
+                    self._first_setpoint_s[i] = now_s
             self.autopilots[i].handle(msg, now_s)
             self._flush(i)
 
