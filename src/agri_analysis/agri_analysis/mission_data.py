@@ -27,6 +27,10 @@ Conventions (ARCHITECTURE.md):
   the hold history every reference ran on (:class:`agri_common.fleet_clock.FleetClock`;
   the reference time of a state is its time minus the time lost to holds since the
   reference's start).
+- A drone whose states carry ``link_ok`` (MAVLink bridges; the sim sets it true) loses the
+  states published without a link: they repeat the last known position (2 Hz, so the
+  controllers see the loss), and counting them as measurements put a drone 3 m from a
+  neighbour it was in fact 6 m from.
 """
 
 from __future__ import annotations
@@ -118,7 +122,8 @@ class MissionData:
 
 @dataclass
 class _Acc:
-    states: dict[tuple[int, int], tuple[float, float, float, float, bool, bool, int]] = field(default_factory=dict)
+    states: dict[tuple[int, int], tuple[float, float, float, float, bool, bool, int, bool]] = field(
+        default_factory=dict)
     refs: list[tuple[int, int, Any]] = field(default_factory=list)  # (log ns, stamp ns, msg)
     commands: list[tuple[int, int]] = field(default_factory=list)  # (log ns, step), hold excluded
     state_logs: list[tuple[int, int, float]] = field(default_factory=list)  # (log ns, step, t_s)
@@ -132,7 +137,8 @@ def _add_state(acc: dict[int, _Acc], msg: Any, log_ns: int) -> None:
     t_s = (stamp if stamp else log_ns) / NS_PER_S
     if key not in a.states:
         p = msg.position
-        a.states[key] = (t_s, p.x, p.y, p.z, bool(msg.spraying), bool(msg.landed), int(msg.step))
+        a.states[key] = (t_s, p.x, p.y, p.z, bool(msg.spraying), bool(msg.landed), int(msg.step),
+                         bool(getattr(msg, "link_ok", True)))
     a.state_logs.append((log_ns, int(msg.step), t_s))
 
 
@@ -143,6 +149,8 @@ def _add_command(acc: dict[int, _Acc], msg: Any, log_ns: int) -> None:
 
 def _series(drone_id: int, a: _Acc) -> DroneSeries:
     rows = sorted(a.states.values())
+    if any(r[7] for r in rows):  # a publisher that sets link_ok: a state without a link repeats the last
+        rows = [r for r in rows if r[7]]  # known position (a MAVLink bridge, 2 Hz): not a measurement
     arr = np.array([r[:4] for r in rows], dtype=np.float64).reshape(-1, 4)
     return DroneSeries(
         drone_id=drone_id, t_s=arr[:, 0], step=np.array([r[6] for r in rows], dtype=np.int64),

@@ -43,9 +43,10 @@ STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_P
               ("SYS_STATUS", 1, 0.04), ("BATTERY_STATUS", 147, 0.04))
 """(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
 SPRAY_REFRESH_S = 1.0
-FLIGHT_OK_TELEMETRY_AGE_S = 0.3
-"""``flight_ok`` needs a position this fresh: 15 missed LOCAL_POSITION_NED at 50 Hz tell a dropped link
-1.2 s before the HEARTBEAT timeout does (4.8 m less of the fleet flying on at the 4 m/s cruise)."""
+FLIGHT_OK_TELEMETRY_AGE_S = 0.5
+"""``flight_ok`` needs a position this fresh: 25 missed LOCAL_POSITION_NED at 50 Hz tell a dropped link
+1 s before the HEARTBEAT timeout does (4 m less of the fleet flying on at the 4 m/s cruise). 0.3 s held
+a 3-drone mavlink-sim fleet once for nothing at load 9 (the simulated vehicles' process stalled)."""
 
 
 @dataclass

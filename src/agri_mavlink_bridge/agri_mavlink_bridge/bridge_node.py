@@ -202,8 +202,9 @@ class BridgeNode(Node):
         msg = state_to_msg(b.state(), self.drone_id)
         now = self.get_clock().now()
         age_s = time.monotonic() - b.position_sample_time_s() if snap.have_position else 0.0
-        # stamped when the vehicle measured it (TIMESYNC offset), not when this loop got to it
-        msg.header.stamp = (now - Duration(nanoseconds=round(age_s * 1e9)) if 0.0 < age_s < 1.0 else now).to_msg()
+        # stamped when the vehicle measured it (TIMESYNC offset), not when this loop got to it; a position
+        # repeated while the telemetry is lost keeps its old stamp (it is not a new measurement)
+        msg.header.stamp = (now - Duration(nanoseconds=round(age_s * 1e9)) if age_s > 0.0 else now).to_msg()
         msg.header.frame_id = "map"
         msg.armed = snap.armed
         msg.mode = snap.mode

@@ -112,10 +112,10 @@ def test_the_streamed_reference_stops_and_goes_on_with_the_fleet() -> None:
         # its own radio drops for 3 s while the fleet holds
         cut = LinkOutage(0, co.t - co.server.first_setpoint_s(0), 3.0)
         co.server.config = replace(co.server.config, link_outages=(cut,))
-        co.advance(0.5)
+        co.advance(0.7)
         assert bridge.flying_reference  # the HEARTBEAT timeout (1.5 s) has not run out yet ...
         assert not bridge.flight_ok  # ... but the missing positions already tell mission_node
-        co.advance(1.5)
+        co.advance(1.3)
         assert not bridge.flying_reference  # HEARTBEAT lost
         assert not bridge.flight_ok
         co.advance(2.0)

@@ -105,6 +105,7 @@ SPRAYER_TUNE: dict[str, float] = {
     "WPNAV_SPEED": 700.0, "WPNAV_ACCEL": 400.0,
     "PSC_POSXY_P": 2.0, "PSC_VELXY_P": 6.0, "PSC_JERK_XY": 20.0,
     "ATC_ACCEL_R_MAX": 180000.0, "ATC_ACCEL_P_MAX": 180000.0,
+    "GUID_TIMEOUT": 0.5,
 }
 """An integrator's tuning for the formation's references (detours up to 7 m/s and 4 m/s^2), every value
 inside ArduPilot's documented range (PSC_POSXY_P 0.5-2, PSC_VELXY_P 0.1-6, PSC_JERK_XY 1-20,
@@ -114,7 +115,10 @@ angular acceleration at 1800 deg/s^2 (31 rad/s^2, within the simulated airframe'
 lets the shaping jerk rise from 5 to 17.5 m/s^3. Measured on the mission test's window (transit, two
 passes, both detours): ArduCopter defaults 1.3 m max error, this tuning without the ATC change 0.16 m,
 this tuning 0.10 m (direct SMC 0.07 m). With the default jerk of 5 m/s^3 the shaping alone cuts 0.2 m
-off every 2 m/s^2 corner of the formation's trapezoidal speed profiles."""
+off every 2 m/s^2 corner of the formation's trapezoidal speed profiles.
+GUID_TIMEOUT 0.5 s (ArduPilot's range 0.1-5, default 3): a drone whose link drops moves its target on
+along the last velocity only this long before it stops at the last position target; with the default
+it ran on 3 s (12 m at the cruise) while the held fleet stopped."""
 
 
 def parse_parm_file(path: str) -> dict[str, float]:
