@@ -145,3 +145,19 @@ def inside_convex_kernel(xy: FloatArray, sel: BoolArray, ring: FloatArray, slack
             else:
                 out[i, k] = False
     return outside
+
+
+@jit
+def inside_convex_where_kernel(xy: FloatArray, sel: BoolArray, ring: FloatArray, slack: FloatArray,
+                               out: BoolArray) -> int:
+    """:func:`inside_convex_kernel` for the samples (i, k) where ``sel[i, k]`` (an (n, M) mask)."""
+    outside = 0
+    for i in range(xy.shape[0]):
+        for k in range(xy.shape[1]):
+            if sel[i, k]:
+                out[i, k] = _inside(xy[i, k, 0], xy[i, k, 1], ring, slack)
+                if not out[i, k]:
+                    outside += 1
+            else:
+                out[i, k] = False
+    return outside

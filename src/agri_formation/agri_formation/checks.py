@@ -19,7 +19,12 @@ from shapely.geometry.polygon import orient
 
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray
-from agri_formation.check_kernels import clearance_min_kernel, inside_convex_kernel, separation_min_kernel
+from agri_formation.check_kernels import (
+    clearance_min_kernel,
+    inside_convex_kernel,
+    inside_convex_where_kernel,
+    separation_min_kernel,
+)
 
 TOLERANCE_M = 1e-6
 
@@ -129,6 +134,20 @@ def max_field_excess_m(region: Polygon, positions_m: FloatArray, sel: BoolArray 
     if np.all(ok):
         return 0.0
     return float(np.max(shapely.distance(region, shapely.points(xy[~ok]))))
+
+
+def max_field_excess_where_m(region: Polygon, positions_m: FloatArray, mask: BoolArray) -> float:
+    """:func:`max_field_excess_m` over the samples (i, k) where the (n, M) ``mask`` holds."""
+    convex = convex_ring(region)
+    if convex is None:
+        return max_field_excess_m(region, positions_m[mask][None])
+    pos = np.ascontiguousarray(positions_m, dtype=np.float64)
+    sel = np.ascontiguousarray(mask, dtype=np.bool_)
+    inside = np.empty(sel.shape, dtype=np.bool_)
+    if inside_convex_where_kernel(pos, sel, convex[0], convex[1], inside) == 0:
+        return 0.0
+    out = pos[..., :2][~inside & sel]
+    return float(np.max(shapely.distance(region, shapely.points(out))))
 
 
 def violation(

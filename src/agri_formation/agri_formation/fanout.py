@@ -28,6 +28,7 @@ from agri_formation.checks import (
     checked_margins,
     field_region,
     max_field_excess_m,
+    max_field_excess_where_m,
     min_clearance_m,
     min_separation_m,
     violation,
@@ -167,8 +168,15 @@ def fan_out(
                                             clearance_min_m=cfg.tracking_buffer_m)
     if why is not None:
         raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
-    for region, sel, what in ((regions[0], spraying, "spraying"), (regions[1], ~spraying, "turning")):
-        excess = max_field_excess_m(region, part.positions_m, sel) if np.any(sel) else 0.0
+    # Base valve flags: on only over the field (within TOLERANCE_M of it), where a sample is at
+    # most TOLERANCE_M outside the field plus margin (margin >= 0); so the spraying check need
+    # only visit the spraying samples with the valve off, and finds the same excess above it.
+    xy_mid = part.positions_m[..., :2]
+    spray_mid = base_spray(field, xy_mid, spraying[None, :])
+    for what, excess in (
+        ("spraying", max_field_excess_where_m(regions[0], part.positions_m, spraying[None, :] & ~spray_mid)),
+        ("turning", max_field_excess_m(regions[1], part.positions_m, ~spraying) if np.any(~spraying) else 0.0),
+    ):
         if excess > TOLERANCE_M:
             raise FormationError(
                 f"formation part of plan {leader.plan_id} ({what}): a drone leaves the field plus margin "
@@ -210,8 +218,6 @@ def fan_out(
     detour = np.zeros((n, t.size), dtype=np.bool_)
     detour[:, mid] = part.detour(offsets)
     spray = np.zeros((n, t.size), dtype=np.bool_)
-    xy_mid = part.positions_m[..., :2]
-    spray_mid = base_spray(field, xy_mid, part.leader.phase[None, :] == int(Phase.SPRAY))
     if cfg.section_control and np.any(detour[:, mid] & spray_mid):
         spray_mid = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
                                     min_new_fraction=cfg.section_min_new_fraction)

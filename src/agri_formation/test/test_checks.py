@@ -55,3 +55,33 @@ def test_kernel_minima_equal_the_element_wise_minima(seed: int, n: int) -> None:
     assert min_separation_m(pos) == want_sep
     _, clr, sep = checked_margins(fld, pos, 0.0, clearance_min_m=-np.inf)
     assert (clr, sep) == (want_clr, want_sep)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from([0.0, 1e-7, 0.5, 1.25, 20.0]))
+def test_spraying_check_on_the_valve_off_samples_finds_the_same_excess(seed: int, convex: bool,
+                                                                       margin_m: float) -> None:
+    """The fan-out's spraying containment check visits only the samples whose base valve is off
+    (:func:`max_field_excess_where_m`): a sample with the valve on is over the field, so within
+    TOLERANCE_M of the field plus any margin >= 0, and the check decides as on every sample."""
+    from agri_formation.checks import field_region, max_field_excess_m, max_field_excess_where_m
+    from agri_formation.section import base_spray
+
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0.0, 2.0 * np.pi, 7))
+    radii = rng.uniform(15.0, 30.0, 7) if not convex else np.full(7, 20.0)
+    ring = np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)
+    if not Polygon(ring).is_valid:
+        return
+    fld = field_from_dict({"name": "f", "boundary": ring.tolist(), "keepout_margin_m": 0.5})
+    region = field_region(fld, margin_m)
+    pos = rng.uniform(-40.0, 40.0, (3, 400, 3))
+    phase = rng.random(400) < 0.7
+    on = base_spray(fld, pos[..., :2], phase[None, :])
+    full = max_field_excess_m(region, pos, phase)
+    where = max_field_excess_where_m(region, pos, phase[None, :] & ~on)
+    assert (full > TOLERANCE_M) == (where > TOLERANCE_M)
+    if full > TOLERANCE_M:
+        assert where == full
+    mask = rng.random((3, 400)) < 0.5
+    assert max_field_excess_where_m(region, pos, mask) == max_field_excess_m(region, pos[mask][None])
