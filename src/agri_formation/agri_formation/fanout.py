@@ -239,7 +239,7 @@ def warm_up() -> float:
 
     from agri_common.field import field_from_dict
     from agri_formation.demo_leader import boustrophedon_leader
-    from agri_formation.kernels import scatter_max_kernel
+    from agri_formation.kernels import refine_excess_kernel
 
     t0 = time.perf_counter()
     fld = field_from_dict({"name": "warm-up", "boundary": [[0, 0], [40, 0], [40, 18], [0, 18]],
@@ -247,5 +247,6 @@ def warm_up() -> float:
     fan_out(boustrophedon_leader((0.0, 40.0), (9.0,)), fld, FormationConfig(n_drones=3))
     # A refinement round's kernel, which so small a plan may not need (section control's
     # kernels compile whole on its first window).
-    scatter_max_kernel(np.zeros(4), np.zeros(4, dtype=np.int64), np.zeros(4))
+    z = np.zeros(4)
+    refine_excess_kernel(z, z, z, z, z, np.zeros(4, dtype=np.bool_), 4.0, 7.0, np.zeros(4))
     return time.perf_counter() - t0

@@ -256,10 +256,43 @@ def positions_kernel(xy: FloatArray, s: FloatArray, axis: FloatArray, z: FloatAr
 
 
 @jit
-def scatter_max_kernel(out: FloatArray, idx: IntArray, values: FloatArray) -> None:
-    """``np.maximum.at(out, idx, values)``."""
-    for q in range(idx.shape[0]):
-        out[idx[q]] = max(out[idx[q]], values[q])
+def refine_excess_kernel(
+    sigma: FloatArray, tau_s: FloatArray, tau_j: FloatArray, speed: FloatArray, acc: FloatArray,
+    moving: BoolArray, max_accel: float, max_speed: float, excess: FloatArray,
+) -> bool:
+    """The excess of :func:`agri_formation.timelaw.refine_warp` over the leader's samples
+    ``tau_s`` into ``excess``; False (``excess`` untouched) when no retimed sample exceeds a
+    limit by more than 0.1 %. numpy's form step for step: ``ratio = max(acc / a, v / v_max)``
+    where moving (else 0), ``idx = clip(searchsorted(tau_j, tau_s), 0, M - 1)``, the scatter-max
+    ``peak`` of the ratios at ``clip(searchsorted(tau_s, tau_j), 0, L - 1)``,
+    ``near = max(ratio[idx], ratio[max(idx - 1, 0)], peak, peak shifted by one)`` and
+    ``sigma * near * 1.02 - sigma`` where ``near > 1.001`` (searches as pointer walks: both
+    arrays are sorted)."""
+    n_new, n_lead = tau_j.shape[0], tau_s.shape[0]
+    ratio = np.empty(n_new)
+    over = False
+    for q in range(n_new):
+        ratio[q] = max(acc[q] / max_accel, speed[q] / max_speed) if moving[q] else 0.0
+        if not ratio[q] <= 1.0 + 1e-3:
+            over = True
+    if not over:
+        return False
+    peak = np.zeros(n_lead)
+    k = 0
+    for q in range(n_new):  # searchsorted(tau_s, tau_j[q]), side left
+        while k < n_lead and tau_s[k] < tau_j[q]:
+            k += 1
+        t = min(k, n_lead - 1)
+        peak[t] = max(peak[t], ratio[q])
+    q = 0
+    for k in range(n_lead):  # searchsorted(tau_j, tau_s[k]), side left
+        while q < n_new and tau_j[q] < tau_s[k]:
+            q += 1
+        i = min(q, n_new - 1)
+        nxt = peak[k + 1] if k + 1 < n_lead else 0.0
+        near = max(max(max(ratio[i], ratio[max(i - 1, 0)]), peak[k]), nxt)  # noqa: PLW3301 (numpy's order)
+        excess[k] = sigma[k] * near * 1.02 - sigma[k] if near > 1.0 + 1e-3 else 0.0
+    return True
 
 
 @jit

@@ -25,7 +25,7 @@ from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, UInt8Array
 from agri_formation.config import FormationConfig
 from agri_formation.diff_kernels import derivatives_kernel, kinematics_kernel
-from agri_formation.kernels import interp_rows_kernel, scatter_max_kernel
+from agri_formation.kernels import interp_rows_kernel, refine_excess_kernel
 from agri_formation.lateral import envelope
 
 _ACCEL_SHARE = 0.9
@@ -116,20 +116,17 @@ def refine_warp(
     if t_j.shape[0] < 3:
         return sigma, True
     speed, acc, moving = kinematics(t_j, positions_m, leader_xy_m)
-    ratio = np.maximum(acc / cfg.max_accel_mps2, speed / cfg.max_speed_mps)
-    ratio = np.where(moving, ratio, 0.0)  # no demand where every drone moves as the leader
-    if np.all(ratio <= 1.0 + 1e-3):
+    # Back onto the leader's time (refine_excess_kernel): the largest excess of the new samples
+    # near each tau (the two that bracket it and every one in the leader intervals on either
+    # side: where the clock is slowed there are several new samples per leader sample, and a
+    # kink's peak between two leader samples would otherwise need another round), with a 2 %
+    # margin; only where a limit is exceeded (not a blanket stretch elsewhere), and only where
+    # some drone moves relative to the leader.
+    excess = np.empty(tau_s.shape[0])
+    if not refine_excess_kernel(np.ascontiguousarray(sigma, dtype=np.float64), np.ascontiguousarray(tau_s),
+                                np.ascontiguousarray(tau_j), speed, acc, moving, cfg.max_accel_mps2,
+                                cfg.max_speed_mps, excess):
         return sigma, True
-    # Back onto the leader's time: the largest excess of the new samples near each tau
-    # (the two that bracket it and every one in the leader intervals on either side: where
-    # the clock is slowed there are several new samples per leader sample, and a kink's
-    # peak between two leader samples would otherwise need another round), with a 2 %
-    # margin; only where a limit is exceeded (not a blanket stretch elsewhere).
-    idx = np.clip(np.searchsorted(tau_j, tau_s), 0, tau_j.shape[0] - 1)
-    peak = np.zeros(tau_s.shape[0])
-    scatter_max_kernel(peak, np.clip(np.searchsorted(tau_s, tau_j), 0, tau_s.shape[0] - 1), ratio)
-    near = np.maximum.reduce([ratio[idx], ratio[np.maximum(idx - 1, 0)], peak, np.concatenate([peak[1:], [0.0]])])
-    excess = np.where(near > 1.0 + 1e-3, sigma * near * 1.02 - sigma, 0.0)
     return sigma + envelope(excess, tau_s, cfg.warp_rate_per_s, cfg.warp_width_s), False
 
 

@@ -1,0 +1,43 @@
+"""The time law's refinement kernel against its numpy form."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agri_formation.kernels import refine_excess_kernel
+
+
+def _numpy_excess(sigma: np.ndarray, tau_s: np.ndarray, tau_j: np.ndarray, speed: np.ndarray, acc: np.ndarray, *,
+                  moving: np.ndarray, max_accel: float, max_speed: float) -> np.ndarray | None:
+    ratio = np.maximum(acc / max_accel, speed / max_speed)
+    ratio = np.where(moving, ratio, 0.0)
+    if np.all(ratio <= 1.0 + 1e-3):
+        return None
+    idx = np.clip(np.searchsorted(tau_j, tau_s), 0, tau_j.shape[0] - 1)
+    peak = np.zeros(tau_s.shape[0])
+    np.maximum.at(peak, np.clip(np.searchsorted(tau_s, tau_j), 0, tau_s.shape[0] - 1), ratio)
+    near = np.maximum.reduce([ratio[idx], ratio[np.maximum(idx - 1, 0)], peak, np.concatenate([peak[1:], [0.0]])])
+    out: np.ndarray = np.where(near > 1.0 + 1e-3, sigma * near * 1.02 - sigma, 0.0)
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 80), st.integers(3, 200), st.floats(0.0, 1.0))
+def test_refine_excess_kernel_is_the_numpy_form(seed: int, n_lead: int, n_new: int, p_moving: float) -> None:
+    rng = np.random.default_rng(seed)
+    tau_s = np.cumsum(rng.uniform(0.001, 0.02, n_lead))
+    tau_j = np.sort(rng.uniform(tau_s[0] - 0.01, tau_s[-1] + 0.01, n_new))
+    if rng.random() < 0.3:  # samples exactly on leader samples, as at the ends of a retiming
+        tau_j[rng.integers(0, n_new, 3)] = tau_s[rng.integers(0, n_lead, 3)]
+        tau_j.sort()
+    sigma = rng.uniform(1.0, 2.0, n_lead)
+    speed, acc = rng.uniform(0.0, 8.0, n_new), rng.uniform(0.0, 5.0, n_new)
+    moving = rng.random(n_new) < p_moving
+    want = _numpy_excess(sigma, tau_s, tau_j, speed, acc, moving=moving, max_accel=4.0, max_speed=7.0)
+    got = np.full(n_lead, -1.0)
+    over = refine_excess_kernel(sigma, tau_s, tau_j, speed, acc, moving, 4.0, 7.0, got)
+    assert over == (want is not None)
+    if want is not None:
+        np.testing.assert_array_equal(got, want)
