@@ -26,10 +26,12 @@ lands. Asserted from the bag and the run's summary:
 
 Fleet hold: drone 1's radio drops both ways for 3 s on the transit (``--link-outage``, 4 s after its
 first setpoint; spray is off there, so the coverage checks above stand). Asserted: mission_node holds
-the fleet once and resumes it; while held, every drone's reported progress stands still and the
-healthy drones slow to a hover; the fleet keeps its separation; drone 1 rejoins its (waiting)
-reference, and the healthy drones' tracking stays within the bounds above (drone 1's is not
-bounded during the outage: its position is unknown and its autopilot holds on its own).
+the fleet; while held, every drone's reported progress stands still and the healthy drones slow to a
+hover; drone 1 stopped behind its reference (GUID_TIMEOUT 0.5 s, then back to its last target), so
+the fleet rewinds along its paths to it and then resumes; the fleet keeps its 4 m separation all
+along (a straight-line rejoin had come 3.2 m close to drone 2 on the converging transit legs); the
+healthy drones' tracking stays within the bounds above (drone 1's is not bounded during the outage:
+its position is unknown and its autopilot holds on its own).
 
 A one-pass field (60 x 18 m, 3 drones) keeps it near 90 s of wall time.
 """
@@ -99,14 +101,21 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
         assert max(before) == 0.0, f"drone {i}: progress ran ahead of the flight"
         assert max(pct for _t, pct in statuses[i]) == pytest.approx(100.0)
 
-    # drone 1's outage holds the fleet, and it resumes; the progress of every drone stands still in between
+    # drone 1's outage holds the fleet; drone 1 stopped behind its reference, so the fleet rewinds to it
+    # along the paths; then it resumes. The progress of every drone stands still until the rewind.
     assert holds, "no /fleet/hold recorded"
     assert f"drone {FAULTY}" in holds[0].reason, holds[0].reason
-    assert list(holds[-1].holds[:2]) == [True, False]
-    t_hold, t_resume = (time_to_ns(t) * 1e-9 for t in holds[-1].instants[:2])
-    assert 3.0 < t_resume - t_hold < 20.0
+    last = holds[-1]
+    instants = [time_to_ns(t) * 1e-9 for t in last.instants]
+    t_hold = instants[0]
+    first_resume = list(last.holds).index(False)
+    t_resume = instants[first_resume]
+    rewinds = [(t, r) for t, r in zip(instants[:first_resume], last.rewinds_s, strict=False) if r > 0.0]
+    assert rewinds, f"the fleet did not rewind to drone {FAULTY}: {list(last.rewinds_s)}"
+    t_rewind = rewinds[0][0]
+    assert 3.0 < t_resume - t_hold < 40.0
     for i in range(N_DRONES):
-        stopped = [pct for t, pct in statuses[i] if t_hold + 3.5 <= t <= t_resume]
+        stopped = [pct for t, pct in statuses[i] if t_hold + 3.5 <= t <= t_rewind]
         assert stopped, f"drone {i}: no status while the fleet held"
         assert max(stopped) - min(stopped) < 0.05, f"drone {i}: progress ran on in the hold"
         assert max(pct for t, pct in statuses[i] if t > t_resume + 5.0) > max(stopped) + 1.0
@@ -119,7 +128,7 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
     for d in mission.drones:  # the healthy drones hovered while held
         if d.drone_id == FAULTY:
             continue
-        sel = (d.t_s >= t_hold + 3.5) & (d.t_s <= t_resume)
+        sel = (d.t_s >= t_hold + 3.5) & (d.t_s <= t_rewind)
         step = np.linalg.norm(np.diff(d.position_m[sel, :2], axis=0), axis=1)
         assert float(step.sum()) < 1.5, f"drone {d.drone_id} moved {step.sum():.2f} m while the fleet held"
     # spray follows the flight: the one pass is sprayed end to end (planned: ~0 % missed)

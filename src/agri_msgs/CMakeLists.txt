@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MissionStatus.msg"
   "msg/PlanInfo.msg"
   "msg/FleetHold.msg"
+  "msg/FlightHealth.msg"
   "srv/SetMode.srv"
   "srv/Takeoff.srv"
   "srv/Trigger.srv"

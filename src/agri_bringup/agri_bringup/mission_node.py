@@ -33,7 +33,7 @@ from agri_bringup.fleet_hold import FleetHoldSupervisor, HoldConfig
 from agri_bringup.mission_monitor import FleetMonitor, FleetReport, MonitorConfig, Outcome
 from agri_bringup.start_barrier import StartBarrier
 from agri_common.msg_convert import fleet_hold_to_msg
-from agri_msgs.msg import FleetCommand, FleetHold, FleetState, MissionStatus
+from agri_msgs.msg import FleetCommand, FleetHold, FleetState, FlightHealth, MissionStatus
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 EXIT_COMPLETE, EXIT_LOSSES = 0, 3
@@ -60,7 +60,8 @@ _BARRIER: dict[str, tuple[Any, str]] = {
 _PARAMS.update(_BARRIER)
 _HOLD: dict[str, tuple[Any, str]] = {
     "fleet_hold": (False, "MAVLink backends: hold the whole fleet on /fleet/hold when a drone's bridge stops flying "
-                          "its reference (/drone_<i>/flight_ok), and resume it when every drone is back"),
+                          "its reference (/drone_<i>/flight_health), rewind it to a drone that stopped behind, and "
+                          "resume it when every drone is back"),
     "fleet_hold_stale_s": (1.5, "fleet hold: a bridge silent this long (wall s) is taken as not flying"),
     "fleet_hold_resume_after_s": (2.0, "fleet hold: every drone flying for this long (wall s) before the fleet "
                                        "goes on"),
@@ -131,8 +132,8 @@ class MissionNode(Node):
                 resume_after_s=float(p("fleet_hold_resume_after_s").value), ramp_s=float(p("fleet_hold_ramp_s").value)))
             self._hold_pub = self.create_publisher(FleetHold, "/fleet/hold", LATCHED_1)
             for i in range(self.config.n_drones):
-                self.create_subscription(Bool, f"/drone_{i}/flight_ok", lambda m, i=i: self._on_flight_ok(i, m),
-                                         RELIABLE_10)
+                self.create_subscription(FlightHealth, f"/drone_{i}/flight_health",
+                                         lambda m, i=i: self._on_flight_health(i, m), RELIABLE_10)
             self._hold_timer = self.create_timer(0.1, self._check_fleet_hold, clock=steady)
         self._timer = self.create_timer(period_s, self._tick, clock=steady)
         self.get_logger().info(f"watching {self.config.n_drones} drones")
@@ -166,15 +167,18 @@ class MissionNode(Node):
     def _ros_s(self) -> float:
         return float(self.get_clock().now().nanoseconds) * 1e-9
 
-    def _on_flight_ok(self, drone_id: int, msg: Bool) -> None:
+    def _on_flight_health(self, drone_id: int, msg: FlightHealth) -> None:
         if self.hold is not None:
-            self.hold.on_health(drone_id, bool(msg.data), self._ros_s())
+            self.hold.on_health(drone_id, bool(msg.flying), self._ros_s(), link_ok=bool(msg.link_ok),
+                                rejoin_lag_s=float(msg.rejoin_lag_s))
 
     def _check_fleet_hold(self) -> None:
         if self.hold is None or (event := self.hold.step(self._ros_s())) is None:
             return
-        if event.hold:
+        if event.hold and event.drones:
             self.get_logger().error(f"{event.message}: every drone holds on the reference clock")
+        elif event.hold:
+            self.get_logger().warning(event.message)
         else:
             self.get_logger().info(event.message)
         self._hold_pub.publish(fleet_hold_to_msg(event.clock, stamp=self.get_clock().now().to_msg()))

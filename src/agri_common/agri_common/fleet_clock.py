@@ -37,6 +37,9 @@ from agri_common.types import FloatArray, ReferencePoint
 DEFAULT_RAMP_S = 3.0
 """Seconds to ramp the rate from 1 to 0 (or back)."""
 
+REWIND_RATE = 0.4
+"""A rewind runs the reference back at this share of the planned speed on average (1.5x that at its peak)."""
+
 SPRAY_MIN_RATE = 0.2
 """Below this share of the planned speed the controllers close the valve (a sprayer's rate
 controller shuts off at a standstill rather than dose one spot)."""
@@ -55,11 +58,19 @@ class _Ramp:
     r0: float
     r1: float
     duration_s: float
+    rewind_s: float = 0.0
+    """> 0: not a rate ramp but a rewind of the stopped reference by this many reference seconds (a
+    smoothstep of tau from its value back by ``rewind_s`` over ``duration_s``, rate 0 at both ends)."""
 
     def lost_and_rate(self, t_s: float) -> tuple[float, float]:
         """(time lost since the clock began, rate) at ``t_s`` >= t0_s."""
         x = max(t_s - self.t0_s, 0.0)
         d = self.duration_s
+        if self.rewind_s > 0.0:
+            if x >= d:
+                return self.lost0_s + x + self.rewind_s, 0.0
+            u = x / d
+            return self.lost0_s + x + self.rewind_s * _smooth(u), -self.rewind_s * 6.0 * u * (1.0 - u) / d
         if d <= 0.0 or x >= d:
             flown = (self.r0 + 0.5 * (self.r1 - self.r0)) * max(d, 0.0) + self.r1 * (x - max(d, 0.0))
             return self.lost0_s + x - flown, self.r1
@@ -73,7 +84,15 @@ class _Ramp:
         if self.duration_s <= 0.0 or x < 0.0 or x >= self.duration_s:
             return 0.0
         u = x / self.duration_s
+        if self.rewind_s > 0.0:
+            return -self.rewind_s * (6.0 - 12.0 * u) / (self.duration_s * self.duration_s)
         return (self.r1 - self.r0) * 6.0 * u * (1.0 - u) / self.duration_s
+
+
+def rewind_duration_s(rewind_s: float, ramp_s: float) -> float:
+    """How long a rewind by ``rewind_s`` reference seconds takes (s): at least a ramp, at most
+    :data:`REWIND_RATE` on average, and no harder on tau'' than a stop ramp (1.5 / ramp_s)."""
+    return max(ramp_s, math.sqrt(4.0 * rewind_s * ramp_s), rewind_s / REWIND_RATE)
 
 
 def _smooth(u: float) -> float:
@@ -95,12 +114,17 @@ class FleetClock:
             state (a hold while holding) changes nothing.
         ramp_s: ramp duration for a full rate change (s), > 0.
         reason: why the last hold began (for logs and status).
+        rewinds_s: per event (empty: none), > 0 on a hold event of a stopped fleet: run the reference
+            back by that many reference seconds, along every drone's path at equal reference time
+            (so that a drone that stopped behind its reference rejoins it where it is), over
+            :func:`rewind_duration_s`; then the fleet stays stopped until a resume.
     """
 
     instants_s: tuple[float, ...] = ()
     holds: tuple[bool, ...] = ()
     ramp_s: float = DEFAULT_RAMP_S
     reason: str = ""
+    rewinds_s: tuple[float, ...] = ()
     _ramps: tuple[_Ramp, ...] = field(init=False, repr=False, compare=False)
     _starts: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
@@ -113,11 +137,21 @@ class FleetClock:
             raise FleetClockError("fleet hold: an instant is not finite")
         if any(b < a for a, b in zip(self.instants_s, self.instants_s[1:], strict=False)):
             raise FleetClockError("fleet hold: instants are not in time order")
+        rewinds = self.rewinds_s or (0.0,) * len(self.holds)
+        if len(rewinds) != len(self.holds) or any(not (math.isfinite(r) and r >= 0.0) for r in rewinds):
+            raise FleetClockError("fleet hold: rewinds_s must be one finite value >= 0 per instant")
         ramps: list[_Ramp] = []
         rate, lost = 1.0, 0.0
         target = 1.0
-        for t, hold in zip(self.instants_s, self.holds, strict=True):
+        for t, hold, rewind in zip(self.instants_s, self.holds, rewinds, strict=True):
             new_target = 0.0 if hold else 1.0
+            if rewind > 0.0:
+                if ramps:
+                    lost, rate = ramps[-1].lost_and_rate(t)
+                if not hold or target != 0.0 or rate != 0.0:
+                    raise FleetClockError(f"fleet hold: a rewind at {t:.3f} s needs a stopped fleet")
+                ramps.append(_Ramp(t, lost, 0.0, 0.0, rewind_duration_s(rewind, self.ramp_s), rewind))
+                continue
             if new_target == target:
                 continue
             if ramps:
@@ -126,6 +160,17 @@ class FleetClock:
             ramps.append(_Ramp(t, lost, rate, target, self.ramp_s * abs(target - rate)))
         object.__setattr__(self, "_ramps", tuple(ramps))
         object.__setattr__(self, "_starts", tuple(r.t0_s for r in ramps))
+
+    def stopped_at(self, t_s: float) -> bool:
+        """Held, at a standstill, and not rewinding at ``t_s`` (a rewind may start)."""
+        ramp = self._ramp_at(t_s)
+        return ramp is not None and ramp.r1 == 0.0 and ramp.lost_and_rate(t_s)[1] == 0.0 and (
+            t_s >= ramp.t0_s + ramp.duration_s)
+
+    @property
+    def rewound(self) -> bool:
+        """The last event is a rewind (the fleet's reference is coming back to a drone that stopped behind)."""
+        return bool(self._ramps) and self._ramps[-1].rewind_s > 0.0
 
     @property
     def holding(self) -> bool:
@@ -182,4 +227,5 @@ class FleetClock:
 
     def shifted(self, offset_s: float) -> FleetClock:
         """The same clock in another time base (every instant plus ``offset_s``)."""
-        return FleetClock(tuple(t + offset_s for t in self.instants_s), self.holds, self.ramp_s, self.reason)
+        return FleetClock(tuple(t + offset_s for t in self.instants_s), self.holds, self.ramp_s, self.reason,
+                          self.rewinds_s)

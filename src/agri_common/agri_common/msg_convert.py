@@ -240,6 +240,7 @@ def fleet_hold_to_msg(clock: FleetClock, stamp: Time | None = None) -> FleetHold
         msg.header.stamp = stamp
     msg.instants = [seconds_to_time(t) for t in clock.instants_s]
     msg.holds = list(clock.holds)
+    msg.rewinds_s = [float(r) for r in clock.rewinds_s]
     msg.ramp_s = float(clock.ramp_s)
     msg.reason = clock.reason
     return msg
@@ -249,4 +250,5 @@ def fleet_hold_from_msg(msg: Any, offset_s: float = 0.0) -> FleetClock:
     """The hold history of an agri_msgs/FleetHold, every instant plus ``offset_s`` (to convert the
     stamps' time base into the consumer's clock). Raises FleetClockError on a malformed history."""
     return FleetClock(tuple(time_to_ns(t) * 1e-9 + offset_s for t in msg.instants),
-                      tuple(bool(h) for h in msg.holds), float(msg.ramp_s), str(msg.reason))
+                      tuple(bool(h) for h in msg.holds), float(msg.ramp_s), str(msg.reason),
+                      tuple(float(r) for r in msg.rewinds_s))

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agri_common.fleet_clock import DEFAULT_RAMP_S, SPRAY_MIN_RATE, FleetClock, FleetClockError
+from agri_common.fleet_clock import (
+    DEFAULT_RAMP_S,
+    REWIND_RATE,
+    SPRAY_MIN_RATE,
+    FleetClock,
+    FleetClockError,
+    rewind_duration_s,
+)
 from agri_common.types import Phase, ReferencePoint
 
 
@@ -126,3 +135,38 @@ def test_the_rate_is_continuous_and_its_derivative_is_bounded(c: FleetClock, t_s
     eps = 1e-6
     assert abs(c.rate(t_s + eps) - c.rate(t_s)) <= 1.5 / c.ramp_s * eps + 1e-9
     assert abs(c.rate_dot(t_s)) <= 1.5 / c.ramp_s + 1e-9
+
+
+def test_a_rewind_runs_the_stopped_reference_back_smoothly_and_stays_stopped() -> None:
+    ramp = DEFAULT_RAMP_S
+    c = FleetClock((10.0, 20.0, 40.0), (True, True, False), ramp_s=ramp, rewinds_s=(0.0, 4.0, 0.0))
+    d = rewind_duration_s(4.0, ramp)
+    assert d == pytest.approx(max(ramp, math.sqrt(16.0 * ramp), 4.0 / REWIND_RATE))
+    stopped_tau = 10.0 + ramp / 2
+    assert c.reference_time_s(20.0, 0.0) == pytest.approx(stopped_tau)
+    assert c.rate(20.0 + d / 2) < 0.0  # flying back along the path
+    assert c.reference_time_s(20.0 + d / 2, 0.0) == pytest.approx(stopped_tau - 2.0)
+    assert c.reference_time_s(20.0 + d, 0.0) == pytest.approx(stopped_tau - 4.0)
+    assert c.rate(20.0 + d) == 0.0
+    assert c.stopped_at(20.0 + d)
+    assert not c.stopped_at(20.0 + d / 2)
+    assert c.reference_time_s(39.0, 0.0) == pytest.approx(stopped_tau - 4.0)
+    assert c.lost_s(60.0) == pytest.approx(30.0 + 4.0)  # the hold, and the 4 s flown twice
+    ts = np.linspace(19.0, 21.0 + d, 4001)
+    taus = np.array([c.reference_time_s(float(t), 0.0) for t in ts])
+    assert np.max(np.abs(np.diff(taus))) < 1e-2  # continuous
+    peak = max(abs(c.rate_dot(float(t))) for t in ts)
+    assert peak <= 1.5 / ramp + 1e-9  # no harder than a stop
+    ref = ReferencePoint(position_m=np.zeros(3), velocity_mps=np.array([4.0, 0.0, 0.0]), spray=True)
+    back = c.warp(ref, 20.0 + d / 2)
+    assert back.velocity_mps[0] < 0.0
+    assert not back.spray
+
+
+def test_a_rewind_needs_a_stopped_fleet() -> None:
+    with pytest.raises(FleetClockError, match="stopped"):
+        FleetClock((10.0, 11.0), (True, True), rewinds_s=(0.0, 2.0))  # still slowing down
+    with pytest.raises(FleetClockError, match="stopped"):
+        FleetClock((10.0,), (True,), rewinds_s=(2.0,))  # flying
+    with pytest.raises(FleetClockError, match="rewinds_s"):
+        FleetClock((10.0,), (True,), rewinds_s=(1.0, 2.0))

@@ -71,10 +71,12 @@ def test_field_round_trip() -> None:
 
 
 def test_fleet_hold_round_trip_moves_the_instants_into_the_consumers_time_base() -> None:
-    clock = FleetClock((1_700_000_010.25, 1_700_000_030.5), (True, False), ramp_s=2.5, reason="drone 1: link lost")
+    clock = FleetClock((1_700_000_010.25, 1_700_000_020.0, 1_700_000_030.5), (True, True, False), ramp_s=2.5,
+                       reason="drone 1: link lost", rewinds_s=(0.0, 3.5, 0.0))
     msg = fleet_hold_to_msg(clock)
     back = fleet_hold_from_msg(msg, offset_s=-1_700_000_000.0)
-    assert back.holds == (True, False)
+    assert back.holds == (True, True, False)
+    assert back.rewinds_s == (0.0, 3.5, 0.0)
     assert back.ramp_s == 2.5
     assert back.reason == "drone 1: link lost"
-    assert back.instants_s == pytest.approx((10.25, 30.5), abs=1e-6)
+    assert back.instants_s == pytest.approx((10.25, 20.0, 30.5), abs=1e-6)

@@ -26,6 +26,7 @@ from agri_mavlink_bridge.fleet_start import FleetStartGate
 from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
+from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S, distance_to_reference_m, rejoin_lag_s
 from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE, BridgeServices
 from agri_mavlink_bridge.setpoints import (
     CommandLong,
@@ -125,13 +126,43 @@ class Bridge(BridgeServices):
         if self.start_gate is not None:
             self.start_gate.set_fleet_start(start_s)
 
+    def _reference_now(self, now_s: float) -> tuple[Trajectory, float] | None:
+        start = self._flight_start_s()
+        if self._reference is None or math.isnan(start):
+            return None
+        return self._reference, self._fleet_clock.reference_time_s(now_s, start)
+
+    def rejoin_lag_s(self) -> float:
+        """In a fleet hold: how many reference seconds behind its reference the drone stopped (0 within
+        :data:`REJOIN_RADIUS_M` of it, or outside a hold, or without a position)."""
+        now = self.clock()
+        ref = self._reference_now(now)
+        snap = self.snapshot()
+        if ref is None or not self._fleet_clock.holding or not snap.have_position:
+            return 0.0
+        return rejoin_lag_s(ref[0], ref[1], snap.position_m)
+
+    def _waiting_to_rejoin(self) -> bool:
+        """Held, stopped behind its reference (farther than REJOIN_RADIUS_M), and the fleet not yet rewound
+        to it: hold where it is. A drone at or ahead of its stopped reference flies to it (a short way back
+        along its own path: GUID_TIMEOUT's run-on)."""
+        clock = self._fleet_clock
+        if not clock.holding or clock.rewound or self.config.setpoint_mode is SetpointMode.ATTITUDE:
+            return False
+        return self.rejoin_lag_s() >= MIN_REJOIN_LAG_S
+
+    @property
+    def telemetry_fresh(self) -> bool:
+        """HEARTBEAT and position telemetry fresh."""
+        return self.link_ok and self.clock() - self.snapshot().position_time_s <= FLIGHT_OK_TELEMETRY_AGE_S
+
     @property
     def flight_ok(self) -> bool:
         """What ``flight_ok`` tells the fleet hold supervisor: flying the reference, or (auto start) done
         with it and landing or landed."""
         if self.flying_reference:
             # the position stream (50 Hz) stops at once when the radio does; the HEARTBEAT timeout takes 1.5 s
-            return self.clock() - self.snapshot().position_time_s <= FLIGHT_OK_TELEMETRY_AGE_S
+            return self.telemetry_fresh
         return self.autostart is not None and self.autostart.stage in (Stage.LANDING, Stage.DONE)
 
     @property
@@ -186,8 +217,9 @@ class Bridge(BridgeServices):
 
     @property
     def spraying(self) -> bool:
-        """Spray as far as we know: on only when commanded on and the link is up."""
-        return bool(self._spray_sent) and self.link_ok
+        """Spray as far as we know: on only when commanded on and the link and positions are fresh (the
+        controllers take the reference time up to which their vehicle sprayed from it)."""
+        return bool(self._spray_sent) and self.telemetry_fresh
 
     # ---- the loop -----------------------------------------------------------------------------
     def poll(self) -> int:
@@ -303,6 +335,14 @@ class Bridge(BridgeServices):
             if sp is not None and streaming:
                 self._send_setpoint(sp)
                 self.counters.holds_sent += 1
+        elif self._waiting_to_rejoin():
+            if self._hold is None:
+                LOG.warning("fleet hold: %.1f m from the stopped reference: holding here until the fleet's "
+                            "reference is rewound to this drone", self._distance_to_reference(now))
+            sp = self._hold_setpoint()
+            if sp is not None and streaming:
+                self._send_setpoint(sp)
+                self.counters.holds_sent += 1
         else:
             self._hold = None
             sp = self._active_setpoint(now)
@@ -311,6 +351,10 @@ class Bridge(BridgeServices):
                 self.flying_reference = True
         self._update_spray(d.spray_on, now)
         return d
+
+    def _distance_to_reference(self, now_s: float) -> float:
+        ref = self._reference_now(now_s)
+        return math.nan if ref is None else distance_to_reference_m(ref[0], ref[1], self.snapshot().position_m)
 
     def _vehicle_accepts_setpoints(self) -> bool:
         """ArduPilot takes targets only in GUIDED / GUIDED_NOGPS; PX4 needs the stream before OFFBOARD."""

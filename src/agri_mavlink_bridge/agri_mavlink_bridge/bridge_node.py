@@ -7,9 +7,10 @@ time of the streamed reference's t = 0, once known; the controller's
 ``start_from_vehicle`` runs its reference clock from it); subscribes
 ``command`` and ``reference``; serves ``arm``, ``disarm``, ``land``,
 ``return`` (agri_msgs/Trigger), ``set_mode`` (SetMode) and ``takeoff`` (Takeoff).
-``flight_ok`` (std_msgs/Bool, 2 Hz and on change: streaming the reference) feeds
-mission_node's fleet hold; ``/fleet/hold`` (agri_msgs/FleetHold) stops and restarts the
-streamed reference with the fleet's.
+``flight_health`` (agri_msgs/FlightHealth, 2 Hz and on change: streaming the reference, link,
+how far behind its reference a held drone stopped) feeds mission_node's fleet hold;
+``/fleet/hold`` (agri_msgs/FleetHold) stops, rewinds and restarts the streamed reference with
+the fleet's.
 The signing key is read from ``key_file``; only the path is a parameter.
 """
 
@@ -44,7 +45,7 @@ from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.errors import BridgeConfigError, SigningKeyError
 from agri_mavlink_bridge.signing import key_file_is_private, load_key
 from agri_mavlink_bridge.waker import ReadableWaker
-from agri_msgs.msg import DroneCommand, DroneState, FleetHold
+from agri_msgs.msg import DroneCommand, DroneState, FleetHold, FlightHealth
 from agri_msgs.msg import Trajectory as TrajectoryMsg
 from agri_msgs.srv import SetMode, Takeoff, Trigger
 
@@ -55,7 +56,8 @@ simulated ArduCopter (load 1.7): 20 % of a core, against 55 % when a 500 Hz time
 FAST_POLL_PERIOD_S = 0.002
 """Poll period for a link without a file descriptor (the waker cannot watch it)."""
 FLIGHT_OK_PERIOD_S = 0.5
-"""``flight_ok`` is re-sent this often (and on every change): mission_node takes 1.5 s of silence as a dead bridge."""
+"""``flight_health`` is re-sent this often (and on every change of ``flying``): mission_node takes 1.5 s of
+silence as a dead bridge."""
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LIVE = ("setpoint_rate_hz", "setpoint_lead_s", "hover_thrust")
@@ -129,7 +131,7 @@ class BridgeNode(Node):
             self.create_subscription(Time, "/fleet/start", self._on_fleet_start, REFERENCE_QOS)
         self.create_subscription(DroneCommand, "command", self._on_command, STATE_QOS)
         self.create_subscription(TrajectoryMsg, "reference", self._on_reference, REFERENCE_QOS)
-        self._ok_pub = self.create_publisher(Bool, "flight_ok", STATE_QOS)
+        self._ok_pub = self.create_publisher(FlightHealth, "flight_health", STATE_QOS)
         self._ok_sent: tuple[bool, float] = (False, -1.0)
         self.create_subscription(FleetHold, "/fleet/hold", self._on_fleet_hold, REFERENCE_QOS)
         self.create_service(Trigger, "arm", lambda rq, rs: self._reply(rs, self.bridge.arm()))
@@ -242,7 +244,10 @@ class BridgeNode(Node):
         ok, now = self.bridge.flight_ok, time.monotonic()
         if ok != self._ok_sent[0] or now - self._ok_sent[1] >= FLIGHT_OK_PERIOD_S:
             self._ok_sent = (ok, now)
-            self._ok_pub.publish(Bool(data=ok))
+            health = FlightHealth(drone_id=self.drone_id, flying=ok, link_ok=self.bridge.telemetry_fresh,
+                                  rejoin_lag_s=self.bridge.rejoin_lag_s())
+            health.header.stamp = self.get_clock().now().to_msg()
+            self._ok_pub.publish(health)
 
     def _on_fleet_hold(self, msg: Any) -> None:
         offset_s = time.monotonic() - self.get_clock().now().nanoseconds * 1e-9
@@ -252,7 +257,9 @@ class BridgeNode(Node):
             self.get_logger().error(f"ignoring /fleet/hold: {exc}")
             return
         self.bridge.on_fleet_hold(clock)
-        self.get_logger().warning(f"fleet hold: {clock.reason}" if clock.holding else "fleet resumes")
+        what = "fleet resumes" if not clock.holding else (
+            "fleet rewinds its reference" if clock.rewound else f"fleet hold: {clock.reason}")
+        self.get_logger().warning(what)
 
     def _on_fleet_start(self, msg: Time) -> None:
         age_s = (self.get_clock().now().nanoseconds - time_to_ns(msg)) * 1e-9

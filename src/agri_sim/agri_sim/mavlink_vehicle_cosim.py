@@ -73,20 +73,22 @@ def free_udp_port() -> int:
 
 
 def one_vehicle(home_enu_m: tuple[float, float, float],
-                bridge_config: BridgeConfig | None = None) -> tuple[CoSim, Bridge]:
+                bridge_config: BridgeConfig | None = None, sprayer_tune: bool = False) -> tuple[CoSim, Bridge]:
     """A co-simulation of one quick-booting ArduCopter in calm air at ``home_enu_m`` and one bridge to it
     (``bridge_config``'s URL is replaced by the endpoint's; default: ``auto_start``). Fault injection:
     replace ``co.server.config`` with one that has ``link_outages`` (their start counts from the drone's
-    first setpoint, ``co.server.first_setpoint_s``)."""
+    first setpoint, ``co.server.first_setpoint_s``). ``sprayer_tune``: the vehicle flies
+    :data:`agri_sim.mavlink_vehicle_config.SPRAYER_TUNE` (else ArduCopter's defaults)."""
     from dataclasses import replace
 
     from agri_sim.disturbance import DisturbanceConfig
-    from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
+    from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig
     from agri_sim.mavlink_vehicle_server import ServerConfig
 
     port = free_udp_port()
+    params = CopterParams(**SPRAYER_TUNE) if sprayer_tune else CopterParams()
     server = VehicleServer(ServerConfig(endpoints=(EndpointConfig(url=f"udpin:127.0.0.1:{port}",
-                                                                  boot=BootTimeline.quick()),),
+                                                                  boot=BootTimeline.quick(), params=params),),
                                         homes_enu_m=(home_enu_m,), disturbance=DisturbanceConfig.calm()))
     co = CoSim(server)
     url = f"udpout:127.0.0.1:{port}"

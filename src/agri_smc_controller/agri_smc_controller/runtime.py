@@ -22,14 +22,16 @@ and the lockstep bookkeeping of ARCHITECTURE.md "Lockstep protocol":
   ``state_timeout_s``;
 - the reference clock runs through the fleet's holds (:meth:`ControllerRuntime.set_fleet_clock`,
   :mod:`agri_common.fleet_clock`): in a fleet hold the reference slows to a stop along its
-  path with the other drones' and goes on with them; the valve shuts near the standstill
-  and the status says "fleet hold".
+  path with the other drones' and goes on with them (after a rewind, from further back);
+  the valve shuts near the standstill and while the reference runs back, stays shut over
+  what this drone has sprayed already (the largest reference time its vehicle reported
+  spraying at), and the status says "fleet hold".
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -107,6 +109,8 @@ class ControllerRuntime:
         self._hover_target: ReferencePoint | None = None
         self._tracked: ReferencePoint | None = None
         self._fleet_clock = FleetClock()
+        self._sprayed_to_s = -math.inf
+        """Largest reference time at which the vehicle reported its valve open (the rewind does not re-spray)."""
         self.stale = False
 
     def replace_controller(self, controller: Controller) -> None:
@@ -130,6 +134,7 @@ class ControllerRuntime:
         self._stamp_s = stamp_s if stamp_s > 0.0 else None
         self._start_s = self._vehicle_start_s if self.config.start_from_vehicle else self._stamp_s
         self._hover_target = None
+        self._sprayed_to_s = -math.inf
         self.controller.reset()
 
     def set_start(self, start_s: float) -> None:
@@ -223,6 +228,10 @@ class ControllerRuntime:
             self._status = StatusReport(Phase.HOLD if state.holding else ref.phase, progress, "end of trajectory")
             return self._track(t_s, state, ref)
         ref = clock.warp(traj.sample(tau), t_s)
+        if ref.spray and tau <= self._sprayed_to_s:
+            ref = replace(ref, spray=False)  # flown again after a rewind: sprayed already
+        if state.spraying:
+            self._sprayed_to_s = max(self._sprayed_to_s, tau)
         if state.landed and ref.phase in _GROUND_PHASES:
             self._tracked = ref
             self._status = StatusReport(Phase.LANDED, progress, "landed")

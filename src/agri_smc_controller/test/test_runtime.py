@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from agri_common.fleet_clock import DEFAULT_RAMP_S, FleetClock
+from agri_common.fleet_clock import DEFAULT_RAMP_S, FleetClock, rewind_duration_s
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore, Phase, ReferencePoint
 from agri_smc_controller.runtime import ControllerRuntime, RuntimeConfig
@@ -141,6 +141,36 @@ def test_a_fleet_hold_stops_the_reference_along_its_path_and_resumes_it(
     rt.compute(130.0 + DEFAULT_RAMP_S, state())  # back at full speed, 25 s behind the plan
     assert np.allclose(ctrl.calls[-1][1].position_m, traj.sample(130.0 + DEFAULT_RAMP_S - 100.0 - 25.0).position_m)
     assert rt.status().detail == ""
+
+
+def test_after_a_fleet_rewind_the_valve_stays_shut_over_what_the_drone_sprayed(
+    line_traj: Callable[..., Trajectory],
+) -> None:
+    rt = ControllerRuntime(0, Recorder(), RuntimeConfig(lockstep=False, start_from_vehicle=True))
+    traj = line_traj(speed_mps=4.0, spray=True)
+    rt.set_reference(traj)
+    rt.set_start(0.0)
+    sprayed = state()
+    sprayed = DroneStateCore(sprayed.position_m, sprayed.velocity_mps, sprayed.attitude_rad, sprayed.body_rate_radps,
+                             sprayed.mass_kg, tank_l=16.0, spraying=True)
+    for k in range(1, 51):  # sprayed up to reference time 5 s
+        assert rt.compute(0.1 * k, sprayed).spray
+    d = rewind_duration_s(2.0, DEFAULT_RAMP_S)
+    rt.set_fleet_clock(FleetClock((5.0, 20.0, 30.0), (True, True, False), rewinds_s=(0.0, 2.0, 0.0)))
+    tau_back = 5.0 + DEFAULT_RAMP_S / 2 - 2.0  # stopped at 6.5 s of reference, rewound to 4.5 s
+    assert not rt.compute(20.0 + d / 2, state()).spray  # running back
+    assert 30.0 + d < 40.0
+    t = 30.0 + DEFAULT_RAMP_S  # going on again at full speed from 4.5 s + 1.5 s = 6.0 s of reference...
+    tau = tau_back + DEFAULT_RAMP_S / 2
+    assert tau > 5.0
+    assert rt.compute(t, state()).spray  # ... beyond what it sprayed (5 s): the valve opens
+    rt2 = ControllerRuntime(0, Recorder(), RuntimeConfig(lockstep=False, start_from_vehicle=True))
+    rt2.set_reference(traj)
+    rt2.set_start(0.0)
+    for k in range(1, 51):
+        rt2.compute(0.1 * k, sprayed)
+    rt2.set_fleet_clock(FleetClock((5.0, 20.0, 30.0), (True, True, False), rewinds_s=(0.0, 2.0, 0.0)))
+    assert not rt2.compute(30.0 + 1.0, state()).spray  # reference ~4.7 s: sprayed already
 
 
 def test_without_reference_stays_on_the_ground_or_holds_in_place() -> None:
