@@ -12,7 +12,6 @@ not know makes it fall back to the public constructor.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
@@ -25,13 +24,19 @@ _FIELDS = ("t_s", "position_m", "velocity_mps", "acceleration_mps2", "yaw_rad", 
            "drone_id", "plan_id", "_lookup")
 
 
+_EXPONENT = np.uint64(0x7FF0000000000000)
+"""The exponent bits of a float64: all set for inf and NaN only."""
+
+
 @jit
 def all_finite_kernel(x: FloatArray) -> bool:
-    """Whether every value of the flat array ``x`` is finite."""
-    for q in range(x.shape[0]):  # noqa: SIM110 (a numba loop)
-        if not math.isfinite(x[q]):
-            return False
-    return True
+    """Whether every value of the flat array ``x`` is finite: no value has all exponent bits
+    set (an integer test without exits, which vectorises)."""
+    bits = x.view(np.uint64)
+    bad = False
+    for q in range(bits.shape[0]):
+        bad |= (bits[q] & _EXPONENT) == _EXPONENT
+    return not bad
 
 
 @jit
