@@ -24,14 +24,17 @@ lands. Asserted from the bag and the run's summary:
   the max gets room. The MAVLink tracking itself is measured on a fake clock (agri_sim
   tests/test_mavlink_mission_cosim.py, <= 0.1 m). Against the first command's clock a bag read 83 m.
 
-Fleet hold: drone 1's radio drops both ways for 3 s on the transit (``--link-outage``, 4 s after its
-first setpoint; spray is off there, so the coverage checks above stand). Asserted: mission_node holds
-the fleet; while held, every drone's reported progress stands still and the healthy drones slow to a
-hover; drone 1 stopped behind its reference (GUID_TIMEOUT 0.5 s, then back to its last target), so
-the fleet rewinds along its paths to it and then resumes; the fleet keeps its 4 m separation all
-along (a straight-line rejoin had come 3.2 m close to drone 2 on the converging transit legs); the
-healthy drones' tracking stays within the bounds above (drone 1's is not bounded during the outage:
-its position is unknown and its autopilot holds on its own).
+Fleet hold: drone 1's radio drops both ways for 3 s on the pass (``--link-outage``, 21 s after its
+first setpoint: ~5 s into the pass). Asserted: mission_node holds the fleet; drone 1 stopped behind its
+reference (GUID_TIMEOUT 0.5 s, then back to its last target), so the fleet rewinds along its paths to
+it, and resumes; between the rewind and the resume every drone's progress stands still and the
+healthy drones hover; the fleet keeps its 4 m separation (the lanes are 6 m apart); nothing is left
+unsprayed (each drone's valve stays shut over what it sprayed, and opens where it stopped); the
+over-spray grows by at most one spray disc per drone: the coverage model counts a valve that shut at
+a stop and opened there again as two passes overlapping by about a disc. The healthy drones'
+tracking stays within the bounds above (drone 1's is not bounded during the outage: its position is
+unknown and its autopilot holds on its own). On the transit the paths of neighbours are only 2.9 m
+apart (4 m at equal time): a drone that stops there comes too close whatever the rejoin (docs/STATUS.md).
 
 A one-pass field (60 x 18 m, 3 drones) keeps it near 90 s of wall time.
 """
@@ -47,6 +50,7 @@ import pytest
 from agri_analysis.bag_io import BagReader
 from agri_analysis.mission_data import load_mission
 from agri_analysis.report import build_report
+from agri_common.fleet_clock import rewind_duration_s
 from agri_common.msg_convert import time_to_ns
 
 pytestmark = pytest.mark.graph
@@ -65,7 +69,7 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
     field = tmp_path / "field.yaml"
     field.write_text(FIELD, encoding="utf-8")
     run = fleet_run.run_fleet(tmp_path / "run", "--backend", "mavlink-sim", "--drones", str(N_DRONES),
-                              "--field", str(field), "--link-outage", f"{FAULTY}:4:3", timeout_s=400.0)
+                              "--field", str(field), "--link-outage", f"{FAULTY}:21:3", timeout_s=400.0)
     assert run.returncode == 0, run.output[-3000:]
     summary = run.summary()
     assert summary["outcome"] == "complete", summary
@@ -102,7 +106,8 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
         assert max(pct for _t, pct in statuses[i]) == pytest.approx(100.0)
 
     # drone 1's outage holds the fleet; drone 1 stopped behind its reference, so the fleet rewinds to it
-    # along the paths; then it resumes. The progress of every drone stands still until the rewind.
+    # along the paths; then it resumes. Between the end of the rewind and the resume every drone's
+    # progress stands still.
     assert holds, "no /fleet/hold recorded"
     assert f"drone {FAULTY}" in holds[0].reason, holds[0].reason
     last = holds[-1]
@@ -112,10 +117,12 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
     t_resume = instants[first_resume]
     rewinds = [(t, r) for t, r in zip(instants[:first_resume], last.rewinds_s, strict=False) if r > 0.0]
     assert rewinds, f"the fleet did not rewind to drone {FAULTY}: {list(last.rewinds_s)}"
-    t_rewind = rewinds[0][0]
-    assert 3.0 < t_resume - t_hold < 40.0
+    t_rewind, rewind_s = rewinds[0]
+    assert 0.2 < rewind_s < 10.0
+    at_rest = t_rewind + rewind_duration_s(rewind_s, float(last.ramp_s)) + 0.3  # rewound and stopped
+    assert at_rest + 1.0 < t_resume < t_hold + 40.0
     for i in range(N_DRONES):
-        stopped = [pct for t, pct in statuses[i] if t_hold + 3.5 <= t <= t_rewind]
+        stopped = [pct for t, pct in statuses[i] if at_rest <= t <= t_resume]
         assert stopped, f"drone {i}: no status while the fleet held"
         assert max(stopped) - min(stopped) < 0.05, f"drone {i}: progress ran on in the hold"
         assert max(pct for t, pct in statuses[i] if t > t_resume + 5.0) > max(stopped) + 1.0
@@ -128,12 +135,13 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
     for d in mission.drones:  # the healthy drones hovered while held
         if d.drone_id == FAULTY:
             continue
-        sel = (d.t_s >= t_hold + 3.5) & (d.t_s <= t_rewind)
+        sel = (d.t_s >= at_rest) & (d.t_s <= t_resume)
         step = np.linalg.norm(np.diff(d.position_m[sel, :2], axis=0), axis=1)
-        assert float(step.sum()) < 1.5, f"drone {d.drone_id} moved {step.sum():.2f} m while the fleet held"
+        assert float(step.sum()) < 1.0, f"drone {d.drone_id} moved {step.sum():.2f} m while the fleet held"
     # spray follows the flight: the one pass is sprayed end to end (planned: ~0 % missed)
     assert rep.under_spray_pct <= 1.0, rep
-    assert rep.over_spray_pct <= 1.0, rep
+    disc_pct = 100.0 * np.pi * 3.0**2 / rep.field_area_m2
+    assert rep.over_spray_pct <= 1.0 + N_DRONES * disc_pct, rep
     healthy = [r for r in rep.drones if r.drone_id != FAULTY]
     assert all(r.rms_tracking_error_m <= 0.3 for r in healthy), rep
     assert all(r.max_tracking_error_m <= 2.0 for r in healthy), rep
