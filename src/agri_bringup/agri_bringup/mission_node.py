@@ -1,5 +1,8 @@
 """mission_node: watches every drone's /drone_<i>/mission_status, logs the fleet's
 progress, reports dead controllers, and ends the run when every drone has landed.
+In the MAVLink backends it also gives the fleet one start (``start_barrier``: core
+``start_barrier``) and holds, rewinds and resumes the fleet as one (``fleet_hold``: core
+``fleet_hold``; /drone_<i>/flight_health in, /fleet/hold out).
 
 ``ros2 run agri_bringup mission_node --ros-args -p n_drones:=5``. With
 ``exit_on_complete`` it exits 0 when every drone landed, 3 when the live ones
@@ -253,7 +256,7 @@ class MissionNode(Node):
             "end_monotonic_s": wall_s,
             "dead_drones": list(rep.dead),
             "phases": [d.phase.name if d.phase else None for d in rep.drones],
-            "fleet_holds": sum(self.hold.clock.holds) if self.hold is not None else 0,
+            "fleet_holds": self.hold.clock.hold_count if self.hold is not None else 0,
             "fleet_hold_lost_s": self.hold.clock.lost_s(self._ros_s()) if self.hold is not None else 0.0,
             "roundtrip_count": int(rtt_ms.size),
             "roundtrip_median_ms": float(np.median(rtt_ms)) if rtt_ms.size else None,

@@ -168,6 +168,11 @@ class FleetClock:
             t_s >= ramp.t0_s + ramp.duration_s)
 
     @property
+    def hold_count(self) -> int:
+        """Holds begun (rewinds not counted)."""
+        return sum(1 for r in self._ramps if r.r1 == 0.0 and r.rewind_s == 0.0 and r.r0 != 0.0)
+
+    @property
     def rewound(self) -> bool:
         """The last event is a rewind (the fleet's reference is coming back to a drone that stopped behind)."""
         return bool(self._ramps) and self._ramps[-1].rewind_s > 0.0

@@ -152,6 +152,7 @@ def test_a_rewind_runs_the_stopped_reference_back_smoothly_and_stays_stopped() -
     assert not c.stopped_at(20.0 + d / 2)
     assert c.reference_time_s(39.0, 0.0) == pytest.approx(stopped_tau - 4.0)
     assert c.lost_s(60.0) == pytest.approx(30.0 + 4.0)  # the hold, and the 4 s flown twice
+    assert c.hold_count == 1
     ts = np.linspace(19.0, 21.0 + d, 4001)
     taus = np.array([c.reference_time_s(float(t), 0.0) for t in ts])
     assert np.max(np.abs(np.diff(taus))) < 1e-2  # continuous

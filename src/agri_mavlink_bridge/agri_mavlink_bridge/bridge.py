@@ -45,7 +45,7 @@ STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_P
 """(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
 SPRAY_REFRESH_S = 1.0
 FLIGHT_OK_TELEMETRY_AGE_S = 0.5
-"""``flight_ok`` needs a position this fresh: 25 missed LOCAL_POSITION_NED at 50 Hz tell a dropped link
+"""``flight_health.flying`` needs a position this fresh: 25 missed LOCAL_POSITION_NED at 50 Hz tell a dropped link
 1 s before the HEARTBEAT timeout does (4 m less of the fleet flying on at the 4 m/s cruise). 0.3 s held
 a 3-drone mavlink-sim fleet once for nothing at load 9 (the simulated vehicles' process stalled)."""
 
@@ -82,7 +82,7 @@ class Bridge(BridgeServices):
         self._fleet_clock = FleetClock()
         self.flying_reference = False
         """The last tick streamed the reference (link up, no failsafe hold, the vehicle taking setpoints):
-        what ``flight_ok`` reports to the fleet hold supervisor."""
+        what ``flight_health.flying`` reports to the fleet hold supervisor."""
         self._hold: Setpoint | None = None
         self._spray_sent: bool | None = None
         self._spray_sent_s = -math.inf
@@ -158,7 +158,7 @@ class Bridge(BridgeServices):
 
     @property
     def flight_ok(self) -> bool:
-        """What ``flight_ok`` tells the fleet hold supervisor: flying the reference, or (auto start) done
+        """What ``flight_health.flying`` tells the fleet hold supervisor: flying the reference, or (auto start) done
         with it and landing or landed."""
         if self.flying_reference:
             # the position stream (50 Hz) stops at once when the radio does; the HEARTBEAT timeout takes 1.5 s
