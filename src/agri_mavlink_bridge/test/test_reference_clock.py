@@ -9,6 +9,9 @@ not ahead of it by the take-off. Co-simulation on one fake clock against a simul
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -17,8 +20,7 @@ from agri_common.types import ControlCommand, Phase
 from agri_mavlink_bridge.autostart import Stage, takeoff_plan
 from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
-from agri_sim.mavlink_vehicle_cosim import free_udp_port, one_vehicle
-from agri_smc_controller.runtime import ControllerRuntime, RuntimeConfig
+from agri_sim.mavlink_vehicle_cosim import free_udp_port
 
 pytestmark = pytest.mark.slow
 
@@ -45,43 +47,21 @@ def _mission(home: tuple[float, float, float] = (5.0, -10.0, 0.0), dt_s: float =
     return Trajectory(t, pos, vel, np.zeros((n, 3)), np.zeros(n), np.zeros(n), spray, phase, drone_id=0)
 
 
-class _Hover:
-    """Stand-in controller (the bridge streams position targets; the command carries spray and freshness)."""
-
-    def update(self, t_s: float, state: object, reference: object) -> ControlCommand:
-        z = np.zeros(3)
-        return ControlCommand(z, 392.0, z, z, spray=bool(getattr(reference, "spray", False)))
-
-    def reset(self) -> None:
-        pass
-
-
-def test_controller_reference_clock_follows_the_bridge_take_off() -> None:
+def test_controller_reference_clock_follows_the_bridge_take_off(flight: Callable[..., Any]) -> None:
     ref = _mission()
     t_first, _height = takeoff_plan(ref)
-    co, bridge = one_vehicle(tuple(float(v) for v in ref.position_m[0]))  # type: ignore[arg-type]
+    f = flight(ref)  # the controller ticks as controller_node does, with bridge_node's reference_start
+    co, bridge, runtime = f.co, f.bridge, f.runtime
     assert bridge.autostart is not None
-    runtime = ControllerRuntime(0, _Hover(), RuntimeConfig(lockstep=False, start_from_vehicle=True))  # type: ignore[arg-type]
     log: list[tuple[float, Stage, Phase, float, bool, float | None]] = []
 
-    def control() -> None:  # what controller_node does each tick, with bridge_node's reference_start
-        start = bridge.reference_start_s
-        if start is not None and runtime.start_time_s != start:
-            runtime.set_start(start)
-        cmd = runtime.compute(co.t, bridge.state())
-        bridge.on_command(cmd)
+    def observe(cmd: ControlCommand, start: float | None) -> None:
         st = runtime.status()
         log.append((co.t, bridge.autostart.stage, st.phase, st.progress_pct, cmd.spray, start))  # type: ignore[union-attr]
 
-    try:
-        assert bridge.reference_start_s is None  # no reference yet
-        bridge.on_reference(ref)
-        runtime.set_reference(ref)
-        co.feed[0] = control
-        while bridge.autostart.stage is not Stage.DONE and co.t < ref.duration_s + 60.0:
-            co.advance(0.1)
-    finally:
-        co.close()
+    f.observe = observe
+    while bridge.autostart.stage is not Stage.DONE and co.t < ref.duration_s + 60.0:
+        co.advance(0.1)
     assert bridge.autostart.stage is Stage.DONE
     flight_start = bridge.autostart.flight_start_s
     before = [row for row in log if row[1] not in (Stage.FLYING, Stage.LANDING, Stage.DONE)]
