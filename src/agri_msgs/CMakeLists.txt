@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SetMode.srv"
   "srv/Takeoff.srv"
   "srv/Trigger.srv"
+  "srv/ReleaseDrone.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

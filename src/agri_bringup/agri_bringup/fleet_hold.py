@@ -17,6 +17,8 @@ The supervisor:
   fleet flies back along its paths at equal reference time, so the plan's separation and
   keep-out clearance hold all the way, until the reference reaches that drone; no drone
   flies a straight line across the others' lanes to rejoin. One rewind per hold;
+- lets the operator *release* a drone that will not come back (``/fleet/release``): it is no
+  longer watched and the fleet goes on without it;
 - resumes it once the fleet has stopped (no ramp or rewind under way) and every watched
   drone has been ok for ``resume_after_s`` since, without a break.
 
@@ -82,6 +84,8 @@ class FleetHoldSupervisor:
         self._heard_s: dict[int, float] = {}
         self.watched: set[int] = set()
         self.done: set[int] = set()
+        self.released: set[int] = set()
+        """Drones the operator released (``/fleet/release``)."""
         self._instants: list[float] = []
         self._holds: list[bool] = []
         self._rewinds: list[float] = []
@@ -111,6 +115,16 @@ class FleetHoldSupervisor:
         self._heard_s[drone_id] = now_s
         if ok:
             self.watched.add(drone_id)
+
+    def release(self, drone_id: int) -> str:
+        """The operator takes ``drone_id`` out of the watch (it will not come back); returns what was done.
+        Raises MissionConfigError for a drone not in the fleet."""
+        if not 0 <= drone_id < self.config.n_drones:
+            raise MissionConfigError(f"drone {drone_id} is not in the fleet of {self.config.n_drones}")
+        self.released.add(drone_id)
+        self.done.add(drone_id)
+        return (f"drone {drone_id} released from the fleet hold: the fleet goes on without it; land or return it "
+                "by hand")
 
     def mark_done(self, drone_id: int) -> None:
         """Drone ``drone_id`` has finished its reference (landing or landed): it no longer holds the fleet."""

@@ -2,7 +2,8 @@
 progress, reports dead controllers, and ends the run when every drone has landed.
 In the MAVLink backends it also gives the fleet one start (``start_barrier``: core
 ``start_barrier``) and holds, rewinds and resumes the fleet as one (``fleet_hold``: core
-``fleet_hold``; /drone_<i>/flight_health in, /fleet/hold out).
+``fleet_hold``; /drone_<i>/flight_health in, /fleet/hold out, /fleet/release to take a lost
+drone out of the watch).
 
 ``ros2 run agri_bringup mission_node --ros-args -p n_drones:=5``. With
 ``exit_on_complete`` it exits 0 when every drone landed, 3 when the live ones
@@ -37,6 +38,7 @@ from agri_bringup.mission_monitor import FleetMonitor, FleetReport, MonitorConfi
 from agri_bringup.start_barrier import StartBarrier
 from agri_common.msg_convert import fleet_hold_to_msg
 from agri_msgs.msg import FleetCommand, FleetHold, FleetState, FlightHealth, MissionStatus
+from agri_msgs.srv import ReleaseDrone
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 EXIT_COMPLETE, EXIT_LOSSES = 0, 3
@@ -138,6 +140,7 @@ class MissionNode(Node):
                 self.create_subscription(FlightHealth, f"/drone_{i}/flight_health",
                                          lambda m, i=i: self._on_flight_health(i, m), RELIABLE_10)
             self._hold_timer = self.create_timer(0.1, self._check_fleet_hold, clock=steady)
+            self.create_service(ReleaseDrone, "/fleet/release", self._on_release)
         self._timer = self.create_timer(period_s, self._tick, clock=steady)
         self.get_logger().info(f"watching {self.config.n_drones} drones")
 
@@ -174,6 +177,16 @@ class MissionNode(Node):
         if self.hold is not None:
             self.hold.on_health(drone_id, bool(msg.flying), self._ros_s(), link_ok=bool(msg.link_ok),
                                 rejoin_lag_s=float(msg.rejoin_lag_s))
+
+    def _on_release(self, request: Any, response: Any) -> Any:
+        assert self.hold is not None
+        try:
+            response.message = self.hold.release(int(request.drone_id))
+            response.success = True
+            self.get_logger().warning(response.message)
+        except MissionConfigError as exc:
+            response.success, response.message = False, str(exc)
+        return response
 
     def _check_fleet_hold(self) -> None:
         if self.hold is None or (event := self.hold.step(self._ros_s())) is None:

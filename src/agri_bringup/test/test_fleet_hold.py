@@ -110,3 +110,24 @@ def test_bad_configuration_is_refused() -> None:
         HoldConfig(0)
     with pytest.raises(MissionConfigError, match="resume_after_s"):
         HoldConfig(3, resume_after_s=0.0)
+
+
+def test_a_released_drone_no_longer_holds_the_fleet() -> None:
+    sup = FleetHoldSupervisor(HoldConfig(3, resume_after_s=1.0, ramp_s=1.0))
+    _flying(sup, 0.0)
+    sup.on_health(2, False, 0.5, link_ok=False)
+    assert sup.step(0.5) is not None  # held on drone 2
+    for t in (1.0, 2.0, 3.0, 10.0):  # drone 2 never comes back: held for good
+        _flying(sup, t, bad=(2,))
+        sup.on_health(2, False, t, link_ok=False)
+        assert sup.step(t) is None
+    assert "released" in sup.release(2)
+    for t in (10.5, 11.4):
+        _flying(sup, t, n=2)
+        assert sup.step(t) is None
+    _flying(sup, 11.6, n=2)
+    ev = sup.step(11.6)
+    assert ev is not None
+    assert not ev.hold  # the others go on without it
+    with pytest.raises(MissionConfigError, match="not in the fleet"):
+        sup.release(7)

@@ -8,6 +8,7 @@ from typing import Any
 from agri_bringup.mission_node import MissionNode
 from agri_common.msg_convert import fleet_hold_from_msg
 from agri_msgs.msg import FlightHealth, MissionStatus
+from agri_msgs.srv import ReleaseDrone
 
 
 def _health(i: int, flying: bool, link: bool = True, lag_s: float = 0.0) -> FlightHealth:
@@ -41,3 +42,15 @@ def test_without_the_parameter_there_is_no_fleet_hold(mission_node: Callable[...
     assert node.hold is None
     node._on_flight_health(0, _health(0, False))
     node._check_fleet_hold()
+
+
+def test_the_operator_releases_a_lost_drone(mission_node: Callable[..., MissionNode]) -> None:
+    node = mission_node("n_drones:=2", "fleet_hold:=true")
+    ok = node._on_release(ReleaseDrone.Request(drone_id=1), ReleaseDrone.Response())
+    assert ok.success
+    assert "released" in ok.message
+    assert node.hold is not None
+    assert 1 in node.hold.released
+    bad = node._on_release(ReleaseDrone.Request(drone_id=5), ReleaseDrone.Response())
+    assert not bad.success
+    assert "not in the fleet" in bad.message
