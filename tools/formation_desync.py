@@ -3,9 +3,8 @@
 
 The formation guarantees the minimum separation at *equal* reference time. A drone that stops
 (a radio drop) while the others slow down along their paths is out of step by a second or two.
-For every ordered pair (i, j) and every shift s in [0, W] (step 0.05 s), this takes
-min_k |p_i(k) - p_j(k + s)| over the airborne samples, and prints, per phase, the smallest
-distance and where it occurs.
+Prints, per phase, the closest approach :func:`agri_formation.desync.desync_separation`
+finds when one drone runs up to ``--max-shift-s`` late.
 
     tools/formation_desync.py [FIELD.yaml] [--max-shift-s 2] [--drones 5]
 
@@ -24,8 +23,8 @@ import numpy as np
 def main(argv: list[str] | None = None) -> int:
     from agri_common.errors import AgriError
     from agri_common.field import load_field
-    from agri_common.types import Phase
     from agri_formation.config import FormationConfig
+    from agri_formation.desync import desync_separation
     from agri_formation.fanout import fan_out
     from agri_planner.planner import plan_leader
 
@@ -42,27 +41,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"formation_desync: {exc}", file=sys.stderr)
         return 2
     tr = plan.trajectories
-    dt = float(tr[0].t_s[1] - tr[0].t_s[0])
-    phase = tr[0].phase
-    pos = np.stack([t.position_m[:, :2] for t in tr])
-    air = (phase != int(Phase.TAKEOFF)) & (phase != int(Phase.LANDING))
-    n_s = pos.shape[1]
-    worst: dict[str, tuple[float, int, int, float]] = {}
-    for shift in range(0, int(ns.max_shift_s / dt) + 1, max(round(0.05 / dt), 1)):
-        ok = air[: n_s - shift] & air[shift:]
-        for i in range(len(tr)):
-            for j in range(len(tr)):
-                if i == j:
-                    continue
-                d = np.linalg.norm(pos[i, : n_s - shift] - pos[j, shift:], axis=1)
-                d[~ok] = np.inf
-                k = int(np.argmin(d))
-                name = Phase(int(phase[k])).name
-                if d[k] < worst.get(name, (np.inf, 0, 0, 0.0))[0]:
-                    worst[name] = (float(d[k]), j, i, shift * dt)
+    worst = desync_separation(np.stack([t.position_m for t in tr]), tr[0].phase,
+                              float(tr[0].t_s[1] - tr[0].t_s[0]), ns.max_shift_s)
     print(f"{fld.name}: {len(tr)} drones, one drone late by up to {ns.max_shift_s:g} s")
-    for name, (d, late, other, s) in sorted(worst.items()):
-        print(f"  {name:8s} {d:6.2f} m  (drone {late} {s:.2f} s late, near drone {other})")
+    for ph, c in sorted(worst.items()):
+        print(f"  {ph.name:8s} {c.distance_m:6.2f} m  (drone {c.late_drone} {c.late_by_s:.2f} s late, "
+              f"near drone {c.other_drone})")
     return 0
 
 

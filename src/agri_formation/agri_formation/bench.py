@@ -9,7 +9,9 @@ times (after one warm-up) and writes::
      "min_clearance_m", "min_separation_m", "path_length_m": [per drone],
      "planned_over_spray_pct", "planned_under_spray_pct", "planned_over_spray_m2",
      "planned_under_spray_m2", "outside_spray_m2", "coverage_ms", "deformed": [per drone],
-     "max_speed_mps": [per drone], "max_accel_mps2": [per drone], "targets": {...},
+     "max_speed_mps": [per drone], "max_accel_mps2": [per drone],
+     "desync_separation_1s_m", "desync_separation_2s_m": {phase: closest approach when one drone
+     runs up to 1 / 2 s late (agri_formation.desync): what a fleet hold can meet}, "targets": {...},
      "field_test": {the same keys on the paper's field-test field (three poles)}}
 
 ``fanout_*`` (wall clock; ``fanout_cpu_median_ms`` the thread's CPU time, less
@@ -40,6 +42,7 @@ from agri_common.errors import AgriError
 from agri_common.field import load_field
 from agri_common.types import Phase
 from agri_formation.config import FormationConfig
+from agri_formation.desync import desync_separation
 from agri_formation.fanout import fan_out
 from agri_formation.heap import keep_freed_heap
 
@@ -106,6 +109,10 @@ def run(runs: int, field_path: Path, heap_kept: bool = False) -> dict[str, Any]:
         "deformed": list(plan.deformed),
         "max_speed_mps": [float(np.linalg.norm(t.velocity_mps, axis=1).max()) for t in plan.trajectories],
         "max_accel_mps2": [float(np.linalg.norm(t.acceleration_mps2, axis=1).max()) for t in plan.trajectories],
+        # the separation when one drone runs late (a fleet hold's worst case): per phase, m
+        **{f"desync_separation_{w:g}s_m": {ph.name.lower(): c.distance_m for ph, c in sorted(
+            desync_separation(np.stack([t.position_m for t in plan.trajectories]), plan.trajectories[0].phase,
+                              cfg.dt_s, w).items())} for w in (1.0, 2.0)},
         "targets": TARGETS,
     }
 
