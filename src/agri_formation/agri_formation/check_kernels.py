@@ -133,24 +133,8 @@ def _inside(x: float, y: float, ring: FloatArray, slack: FloatArray) -> bool:
 def inside_convex_kernel(xy: FloatArray, sel: BoolArray, ring: FloatArray, slack: FloatArray, out: BoolArray) -> int:
     """``out[i, k]``: sample (i, k) of (n, M, >=2) ``xy`` is on the inner side of every edge of
     the counter-clockwise ``ring`` (within ``slack`` per edge, the tolerance times its length;
-    edges of zero length are skipped), for the samples where ``sel[k]`` (False elsewhere).
-    Returns how many selected samples are outside."""
-    outside = 0
-    for i in range(xy.shape[0]):
-        for k in range(xy.shape[1]):
-            if sel[k]:
-                out[i, k] = _inside(xy[i, k, 0], xy[i, k, 1], ring, slack)
-                if not out[i, k]:
-                    outside += 1
-            else:
-                out[i, k] = False
-    return outside
-
-
-@jit
-def inside_convex_where_kernel(xy: FloatArray, sel: BoolArray, ring: FloatArray, slack: FloatArray,
-                               out: BoolArray) -> int:
-    """:func:`inside_convex_kernel` for the samples (i, k) where ``sel[i, k]`` (an (n, M) mask)."""
+    edges of zero length are skipped), for the samples (i, k) where ``sel[i, k]`` (an (n, M) mask;
+    False elsewhere). Returns how many selected samples are outside."""
     outside = 0
     for i in range(xy.shape[0]):
         for k in range(xy.shape[1]):

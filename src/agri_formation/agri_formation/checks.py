@@ -22,7 +22,6 @@ from agri_common.types import BoolArray, FloatArray
 from agri_formation.check_kernels import (
     clearance_min_kernel,
     inside_convex_kernel,
-    inside_convex_where_kernel,
     separation_min_kernel,
 )
 
@@ -120,13 +119,9 @@ def max_field_excess_m(region: Polygon, positions_m: FloatArray, sel: BoolArray 
     ``region`` (m); 0 when all are inside."""
     convex = convex_ring(region)
     if convex is not None and positions_m.shape[1] > 0:
-        pos = np.ascontiguousarray(positions_m, dtype=np.float64)
-        chosen = np.ones(pos.shape[1], dtype=np.bool_) if sel is None else np.ascontiguousarray(sel, dtype=np.bool_)
-        inside = np.empty(pos.shape[:2], dtype=np.bool_)
-        if inside_convex_kernel(pos, chosen, convex[0], convex[1], inside) == 0:
-            return 0.0
-        out = pos[..., :2][~inside & chosen[None, :]]
-        return float(np.max(shapely.distance(region, shapely.points(out))))
+        n, m = positions_m.shape[:2]
+        chosen = np.ones(m, dtype=np.bool_) if sel is None else np.asarray(sel, dtype=np.bool_)
+        return _convex_excess_m(region, convex, positions_m, np.broadcast_to(chosen, (n, m)))
     xy = (positions_m if sel is None else positions_m[:, sel])[..., :2].reshape(-1, 2)
     if xy.shape[0] == 0:
         return 0.0
@@ -141,10 +136,16 @@ def max_field_excess_where_m(region: Polygon, positions_m: FloatArray, mask: Boo
     convex = convex_ring(region)
     if convex is None:
         return max_field_excess_m(region, positions_m[mask][None])
+    return _convex_excess_m(region, convex, positions_m, mask)
+
+
+def _convex_excess_m(region: Polygon, convex: tuple[FloatArray, FloatArray], positions_m: FloatArray,
+                     mask: BoolArray) -> float:
+    """The convex ``region``'s excess over the samples (i, k) where the (n, M) ``mask`` holds."""
     pos = np.ascontiguousarray(positions_m, dtype=np.float64)
     sel = np.ascontiguousarray(mask, dtype=np.bool_)
     inside = np.empty(sel.shape, dtype=np.bool_)
-    if inside_convex_where_kernel(pos, sel, convex[0], convex[1], inside) == 0:
+    if inside_convex_kernel(pos, sel, convex[0], convex[1], inside) == 0:
         return 0.0
     out = pos[..., :2][~inside & sel]
     return float(np.max(shapely.distance(region, shapely.points(out))))

@@ -60,7 +60,8 @@ def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolAr
     convex = convex_ring(field.boundary)
     if convex is not None and not field.no_spray_zones and (phase.ndim == 1 or phase.shape[0] == 1):
         out = np.empty(x.shape, dtype=np.bool_)
-        inside_convex_kernel(xy_m, np.ascontiguousarray(phase.reshape(-1)), convex[0], convex[1], out)
+        mask = np.ascontiguousarray(np.broadcast_to(phase.reshape(-1), x.shape))
+        inside_convex_kernel(xy_m, mask, convex[0], convex[1], out)
         return out
     on = np.array(np.broadcast_to(phase, x.shape))
     sel = np.nonzero(on)
