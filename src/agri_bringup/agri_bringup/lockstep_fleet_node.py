@@ -51,6 +51,7 @@ import time
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -181,6 +182,9 @@ def main(args: list[str] | None = None) -> None:
             fleet.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure; else a signal shut the context down under the executor: a normal stop
     except (AgriError, ParameterException, ValueError) as exc:  # RecorderError is an AgriError
         rclpy.logging.get_logger("lockstep_fleet").error(f"lockstep_fleet does not start: {exc}")
         code = 2

@@ -25,6 +25,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -299,6 +300,9 @@ def main(args: list[str] | None = None) -> None:
         code = node.exit_code or 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure; else a signal shut the context down under the executor: a normal stop
     except MissionConfigError as exc:
         print(f"mission_node: {exc}", flush=True)
         code = 2

@@ -34,6 +34,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -220,6 +221,9 @@ def main(args: list[str] | None = None) -> None:
             node.drain()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure; else a signal shut the context down under the executor: a normal stop
     except RecorderError as exc:
         print(f"recorder_node: {exc}", flush=True)
         raise SystemExit(2) from exc
