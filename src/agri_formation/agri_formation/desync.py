@@ -36,6 +36,7 @@ def desync_separation(positions_m: FloatArray, phase: UInt8Array, dt_s: float, m
     air = (phase != int(Phase.TAKEOFF)) & (phase != int(Phase.LANDING))
     worst: dict[Phase, DesyncClosest] = {}
     stride = max(round(step_s / dt_s), 1)
+    phases = [(Phase(int(v)), phase == v) for v in np.unique(phase[air])]
     for shift in range(0, min(round(max_shift_s / dt_s), n_s - 1) + 1, stride):
         ok = air[: n_s - shift] & air[shift:]
         if not np.any(ok):
@@ -45,9 +46,11 @@ def desync_separation(positions_m: FloatArray, phase: UInt8Array, dt_s: float, m
                 if late == other:
                     continue
                 d = np.linalg.norm(xy[late, : n_s - shift] - xy[other, shift:], axis=1)
-                d[~ok] = np.inf
-                k = int(np.argmin(d))
-                ph = Phase(int(phase[k]))
-                if d[k] < worst.get(ph, DesyncClosest(np.inf, -1, -1, 0.0)).distance_m:
-                    worst[ph] = DesyncClosest(float(d[k]), late, other, shift * dt_s)
+                for ph, in_phase in phases:  # the phase of the late drone's sample
+                    sel = ok & in_phase[: n_s - shift]
+                    if not np.any(sel):
+                        continue
+                    k = int(np.argmin(np.where(sel, d, np.inf)))
+                    if d[k] < worst.get(ph, DesyncClosest(np.inf, -1, -1, 0.0)).distance_m:
+                        worst[ph] = DesyncClosest(float(d[k]), late, other, shift * dt_s)
     return worst

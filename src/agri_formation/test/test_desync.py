@@ -36,3 +36,13 @@ def test_take_off_and_landing_are_left_out() -> None:
     pos = _fleet([0.0, 0.0], [0.0, 0.0])  # on top of each other ...
     phase = np.full(pos.shape[1], int(Phase.TAKEOFF), np.uint8)  # ... but only on the ground phases
     assert desync_separation(pos, phase, 0.01, 1.0) == {}
+
+
+def test_every_airborne_phase_gets_its_own_closest_approach() -> None:
+    pos = _fleet([0.0, 0.0], [0.0, 4.8])  # in trail: ~0.8 m apart at 1 s, in TRANSIT only
+    pos[1, 200:, 1] = 6.0  # from sample 200 on, drone 1 flies its own lane 6 m aside
+    phase = np.full(pos.shape[1], int(Phase.TRANSIT), np.uint8)
+    phase[250:] = int(Phase.SPRAY)
+    out = desync_separation(pos, phase, 0.01, 1.0)
+    assert out[Phase.TRANSIT].distance_m == pytest.approx(0.8, abs=1e-6)
+    assert out[Phase.SPRAY].distance_m == pytest.approx(np.hypot(6.0, 0.8))  # not dropped: TRANSIT is closer
