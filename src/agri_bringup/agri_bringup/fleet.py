@@ -272,6 +272,9 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
                          namespace=f"/drone_{i}"))
     out.append(_spec("formation", "agri_formation", "formation_node", opts, {
         "n_drones": n, "homes_x_m": [float(v) for v in homes[:, 0]], "homes_y_m": [float(v) for v in homes[:, 1]],
+        # MAVLink vehicles can fall out of step (a radio drop before the fleet hold stops the others):
+        # transit and return legs keep the separation with one drone 1 s late
+        "desync_tolerance_s": 0.0 if lockstep else 1.0,
     }))
     out.append(_spec("planner", "agri_planner", "planner_node", opts, {
         "field_file": str(opts.field_file), "n_drones": n,

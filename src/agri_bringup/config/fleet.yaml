@@ -37,6 +37,7 @@ formation:
     altitude_m: 5.0
     # max_speed_mps, max_accel_mps2 and transit_speed_mps: the formation's defaults
     # (detours up to 7 m/s and 4 m/s^2, transit 6 m/s; agri_formation/config.py).
+    # desync_tolerance_s: fleet.py sets 1.0 s for the MAVLink backends (0 in lockstep).
 sim:
   ros__parameters:
     n_drones: 5

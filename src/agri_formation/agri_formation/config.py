@@ -169,6 +169,13 @@ class MissionConfig:
         climb_speed_mps: vertical speed of take-off and landing (m/s).
         transit_speed_mps: cruise speed of the transit and return legs (m/s).
         accel_mps2: acceleration of take-off, landing, transit and return (m/s^2).
+        desync_tolerance_s: how late (s) one drone may run on a transit or return leg while
+            every pair keeps ``desync_separation_m``: each leg flies at the highest speed
+            (down to 1 m/s) at which that holds, and the fastest such route is chosen. The
+            separation check holds at equal time; this is for a drone out of step (a radio
+            drop before the fleet hold catches it). 0 (the default) flies every leg at the
+            transit speed. Real fleets: 1.0.
+        desync_separation_m: the separation kept while one drone runs late (m).
     """
 
     homes_xy_m: tuple[tuple[float, float], ...] = field(default=())
@@ -178,10 +185,15 @@ class MissionConfig:
     climb_speed_mps: float = 2.0
     transit_speed_mps: float = 6.0
     accel_mps2: float = 2.0
+    desync_tolerance_s: float = 0.0
+    desync_separation_m: float = 4.0
 
     def __post_init__(self) -> None:
-        for name in ("home_spacing_m", "altitude_m", "climb_speed_mps", "transit_speed_mps", "accel_mps2"):
+        for name in ("home_spacing_m", "altitude_m", "climb_speed_mps", "transit_speed_mps", "accel_mps2",
+                     "desync_separation_m"):
             _positive(name, float(getattr(self, name)))
+        if not (math.isfinite(self.desync_tolerance_s) and self.desync_tolerance_s >= 0.0):
+            raise FormationConfigError(f"desync_tolerance_s must be >= 0, got {self.desync_tolerance_s}")
         if not math.isfinite(self.home_y_m):
             raise FormationConfigError(f"home_y_m must be finite, got {self.home_y_m}")
         homes = np.asarray(self.homes_xy_m, dtype=np.float64)

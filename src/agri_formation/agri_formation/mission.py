@@ -9,6 +9,13 @@ waypoint sets; the transit and the return try the direct route first and, when i
 fails a check, a route that first slides the formation along its lateral axis to the
 home line (outside the field) and then to the homes.
 
+With ``MissionConfig.desync_tolerance_s`` > 0, each leg flies at the highest speed at which a
+drone running that late keeps ``desync_separation_m`` from every other
+(:mod:`agri_formation.leg_desync`: legs in trail slow down, legs abreast do not), and the
+fastest route that passes the checks is chosen instead of the first. The candidates then also
+include echelon routes (:mod:`agri_formation.routes`), whose legs are apart in space, with and
+without a lead-in along the first pass (a lead-out along the last for the return).
+
 Phases: TAKEOFF (vertical climb at home), TRANSIT (to the first formation sample),
 the formation part (phases from the leader), RETURN (to above home), LANDING.
 """
@@ -25,6 +32,10 @@ from agri_common.types import FloatArray, Phase
 from agri_formation.config import MissionConfig
 from agri_formation.errors import FormationConfigError, FormationError
 from agri_formation.kernels import leg_kernel
+from agri_formation.leg_desync import desync_safe_speed_mps
+from agri_formation.routes import LEAD_M, MAX_CHECKS, echelon_routes, heading_xy
+
+DESYNC_FLOOR_SPEED_MPS = 1.0  # slowest a transit leg is flown for the desync tolerance (m/s)
 
 
 @dataclass(frozen=True)
@@ -96,9 +107,19 @@ def default_homes(
     return np.stack([xs, np.full(n, cfg.home_y_m)], axis=1)
 
 
+def leg_speed_mps(a_m: FloatArray, b_m: FloatArray, cfg: MissionConfig) -> float:
+    """Cruise speed of the transit or return leg from ``a_m`` to ``b_m``: the transit speed, or
+    less where ``cfg.desync_tolerance_s`` needs it."""
+    if cfg.desync_tolerance_s <= 0.0:
+        return cfg.transit_speed_mps
+    return desync_safe_speed_mps(a_m, b_m, speed_mps=cfg.transit_speed_mps, accel_mps2=cfg.accel_mps2,
+                                 late_s=cfg.desync_tolerance_s, separation_m=cfg.desync_separation_m,
+                                 floor_mps=DESYNC_FLOOR_SPEED_MPS)
+
+
 def _route_segments(points: Sequence[FloatArray], cfg: MissionConfig, dt_s: float, phase: Phase) -> list[Segment]:
     return [
-        leg(a, b, speed_mps=cfg.transit_speed_mps, accel_mps2=cfg.accel_mps2, dt_s=dt_s, phase=phase)
+        leg(a, b, speed_mps=leg_speed_mps(a, b, cfg), accel_mps2=cfg.accel_mps2, dt_s=dt_s, phase=phase)
         for a, b in itertools.pairwise(points)
         if float(np.max(np.linalg.norm(b - a, axis=1))) > 0.0
     ]
@@ -133,13 +154,45 @@ def _spread_waypoint(at_m: FloatArray, axis_xy: FloatArray, spacing_m: float) ->
     return out
 
 
+def _echelon_candidates(a_m: FloatArray, b_m: FloatArray, separation_m: float, heading: FloatArray | None,
+                        outbound: bool) -> list[list[list[FloatArray]]]:
+    """Per lead option (none, ``LEAD_M``), the echelon routes' waypoint lists, shortest first."""
+    out: list[list[list[FloatArray]]] = []
+    for lead in (0.0, LEAD_M) if heading is not None else (0.0,):
+        shift = np.zeros(3)
+        if heading is not None:
+            shift[:2] = lead * heading
+        if outbound:  # ... -> b - lead h -> b
+            end = b_m - shift[None, :]
+            tail = [end, b_m] if lead > 0.0 else [b_m]
+            out.append([[a_m, r, *tail] for r in echelon_routes(a_m, end, separation_m)])
+        else:  # a -> a + lead h -> ...
+            start = a_m + shift[None, :]
+            head = [a_m, start] if lead > 0.0 else [a_m]
+            out.append([[*head, r, b_m] for r in echelon_routes(start, b_m, separation_m)])
+    return out
+
+
+def _route_if_ok(pts: Sequence[FloatArray], cfg: MissionConfig, dt_s: float, phase: Phase,
+                 ok: Callable[[FloatArray], str | None]) -> tuple[list[Segment], str | None]:
+    segs = _route_segments(pts, cfg, dt_s, phase)
+    for s in segs:
+        why = ok(s.positions_m)
+        if why is not None:
+            return segs, why
+    return segs, None
+
+
 def choose_route(
     a_m: FloatArray, b_m: FloatArray, *, axis_a: FloatArray, axis_b: FloatArray, cfg: MissionConfig,
     dt_s: float, phase: Phase, ok: Callable[[FloatArray], str | None], outbound: bool,
+    heading: FloatArray | None = None,
 ) -> list[Segment]:
-    """The first route from ``a_m`` to ``b_m`` ((n, 3)) whose samples pass ``ok``.
+    """The first route from ``a_m`` to ``b_m`` ((n, 3)) whose samples pass ``ok`` (the fastest
+    one when ``cfg.desync_tolerance_s`` > 0, since its legs may then be slowed).
 
-    ``ok(positions (n, M, 3))`` returns None or the reason a route fails.
+    ``ok(positions (n, M, 3))`` returns None or the reason a route fails. ``heading`` is the
+    formation's unit heading (xy) at the formation end of the route (for the lead-in / -out).
     """
     candidates: list[list[FloatArray]] = [[a_m, b_m]]
     end, axis = (b_m, axis_b) if outbound else (a_m, axis_a)
@@ -149,16 +202,24 @@ def choose_route(
         for via in ([w], [spread, w]):
             candidates.append([a_m, *via, b_m] if outbound else [a_m, *via[::-1], b_m])
     reasons = []
+    passed: list[list[Segment]] = []
     for pts in candidates:
-        segs = _route_segments(pts, cfg, dt_s, phase)
-        why = None
-        for s in segs:
-            why = ok(s.positions_m)
-            if why is not None:
-                break
+        segs, why = _route_if_ok(pts, cfg, dt_s, phase, ok)
         if why is None:
-            return segs
-        reasons.append(why)
+            if cfg.desync_tolerance_s <= 0.0:
+                return segs
+            passed.append(segs)
+        else:
+            reasons.append(why)
+    if cfg.desync_tolerance_s > 0.0:
+        for routes in _echelon_candidates(a_m, b_m, cfg.desync_separation_m, heading, outbound):
+            for pts in routes[:MAX_CHECKS]:  # the first that passes is about the fastest: its legs are abreast
+                segs, why = _route_if_ok(pts, cfg, dt_s, phase, ok)
+                if why is None:
+                    passed.append(segs)
+                    break
+    if passed:
+        return min(passed, key=lambda segs: sum(s.positions_m.shape[1] for s in segs))
     raise FormationError(f"no safe {phase.name.lower()} route: " + "; ".join(reasons))
 
 
@@ -180,8 +241,10 @@ def wrap_mission(
         raise FormationError(f"homes are not safe: {why}")
     climb = leg(ground, up, speed_mps=cfg.climb_speed_mps, accel_mps2=cfg.accel_mps2, dt_s=dt_s, phase=Phase.TAKEOFF)
     land = leg(up, ground, speed_mps=cfg.climb_speed_mps, accel_mps2=cfg.accel_mps2, dt_s=dt_s, phase=Phase.LANDING)
+    h_first = heading_xy(formation_m, at_end=False) if cfg.desync_tolerance_s > 0.0 else None
+    h_last = heading_xy(formation_m, at_end=True) if cfg.desync_tolerance_s > 0.0 else None
     before = [climb, *choose_route(up, first, axis_a=axis_first, axis_b=axis_first, cfg=cfg, dt_s=dt_s,
-                                   phase=Phase.TRANSIT, ok=ok, outbound=True)]
+                                   phase=Phase.TRANSIT, ok=ok, outbound=True, heading=h_first)]
     after = [*choose_route(last, up, axis_a=axis_last, axis_b=axis_last, cfg=cfg, dt_s=dt_s,
-                           phase=Phase.RETURN, ok=ok, outbound=False), land]
+                           phase=Phase.RETURN, ok=ok, outbound=False, heading=h_last), land]
     return before, after

@@ -54,6 +54,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("home_spacing_m", _M.home_spacing_m, "spacing of the default homes (m)"),
     ParamSpec("altitude_m", _M.altitude_m, "spray and transit altitude (m)"),
     ParamSpec("transit_speed_mps", _M.transit_speed_mps, "speed of transit and return legs (m/s)"),
+    ParamSpec("desync_tolerance_s", _M.desync_tolerance_s,
+              "transit and return: how late (s) one drone may run while every pair keeps desync_separation_m "
+              "(routes abreast, legs slowed where needed); 0: off. Real fleets: 1.0"),
+    ParamSpec("desync_separation_m", _M.desync_separation_m, "separation kept while one drone runs late (m)"),
 )
 
 
@@ -89,6 +93,8 @@ def build_configs(values: Mapping[str, object]) -> tuple[FormationConfig, Missio
         home_spacing_m=float(values["home_spacing_m"]),  # type: ignore[arg-type]
         altitude_m=float(values["altitude_m"]),  # type: ignore[arg-type]
         transit_speed_mps=float(values["transit_speed_mps"]),  # type: ignore[arg-type]
+        desync_tolerance_s=float(values["desync_tolerance_s"]),  # type: ignore[arg-type]
+        desync_separation_m=float(values["desync_separation_m"]),  # type: ignore[arg-type]
     )
     if n > 1 and mcfg.home_spacing_m < fcfg.min_separation_m and not homes:
         raise FormationConfigError(

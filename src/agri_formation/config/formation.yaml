@@ -21,3 +21,5 @@ formation:
     home_spacing_m: 8.0
     altitude_m: 5.0
     transit_speed_mps: 6.0
+    desync_tolerance_s: 0.0  # > 0: transit/return keep desync_separation_m with one drone this late (real fleets: 1.0)
+    desync_separation_m: 4.0
