@@ -83,6 +83,9 @@ def desync_safe_speed_mps(
     dist = float(np.max(np.linalg.norm(np.asarray(end_m)[:, :2] - np.asarray(start_m)[:, :2], axis=1)))
     if dist <= 0.0 or late_s <= 0.0:
         return speed_mps
+    full = band_min_distance_m(start_m, end_m, np.array([peak_speed_mps(dist, speed_mps, accel_mps2) * late_s / dist]))
+    if full[0] >= separation_m:  # legs abreast (every echelon leg): no search
+        return speed_mps
     speeds = np.geomspace(speed_mps, min(floor_mps, speed_mps), n_candidates)
     peaks = np.array([peak_speed_mps(dist, float(v), accel_mps2) for v in speeds])
     ok = band_min_distance_m(start_m, end_m, peaks * late_s / dist) >= separation_m

@@ -39,15 +39,14 @@ def spread_directions(points_xy: FloatArray, separation_m: float) -> FloatArray:
     return out
 
 
-def echelon_waypoint(a_xy: FloatArray, b_xy: FloatArray, u: FloatArray, w: FloatArray) -> FloatArray | None:
-    """(n, 2): per drone, where the line through ``a_k`` along ``u`` meets the line through
-    ``b_k`` along ``w``; None when the two directions are within ~10 deg of each other."""
-    det = float(u[0] * (-w[1]) - u[1] * (-w[0]))  # solve a + s u = b + t w for (s, t)
-    if abs(det) < np.sin(np.radians(10.0)):
-        return None
-    rhs = b_xy - a_xy
-    s = (rhs[:, 0] * (-w[1]) - rhs[:, 1] * (-w[0])) / det
-    out: FloatArray = a_xy + s[:, None] * u[None, :]
+def echelon_waypoints(a_xy: FloatArray, b_xy: FloatArray, u: FloatArray, w: FloatArray) -> FloatArray:
+    """(K, n, 2): per direction pair (``u[k]``, ``w[k]``) and drone, where the line through ``a``
+    along ``u`` meets the line through ``b`` along ``w`` (NaN where the two are within ~10 deg)."""
+    det = u[:, 0] * (-w[:, 1]) - u[:, 1] * (-w[:, 0])  # solve a + s u = b + t w for s
+    det = np.where(np.abs(det) < np.sin(np.radians(10.0)), np.nan, det)
+    rhs = b_xy - a_xy  # (n, 2)
+    s = (rhs[None, :, 0] * (-w[:, 1, None]) - rhs[None, :, 1] * (-w[:, 0, None])) / det[:, None]  # (K, n)
+    out: FloatArray = a_xy[None] + s[..., None] * u[:, None, :]
     return out
 
 
@@ -56,21 +55,19 @@ def echelon_routes(a_m: FloatArray, b_m: FloatArray, separation_m: float) -> lis
     first (the sum of each leg's longest flight), up to ``MAX_STRETCH`` x the direct route."""
     a_xy, b_xy = a_m[:, :2], b_m[:, :2]
     direct = float(np.max(np.linalg.norm(b_xy - a_xy, axis=1)))
-    found: list[tuple[float, FloatArray]] = []
-    for u in spread_directions(a_xy, separation_m):
-        for w in spread_directions(b_xy, separation_m):
-            r = echelon_waypoint(a_xy, b_xy, u, w)
-            if r is None:
-                continue
-            # each leg lasts as long as its longest drone's flight
-            longest = float(np.max(np.linalg.norm(r - a_xy, axis=1)) + np.max(np.linalg.norm(b_xy - r, axis=1)))
-            if longest <= MAX_STRETCH * max(direct, 1e-9):
-                found.append((longest, r))
-    found.sort(key=lambda item: item[0])
+    us, ws = spread_directions(a_xy, separation_m), spread_directions(b_xy, separation_m)
+    if us.size == 0 or ws.size == 0:
+        return []
+    iu, iw = np.meshgrid(np.arange(len(us)), np.arange(len(ws)), indexing="ij")
+    r = echelon_waypoints(a_xy, b_xy, us[iu.ravel()], ws[iw.ravel()])  # (K, n, 2)
+    # each leg lasts as long as its longest drone's flight
+    length = (np.max(np.linalg.norm(r - a_xy[None], axis=2), axis=1)
+              + np.max(np.linalg.norm(b_xy[None] - r, axis=2), axis=1))
+    keep = np.isfinite(length) & (length <= MAX_STRETCH * max(direct, 1e-9))
     out = []
-    for _, r in found:
+    for k in np.flatnonzero(keep)[np.argsort(length[keep], kind="stable")]:
         wp = a_m.copy()
-        wp[:, :2] = r
+        wp[:, :2] = r[k]
         out.append(wp)
     return out
 
@@ -79,10 +76,16 @@ def heading_xy(positions_m: FloatArray, *, at_end: bool, min_move_m: float = 1.0
     """Unit mean heading of the formation ((n, N, 3)) as it leaves its first sample (or reaches
     its last): from the first sample at which every drone has moved ``min_move_m``; None if none has."""
     p = positions_m[:, ::-1, :2] if at_end else positions_m[:, :, :2]
-    moved = np.min(np.linalg.norm(p - p[:, :1], axis=2), axis=0)  # (N,)
-    k = int(np.argmax(moved >= min_move_m))
-    if moved[k] < min_move_m:
-        return None
+    window = 512
+    while True:  # the formation is moving within a few seconds: look at a growing prefix only
+        q = p[:, :window]
+        moved = np.min(np.linalg.norm(q - q[:, :1], axis=2), axis=0)
+        k = int(np.argmax(moved >= min_move_m))
+        if moved[k] >= min_move_m:
+            break
+        if window >= p.shape[1]:
+            return None
+        window *= 4
     d = np.mean(p[:, k] - p[:, 0], axis=0)
     if at_end:
         d = -d
