@@ -23,6 +23,11 @@ import numpy as np
 from agri_common.coverage import CoverageGrid
 from agri_common.jit import jit_fast as njit
 from agri_common.types import BoolArray, FloatArray, IntArray
+from agri_formation.capsule_kernels import STRAIGHT_TOLERANCE_M, capsule_rows, capsule_span, straight_end
+
+_STRAIGHT_RETRY_STEPS = 4
+"""Discs stamped after a failed search for a straight stretch before the next search (on a
+bend each search would fail again)."""
 
 
 @njit
@@ -62,15 +67,18 @@ def _stamp_passes(
     """Add one to ``counts[index[c]]`` (cells with ``index[c] < 0`` are skipped) for each
     cell c that a pass (a run of ``on`` samples) covers, once per pass.
 
-    Per raster row, the row spans of a pass's successive discs are merged while they
-    overlap or adjoin (they do along a path: discs ``min_step`` apart), and a merged run
-    is marked cell by cell only when the next span leaves it or the pass ends; ``mark``
-    (the pass id per cell) keeps a cell that two runs of one pass cover counted once.
-    The cells counted are exactly those of the discs' spans, each visited about once
-    instead of once per disc."""
+    A pass is stamped as discs at most ``min_step`` of path apart (and at its last sample),
+    except its straight stretches of more than two steps
+    (:func:`agri_formation.capsule_kernels.straight_end`), which are one capsule each (from a
+    disc to the stretch's last sample, where a disc is stamped too). Per raster row, the
+    spans of a pass's successive discs and capsules are merged while they overlap or adjoin
+    (they do along a path), and a merged run is marked cell by cell only when the next span
+    leaves it or the pass ends; ``mark`` (the pass id per cell) keeps a cell that two runs
+    of one pass cover counted once. Each cell is visited about once instead of once per disc."""
     n = xy.shape[0]
     run_lo = np.zeros(ny, dtype=np.int64)
     run_hi = np.full(ny, -1, dtype=np.int64)
+    tol = STRAIGHT_TOLERANCE_M
     k = 0
     while k < n:
         if not on[k]:
@@ -79,6 +87,7 @@ def _stamp_passes(
         pid += 1
         lx, ly = np.inf, np.inf
         row_min, row_max = ny, -1
+        skip = 0
         while k < n and on[k]:
             px, py = xy[k, 0], xy[k, 1]
             last = k + 1 == n or not on[k + 1]
@@ -99,6 +108,29 @@ def _stamp_passes(
                     else:
                         _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
                         run_lo[i], run_hi[i] = j_lo, j_hi
+                m = k if last or skip > 0 else straight_end(xy, on, k, tol)
+                skip -= 1
+                qx, qy = xy[m, 0], xy[m, 1]
+                if m > k and (qx - px) ** 2 + (qy - py) ** 2 <= 4.0 * min_step * min_step:
+                    skip = _STRAIGHT_RETRY_STEPS  # a bend: look for a straight stretch again a few discs on
+                elif m > k:
+                    i_lo, i_hi = capsule_rows(y0, res, ny, py, qy, r - tol)
+                    row_min = min(row_min, i_lo)
+                    row_max = max(row_max, i_hi)
+                    for i in range(i_lo, i_hi + 1):
+                        j_lo, j_hi = capsule_span(x0, y0, res, nx, px, py, qx, qy, r - tol, i)
+                        if j_lo > j_hi:
+                            continue
+                        if run_hi[i] < run_lo[i]:
+                            run_lo[i], run_hi[i] = j_lo, j_hi
+                        elif j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:
+                            run_lo[i] = min(run_lo[i], j_lo)
+                            run_hi[i] = max(run_hi[i], j_hi)
+                        else:
+                            _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
+                            run_lo[i], run_hi[i] = j_lo, j_hi
+                    k = m - 1  # the stretch's last sample is stamped as a disc next
+                    lx, ly = np.inf, np.inf
             k += 1
         for i in range(max(row_min, 0), min(row_max, ny - 1) + 1):
             if run_hi[i] >= run_lo[i]:

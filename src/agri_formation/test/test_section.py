@@ -165,3 +165,29 @@ def test_pruned_bumps_give_every_bumps_max(seed: int, smooth: bool) -> None:
     _bump_max(coord, cols, req[cols], widths, pruned)
     _bump_max_every(coord, cols, req[cols], widths, every)
     np.testing.assert_allclose(pruned, every, rtol=0.0, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 0.3), st.integers(0, 50))
+def test_a_straight_stretch_lies_within_the_tolerance_of_its_segment(seed: int, bend: float, k: int) -> None:
+    from agri_formation.capsule_kernels import STRAIGHT_TOLERANCE_M, straight_end
+
+    rng = np.random.default_rng(seed)
+    s = np.cumsum(rng.uniform(0.01, 0.08, 300))
+    heading = bend * np.where(s > rng.uniform(0.0, 10.0), s - s[0], 0.0) ** 2 / 10.0  # straight, then a bend
+    xy = np.stack([np.cumsum(np.cos(heading) * 0.05), np.cumsum(np.sin(heading) * 0.05)], axis=1)
+    xy += rng.normal(0.0, 2e-4, xy.shape)  # planner-like wobble
+    on = np.ones(s.size, dtype=np.bool_)
+    on[rng.integers(k + 1, s.size):] = rng.random() < 0.5  # maybe the pass ends
+    m = straight_end(np.ascontiguousarray(xy), on, k, STRAIGHT_TOLERANCE_M)
+    assert k <= m < s.size
+    assert np.all(on[k:m + 1])
+    if m > k:
+        a, b = xy[k], xy[m]
+        d = (b - a) / np.linalg.norm(b - a)
+        rel = xy[k:m + 1] - a
+        along = rel @ d
+        across = rel[:, 0] * d[1] - rel[:, 1] * d[0]
+        assert np.all(np.abs(across) <= STRAIGHT_TOLERANCE_M * (1 + 1e-9))
+        assert np.all(along >= -1e-12)
+        assert np.all(along <= along[-1] + 1e-12)
