@@ -41,6 +41,13 @@ the route's start at x = 0 and its end at x = 150), so the transit out and the r
 are equally short (mission 234 s instead of 248 s with homes at x = 3..27 m)."""
 MAVLINK_SIM_BASE_PORT = 14560
 MAVLINK_SIM_PORT_STEP = 10
+MAVLINK_DESYNC_TOLERANCE_S = 1.0
+"""MAVLink backends: how late (s) one drone may run while every pair keeps 4 m on the transit and
+return (formation_node ``desync_tolerance_s``). A radio drop stops a drone ~1-2 s of reference
+before the fleet hold has stopped the others; lockstep simulation cannot fall out of step (0)."""
+MAVLINK_TURN_SPEED_MPS = 2.0
+"""MAVLink backends: the turns' speed cap (planner ``turn_speed_mps``). The rigid formation turns
+in trail, 6 m apart along one shape; a drone 1 s late closes by v x 1 s, so 2 m/s keeps 4 m."""
 
 
 class Backend(enum.Enum):
@@ -274,10 +281,12 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         "n_drones": n, "homes_x_m": [float(v) for v in homes[:, 0]], "homes_y_m": [float(v) for v in homes[:, 1]],
         # MAVLink vehicles can fall out of step (a radio drop before the fleet hold stops the others):
         # transit and return legs keep the separation with one drone 1 s late
-        "desync_tolerance_s": 0.0 if lockstep else 1.0,
+        "desync_tolerance_s": 0.0 if lockstep else MAVLINK_DESYNC_TOLERANCE_S,
     }))
     out.append(_spec("planner", "agri_planner", "planner_node", opts, {
         "field_file": str(opts.field_file), "n_drones": n,
+        # ... and the turns, flown in trail by the rigid formation, at (6 m lanes - 4 m) / 1 s
+        "turn_speed_mps": 0.0 if lockstep else MAVLINK_TURN_SPEED_MPS,
     }))
     if opts.group is Group.ALL:
         return out

@@ -22,6 +22,8 @@ planner:
     altitude_m: 5.0
     speed_mps: 4.0
     accel_mps2: 2.0
+    # turn_speed_mps: fleet.py sets 2.0 for the MAVLink backends (0 = cruise in lockstep):
+    # the rigid formation turns in trail, and 2 m/s keeps 4 m with one drone 1 s late.
 formation:
   ros__parameters:
     n_drones: 5

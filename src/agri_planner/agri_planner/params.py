@@ -40,6 +40,8 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("turn_margin_m", _R.turn_margin_m, "how far outside the field turns may go (m)"),
     ParamSpec("altitude_m", _T.altitude_m, "flight altitude (m, ENU z)"),
     ParamSpec("speed_mps", _T.speed_mps, "cruise speed along the path (m/s)"),
+    ParamSpec("turn_speed_mps", _T.turn_speed_mps,
+              "speed cap in the turns (m/s); 0: the cruise speed (MAVLink fleets: 2, drones in trail)"),
     ParamSpec("accel_mps2", _T.accel_mps2, "bound on the total acceleration (m/s^2)"),
     ParamSpec("dt_s", _T.dt_s, "trajectory sample period (s)"),
     ParamSpec("apf_Rp_m", _A.Rp_m, "APF formation radius Rp: a1 within, a2 beyond (m)"),
@@ -75,7 +77,7 @@ def planner_config(values: Mapping[str, ParamValue]) -> PlannerConfig:
         ),
         time_law=TimeLawConfig(
             speed_mps=float(v["speed_mps"]), accel_mps2=float(v["accel_mps2"]), dt_s=float(v["dt_s"]),
-            altitude_m=float(v["altitude_m"]),
+            altitude_m=float(v["altitude_m"]), turn_speed_mps=float(v["turn_speed_mps"]),
         ),
         method=Method.parse(str(v["method"])),
     )

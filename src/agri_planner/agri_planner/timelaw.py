@@ -4,7 +4,8 @@
    Gaussian of ``smoothing_m`` (standard deviation along the arc). The ends are padded
    by point reflection, so straight lines and both end points are preserved exactly.
 2. Curvature ``kappa`` comes from the smoothed path. The speed is capped by the cruise
-   speed and by the centripetal limit ``v^2 |kappa| <= a_n``; a forward and a backward
+   speed (the turn speed on TURN points, when set) and by the centripetal limit
+   ``v^2 |kappa| <= a_n``; a forward and a backward
    pass bound the tangential acceleration by ``a_t``, both ends at rest. The total
    acceleration stays within ``accel_mps2`` because ``a_t = a_n = accel_mps2 / sqrt(2)``
    (``sqrt(a_t^2 + a_n^2) = accel_mps2``). Between resampled points the tangential
@@ -46,6 +47,11 @@ class TimeLawConfig:
         altitude_m: flight altitude above the field (m, ENU z).
         resample_m: arc-length spacing of the smoothed path (m).
         smoothing_m: standard deviation of the Gaussian path smoothing (m).
+        turn_speed_mps: speed cap in the turns (m/s); 0 (the default): the cruise speed.
+            In the paper's rigid (world-frame) formation the drones fly their turns in
+            trail, one lane spacing apart along the same shape; a drone running ``tau`` late
+            closes on its neighbour by ``v tau``, so the turn speed bounds that closing
+            (``(spacing - separation) / tau``: 2 m/s for 6 m lanes, 4 m and 1 s).
     """
 
     speed_mps: float = 4.0
@@ -54,6 +60,7 @@ class TimeLawConfig:
     altitude_m: float = 5.0
     resample_m: float = 0.1
     smoothing_m: float = 1.0
+    turn_speed_mps: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("speed_mps", "accel_mps2", "dt_s", "altitude_m", "resample_m"):
@@ -62,6 +69,14 @@ class TimeLawConfig:
                 raise PlannerConfigError(f"{name} must be finite and > 0, got {v!r}")
         if not (math.isfinite(self.smoothing_m) and self.smoothing_m >= 0):
             raise PlannerConfigError(f"smoothing_m must be finite and >= 0, got {self.smoothing_m!r}")
+        if not (math.isfinite(self.turn_speed_mps) and self.turn_speed_mps >= 0):
+            raise PlannerConfigError(f"turn_speed_mps must be finite and >= 0 (0: the cruise speed), "
+                                     f"got {self.turn_speed_mps!r}")
+
+    @property
+    def turn_cap_mps(self) -> float:
+        """Speed cap in the turns (m/s): the turn speed when set, never above the cruise speed."""
+        return self.speed_mps if self.turn_speed_mps == 0 else min(self.turn_speed_mps, self.speed_mps)
 
     @property
     def tangential_accel_mps2(self) -> float:
@@ -121,10 +136,16 @@ def smooth_path(path_xy_m: FloatArray, phase: UInt8Array, config: TimeLawConfig)
     return SmoothPath(xy, s, tangent, kappa, phases)
 
 
+def speed_caps2(sp: SmoothPath, config: TimeLawConfig) -> FloatArray:
+    """(N,) squared speed cap of each point (m^2/s^2): the cruise speed, the turn cap on TURN points."""
+    return np.where(sp.phase == int(Phase.TURN), config.turn_cap_mps**2, config.speed_mps**2)
+
+
 def speed_profile(sp: SmoothPath, config: TimeLawConfig) -> FloatArray:
     """Speed (N,) along ``sp`` within the speed and acceleration bounds, 0 at both ends."""
     return _kernels.speed_profile_kernel(
-        sp.s_m, sp.curvature_1pm, config.speed_mps**2, config.normal_accel_mps2, 2.0 * config.tangential_accel_mps2
+        sp.s_m, sp.curvature_1pm, speed_caps2(sp, config), config.normal_accel_mps2,
+        2.0 * config.tangential_accel_mps2,
     )
 
 

@@ -252,11 +252,11 @@ def geometry_kernel(xy: FloatArray, s: FloatArray, tangent: FloatArray, kappa: F
         kappa[i] = tangent[i, 0] * gy - tangent[i, 1] * gx
 
 
-@jit("float64[:](float64[:], float64[:], float64, float64, float64)")
+@jit("float64[:](float64[:], float64[:], float64[:], float64, float64)")
 def speed_profile_kernel(
-    s: FloatArray, kappa: FloatArray, v_max2: float, a_n: float, two_a: float
+    s: FloatArray, kappa: FloatArray, v_max2: FloatArray, a_n: float, two_a: float
 ) -> FloatArray:  # pragma: no cover - numba
-    """Speed along the arc ``s`` capped by ``v_max2`` (m^2/s^2) and ``v^2 |kappa| <= a_n``
+    """Speed along the arc ``s`` capped by ``v_max2`` (per point, m^2/s^2) and ``v^2 |kappa| <= a_n``
     (each point also by its neighbours' curvature), 0 at both ends, with forward and
     backward passes bounding ``d(v^2)/ds`` by ``two_a``."""
     n = s.shape[0]
@@ -267,7 +267,7 @@ def speed_profile_kernel(
             k = max(k, abs(kappa[i - 1]))
         if i < n - 1:
             k = max(k, abs(kappa[i + 1]))
-        cap2[i] = min(v_max2, a_n / k)
+        cap2[i] = min(v_max2[i], a_n / k)
     cap2[0] = 0.0
     cap2[n - 1] = 0.0
     fwd = np.empty(n)

@@ -147,7 +147,8 @@ def speed_profile_numpy(sp: SmoothPath, config: TimeLawConfig) -> FloatArray:
     np.maximum(k_near[:-1], k[1:], out=k_near[:-1])
     np.maximum(k_near[1:], k[:-1], out=k_near[1:])
     with np.errstate(divide="ignore", over="ignore"):
-        cap2 = np.minimum(config.speed_mps**2, config.normal_accel_mps2 / k_near)
+        v_max2 = np.where(sp.phase == int(Phase.TURN), config.turn_cap_mps**2, config.speed_mps**2)
+        cap2 = np.minimum(v_max2, config.normal_accel_mps2 / k_near)
     cap2[0] = cap2[-1] = 0.0
     two_a = 2.0 * config.tangential_accel_mps2
     s = sp.s_m

@@ -90,7 +90,26 @@ def test_bounds_hold_on_any_polyline(pts: list[tuple[float, float]], speed: floa
 
 
 @pytest.mark.parametrize("kwargs", [{"speed_mps": 0.0}, {"accel_mps2": -1.0}, {"dt_s": math.nan},
-                                    {"smoothing_m": -0.1}, {"altitude_m": math.inf}])
+                                    {"smoothing_m": -0.1}, {"altitude_m": math.inf},
+                                    {"turn_speed_mps": -1.0}, {"turn_speed_mps": math.nan}])
 def test_time_law_config_rejects_bad_values(kwargs: dict[str, float]) -> None:
     with pytest.raises(PlannerConfigError):
         TimeLawConfig(**kwargs)
+
+
+def test_the_turn_speed_caps_only_the_turns() -> None:
+    # a pass east, a 20 m turn leg north, a pass west: straight legs, so only the cap slows the turn
+    path = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 20.0], [0.0, 20.0]])
+    phase = np.array([int(Phase.SPRAY), int(Phase.TURN), int(Phase.SPRAY)], dtype=np.uint8)
+    fast, _ = time_law(path, phase, TimeLawConfig(speed_mps=4.0, accel_mps2=2.0, smoothing_m=0.0))
+    slow, _ = time_law(path, phase, TimeLawConfig(speed_mps=4.0, accel_mps2=2.0, smoothing_m=0.0, turn_speed_mps=1.5))
+    speed = np.linalg.norm(slow.velocity_mps[:, :2], axis=1)
+    assert speed[slow.phase == int(Phase.TURN)].max() <= 1.5 + 1e-9
+    assert speed[slow.phase == int(Phase.SPRAY)].max() == pytest.approx(4.0)  # the passes keep the cruise
+    dt = slow.t_s[1] - slow.t_s[0]
+    turn_s = np.count_nonzero(slow.phase == int(Phase.TURN)) * dt
+    assert 20.0 / 1.5 <= turn_s <= 20.0 / 1.5 + 1.5 / (2.0 / math.sqrt(2.0)) + 2 * dt  # cruise at the cap
+    spray_s = [np.count_nonzero(t.phase == int(Phase.SPRAY)) * dt for t in (fast, slow)]
+    assert spray_s[0] == pytest.approx(spray_s[1], abs=2 * dt)  # the passes, stopping at the corners, unchanged
+    above, _ = time_law(path, phase, TimeLawConfig(speed_mps=4.0, accel_mps2=2.0, smoothing_m=0.0, turn_speed_mps=9.0))
+    assert above.t_s[-1] == pytest.approx(fast.t_s[-1])  # a cap above the cruise changes nothing

@@ -74,10 +74,11 @@ def _polyline(draw_pts: list[tuple[float, float]], repeats: list[int]) -> np.nda
     st.lists(st.tuples(st.floats(-60, 60), st.floats(-60, 60)), min_size=2, max_size=8),
     st.lists(st.integers(1, 120), min_size=1, max_size=4),
     st.floats(1.0, 6.0), st.floats(0.5, 3.0), st.sampled_from([0.01, 0.02, 0.05]),
-    st.sampled_from([0.0, 0.3, 1.0, 2.5]),
+    st.sampled_from([0.0, 0.3, 1.0, 2.5]), st.sampled_from([0.0, 0.5, 2.0]),
 )
 def test_kernels_match_the_numpy_law_on_any_polyline(  # noqa: PLR0917 - hypothesis arguments
-    corners: list[tuple[float, float]], repeats: list[int], speed: float, accel: float, dt: float, sigma: float
+    corners: list[tuple[float, float]], repeats: list[int], speed: float, accel: float, dt: float, sigma: float,
+    turn_speed: float,
 ) -> None:
     path = _polyline(corners, repeats)
     if np.sum(np.hypot(*np.diff(path, axis=0).T)) < 1.0:
@@ -90,7 +91,8 @@ def test_kernels_match_the_numpy_law_on_any_polyline(  # noqa: PLR0917 - hypothe
     # 0 / 0: numpy's symmetric sums give 0, the kernel's rounding a unit vector.
     assume(bool(np.all(cos > -0.999)))
     phase = np.where(np.arange(len(path) - 1) % 7 < 4, int(Phase.SPRAY), int(Phase.TURN)).astype(np.uint8)
-    _assert_same_law(path, phase, TimeLawConfig(speed_mps=speed, accel_mps2=accel, dt_s=dt, smoothing_m=sigma))
+    _assert_same_law(path, phase, TimeLawConfig(speed_mps=speed, accel_mps2=accel, dt_s=dt, smoothing_m=sigma,
+                                                turn_speed_mps=turn_speed))
 
 
 def test_repeated_points_are_dropped_like_the_numpy_law() -> None:
