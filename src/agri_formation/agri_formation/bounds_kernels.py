@@ -3,18 +3,89 @@ per keep-out run, the widest cross line, the side of each blocked drone and the 
 it sets, and the stretches where a bound asks a drone to move.
 
 They compute what the numpy form computed (comparisons and ``min``/``max`` only, no
-arithmetic beyond the chords of :func:`agri_formation.kernels.keepout_chords_kernel`),
+arithmetic beyond the chords of :func:`chord_runs_kernel`),
 so the bounds are identical; IEEE arithmetic (:func:`agri_common.jit.jit`).
 """
 
 # ruff: noqa: PLR0917  (numba kernels take positional arguments only)
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from agri_common.jit import jit
 from agri_common.types import BoolArray, FloatArray, IntArray
 from agri_formation.kernels import best_split_kernel
+
+
+@jit
+def chord_runs_kernel(
+    origin: FloatArray, axis: FloatArray, centers: FloatArray, radii: FloatArray, offsets: FloatArray, tol: float,
+    a: FloatArray, b: FloatArray, h: FloatArray, w: FloatArray,
+) -> IntArray:
+    """The runs of cross lines on which keep-out ``k`` has some lane strictly inside its chord
+    (``tol``), as rows (k, start, stop), half-open, and the chords ``[a, b]`` = ``c -+ h`` with
+    the half-chord ``h`` (NaN: the line misses the disc) and the centre's signed distance ``w``
+    (:func:`agri_formation.lateral.keepout_chords`, IEEE arithmetic in numpy's order) into the
+    (N, K) arrays, on the lines of the runs only (every other row is left as it is: no
+    consumer reads it). One pass over the lines instead of four over (N, K) arrays (chords,
+    ``c - h``, ``c + h``, the runs), with the same arithmetic, so the runs and bounds are the same."""
+    n_lines, n_k = origin.shape[0], centers.shape[0]
+    lo_off, hi_off = np.min(offsets), np.max(offsets)
+    hit = np.zeros((n_k, n_lines + 1), dtype=np.bool_)
+    for j in range(n_lines):
+        ax, ay = axis[j, 0], axis[j, 1]
+        for k in range(n_k):
+            rx = centers[k, 0] - origin[j, 0]
+            ry = centers[k, 1] - origin[j, 1]
+            wk = rx * ay - ry * ax
+            h2 = radii[k] * radii[k] - wk * wk
+            if not h2 > 0.0:
+                continue
+            c = rx * ax + ry * ay
+            hk = math.sqrt(h2)
+            lo, hi = (c - hk) + tol, (c + hk) - tol
+            if hi > lo_off and lo < hi_off:  # the chord meets the lanes' span
+                for i in range(offsets.shape[0]):
+                    if offsets[i] > lo and offsets[i] < hi:
+                        hit[k, j] = True
+                        break
+    count = 0
+    line = np.zeros(n_lines, dtype=np.bool_)
+    for k in range(n_k):
+        for j in range(n_lines):
+            if hit[k, j]:
+                line[j] = True
+                if j == 0 or not hit[k, j - 1]:
+                    count += 1
+    out = np.empty((count, 3), dtype=np.int64)
+    m = 0
+    for k in range(n_k):
+        start = -1
+        for j in range(n_lines + 1):
+            if hit[k, j] and start < 0:
+                start = j
+            elif not hit[k, j] and start >= 0:
+                out[m, 0], out[m, 1], out[m, 2] = k, start, j
+                m += 1
+                start = -1
+    for j in range(n_lines):
+        if not line[j]:
+            continue
+        ax, ay = axis[j, 0], axis[j, 1]
+        for k in range(n_k):
+            rx = centers[k, 0] - origin[j, 0]
+            ry = centers[k, 1] - origin[j, 1]
+            c = rx * ax + ry * ay
+            wk = rx * ay - ry * ax
+            w[j, k] = wk
+            h2 = radii[k] * radii[k] - wk * wk
+            hk = math.sqrt(h2) if h2 > 0.0 else np.nan
+            h[j, k] = hk
+            a[j, k] = c - hk
+            b[j, k] = c + hk
+    return out
 
 
 @jit

@@ -21,9 +21,9 @@ from shapely.geometry import Polygon
 
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray, IntArray
-from agri_formation.bounds_kernels import active_kernel, bounds_kernel, widest_kernel
+from agri_formation.bounds_kernels import active_kernel, bounds_kernel, chord_runs_kernel, widest_kernel
 from agri_formation.config import FormationConfig
-from agri_formation.kernels import inside_runs_kernel, keepout_chords_kernel, sweeps_kernel
+from agri_formation.kernels import sweeps_kernel
 from agri_formation.lateral import bump_half_width, field_limits, runs
 
 _INSIDE_TOL_M = 1e-9
@@ -70,13 +70,11 @@ def lateral_bounds(
     centers, radii = keepout_discs(field, cfg.tracking_buffer_m)
     if radii.size == 0:
         return lower, upper, np.zeros((0, 3), dtype=np.int64)
-    c = np.empty((N, radii.size))
-    h = np.empty_like(c)
-    w = np.empty_like(c)
-    keepout_chords_kernel(np.ascontiguousarray(origin_m), np.ascontiguousarray(axis), centers, radii, c, h, w)
-    a, b = c - h, c + h
+    a, b = np.empty((N, radii.size)), np.empty((N, radii.size))
+    h, w = np.empty_like(a), np.empty_like(a)
     off = np.ascontiguousarray(offsets, dtype=np.float64)
-    found = inside_runs_kernel(a, b, h, off, _INSIDE_TOL_M)
+    found = chord_runs_kernel(np.ascontiguousarray(origin_m), np.ascontiguousarray(axis), centers, radii, off,
+                              _INSIDE_TOL_M, a, b, h, w)  # a, b, h, w set on the runs' lines only
     ks = widest_kernel(found, w)
     lo_f, hi_f = np.empty(ks.shape[0]), np.empty(ks.shape[0])
     for r, sel in ((0, spraying[ks]), (1, ~spraying[ks])):

@@ -29,58 +29,6 @@ from agri_formation.lateral import _bump_max
 
 
 @jit
-def keepout_chords_kernel(
-    origin: FloatArray, axis: FloatArray, centers: FloatArray, radii: FloatArray, c: FloatArray, h: FloatArray,
-    w: FloatArray,
-) -> None:
-    """:func:`agri_formation.lateral.keepout_chords` into ``c``, ``h``, ``w`` (N, K)."""
-    for k in range(origin.shape[0]):
-        ax, ay = axis[k, 0], axis[k, 1]
-        for j in range(centers.shape[0]):
-            rx = centers[j, 0] - origin[k, 0]
-            ry = centers[j, 1] - origin[k, 1]
-            c[k, j] = rx * ax + ry * ay
-            wj = rx * ay - ry * ax
-            w[k, j] = wj
-            h2 = radii[j] * radii[j] - wj * wj
-            h[k, j] = math.sqrt(h2) if h2 > 0.0 else np.nan
-
-
-@jit
-def inside_runs_kernel(a: FloatArray, b: FloatArray, h: FloatArray, offsets: FloatArray, tol: float) -> IntArray:
-    """Half-open runs (start, stop) of the cross lines on which keep-out ``k`` (the columns
-    of ``a``, ``b``, ``h``) has some lane strictly inside its chord, as rows (k, start, stop)."""
-    n_lines, n_k = h.shape
-    lo_off, hi_off = np.min(offsets), np.max(offsets)
-    hit = np.zeros((n_k, n_lines + 1), dtype=np.bool_)
-    for j in range(n_lines):
-        for k in range(n_k):
-            lo, hi = a[j, k] + tol, b[j, k] - tol
-            if h[j, k] == h[j, k] and hi > lo_off and lo < hi_off:  # not NaN, and the chord meets the lanes' span
-                for i in range(offsets.shape[0]):
-                    if offsets[i] > lo and offsets[i] < hi:
-                        hit[k, j] = True
-                        break
-    count = 0
-    for k in range(n_k):
-        for j in range(n_lines):
-            if hit[k, j] and (j == 0 or not hit[k, j - 1]):
-                count += 1
-    out = np.empty((count, 3), dtype=np.int64)
-    m = 0
-    for k in range(n_k):
-        start = -1
-        for j in range(n_lines + 1):
-            if hit[k, j] and start < 0:
-                start = j
-            elif not hit[k, j] and start >= 0:
-                out[m, 0], out[m, 1], out[m, 2] = k, start, j
-                m += 1
-                start = -1
-    return out
-
-
-@jit
 def _widths(r: float, slope: float, min_width: float, max_curvature: float) -> float:
     """:func:`agri_formation.lateral.bump_half_width` of one bump."""
     return max(max(min_width, r * 1.5 / slope), math.sqrt(6.0 * r / max_curvature))  # noqa: PLW3301 (numpy's order)
