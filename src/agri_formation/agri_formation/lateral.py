@@ -12,9 +12,9 @@ chord ``[c - h, c + h]`` of the line. All lengths are metres in the ENU plane.
 from __future__ import annotations
 
 import numpy as np
-import shapely
 from shapely.geometry import Polygon
 
+from agri_common.jit import jit
 from agri_common.jit import jit_fast as njit
 from agri_common.types import BoolArray, FloatArray, IntArray
 from agri_formation.config import OffsetFrame
@@ -67,30 +67,48 @@ def field_limits(origin_m: FloatArray, axis: FloatArray, region: Polygon) -> tup
 
     The limits are the nearest edge crossings on either side of the line's origin
     (the leader), so for a convex region the interval is the line's chord of it.
-    A line whose origin lies outside the region gets (0, 0).
+    A line whose origin lies outside the region (even-odd rule over its rings) gets (0, 0).
     """
-    ring = np.asarray(region.exterior.coords, dtype=np.float64)
-    a = ring[:-1]
-    e = ring[1:] - a
-    n = origin_m.shape[0]
-    lo = np.full(n, -np.inf)
-    hi = np.full(n, np.inf)
-    # Solve origin + s*axis = a + t*e for (s, t) per sample and edge.
-    den = axis[:, None, 0] * (-e[None, :, 1]) + axis[:, None, 1] * e[None, :, 0]
-    rx = a[None, :, 0] - origin_m[:, None, 0]
-    ry = a[None, :, 1] - origin_m[:, None, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (rx * (-e[None, :, 1]) + ry * e[None, :, 0]) / den
-        t = (axis[:, None, 0] * ry - axis[:, None, 1] * rx) / den
-    hit = (np.abs(den) > 1e-12) & (t >= 0.0) & (t <= 1.0)
-    s_hi = np.where(hit & (s >= 0.0), s, np.inf)
-    s_lo = np.where(hit & (s <= 0.0), s, -np.inf)
-    hi = np.min(s_hi, axis=1)
-    lo = np.max(s_lo, axis=1)
-    outside = ~shapely.contains_xy(region, origin_m[:, 0], origin_m[:, 1])
-    lo[outside] = 0.0
-    hi[outside] = 0.0
+    rings = [np.asarray(region.exterior.coords, dtype=np.float64)]
+    rings += [np.asarray(ring.coords, dtype=np.float64) for ring in region.interiors]
+    starts = np.cumsum([0] + [r.shape[0] for r in rings]).astype(np.int64)
+    lo, hi = np.empty(origin_m.shape[0]), np.empty(origin_m.shape[0])
+    _field_limits_kernel(np.ascontiguousarray(origin_m, dtype=np.float64), np.ascontiguousarray(axis, dtype=np.float64),
+                         np.concatenate(rings), starts, lo, hi)
     return lo, hi
+
+
+@jit
+def _field_limits_kernel(  # noqa: PLR0917 (a numba kernel: positional arguments)
+    origin: FloatArray, axis: FloatArray, rings: FloatArray, starts: IntArray, lo: FloatArray, hi: FloatArray
+) -> None:
+    """:func:`field_limits` per line: ``origin + s axis = a + t e`` solved for each edge of the
+    exterior ring (``rings[starts[0]:starts[1]]``, closed) as numpy's broadcast did (Cramer's
+    rule, a hit where ``|den| > 1e-12`` and ``0 <= t <= 1``), the nearest ``s >= 0`` and
+    ``s <= 0``; (0, 0) where the origin is outside the rings by the even-odd rule."""
+    for q in range(origin.shape[0]):
+        ox, oy, ax, ay = origin[q, 0], origin[q, 1], axis[q, 0], axis[q, 1]
+        s_lo, s_hi = -np.inf, np.inf
+        for e in range(starts[0], starts[1] - 1):
+            a0, a1 = rings[e, 0], rings[e, 1]
+            e0, e1 = rings[e + 1, 0] - a0, rings[e + 1, 1] - a1
+            den = ax * (-e1) + ay * e0
+            if abs(den) > 1e-12:
+                rx, ry = a0 - ox, a1 - oy
+                s = (rx * (-e1) + ry * e0) / den
+                t = (ax * ry - ay * rx) / den
+                if t >= 0.0 and t <= 1.0:
+                    if s >= 0.0:
+                        s_hi = min(s_hi, s)
+                    if s <= 0.0:
+                        s_lo = max(s_lo, s)
+        inside = False
+        for r in range(starts.shape[0] - 1):
+            for e in range(starts[r], starts[r + 1] - 1):
+                x1, y1, x2, y2 = rings[e, 0], rings[e, 1], rings[e + 1, 0], rings[e + 1, 1]
+                if (y1 > oy) != (y2 > oy) and ox < x1 + (oy - y1) * (x2 - x1) / (y2 - y1):
+                    inside = not inside
+        lo[q], hi[q] = (s_lo, s_hi) if inside else (0.0, 0.0)
 
 
 _KERNEL_SLOPE = 1.5  # max |K'| of the bump K(u) = 1 - 3u^2 + 2|u|^3
