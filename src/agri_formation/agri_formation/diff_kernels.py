@@ -4,7 +4,10 @@ references' velocity and acceleration (:func:`agri_formation.timelaw.derivatives
 
 Each computes ``np.gradient``'s formulas (uniform and non-uniform spacing, first-order
 edges) in numpy's order of operations, and ``np.linalg.norm`` of 2-vectors as
-``sqrt(x*x + y*y)``: the results are those of the numpy forms exactly. IEEE arithmetic
+``sqrt(x*x + y*y)``: the results are those of the numpy forms exactly, except that the
+kinematics take the constant-step formula where the steps differ by <= 1e-9 of the first
+(:func:`_nearly_uniform`: the retimed samples ``k dt``), as the references' derivatives do
+(equal to the general formula to rounding: positions change by < 1e-7 m on the paper's fields). IEEE arithmetic
 (:func:`agri_common.jit.jit`); cached, compiled at build time through
 :func:`agri_formation.fanout.warm_up`.
 """
@@ -29,6 +32,18 @@ def _uniform(t: FloatArray, lo: int, hi: int) -> bool:
     d0 = t[lo + 1] - t[lo]
     for k in range(lo + 1, hi - 1):  # noqa: SIM110 (a numba loop)
         if t[k + 1] - t[k] != d0:
+            return False
+    return True
+
+
+@jit
+def _nearly_uniform(t: FloatArray, lo: int, hi: int) -> bool:
+    """Whether the spacing of ``t[lo:hi]`` is constant to within ``1e-9`` of its first step
+    (the fan-out's retimed samples ``k dt``, whose steps differ in the last bits only);
+    :func:`agri_formation.timelaw.derivatives`'s test."""
+    d0 = t[lo + 1] - t[lo]
+    for k in range(lo + 1, hi - 1):  # noqa: SIM110 (a numba loop)
+        if abs(t[k + 1] - t[k] - d0) > 1e-9 * d0:
             return False
     return True
 
@@ -98,7 +113,7 @@ def kinematics_kernel(
     n, big_n = positions.shape[0], positions.shape[1]
     pad = KINEMATICS_PAD
     vx, vy = np.empty(big_n), np.empty(big_n)
-    uni = _uniform(t, 0, big_n)
+    uni = _nearly_uniform(t, 0, big_n)
     ca, cb, cc = _coefficients(t) if not uni else _no_coefficients()
     _diff_coef(leader[:, 0].copy(), t, uni, t[1] - t[0], ca, cb, cc, vx)
     _diff_coef(leader[:, 1].copy(), t, uni, t[1] - t[0], ca, cb, cc, vy)
@@ -143,7 +158,7 @@ def _window_kinematics(
     """One padded stretch ``[lo, hi)`` of :func:`kinematics_kernel`; writes ``[a, b)``."""
     n, width = positions.shape[0], hi - lo
     tw = t[lo:hi]
-    uni = _uniform(tw, 0, width)
+    uni = _nearly_uniform(tw, 0, width)
     dxu = tw[1] - tw[0]
     ca, cb, cc = _coefficients(tw) if not uni else _no_coefficients()
     f, rel_v = np.empty(width), np.empty(width)

@@ -63,7 +63,8 @@ def kinematics(
     t_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """(N,) largest speed and acceleration over the drones, and where some drone moves
-    relative to the leader (finite differences over ``t_s``, ``np.gradient``'s).
+    relative to the leader (finite differences over ``t_s``, ``np.gradient``'s; the
+    constant-step formula where the steps are equal to 1e-9 of the first).
 
     Only the stretches where a drone's offset from the leader changes (padded by a few
     samples) are differenced per drone; elsewhere every drone moves as the leader does,
