@@ -11,6 +11,13 @@ Spray model:
   pass is the union of the discs along it: the union of the capsules around each
   segment between consecutive samples, which is exact for straight-line motion
   between samples.
+- A valve that reopens less than one spray radius from where it closed, not
+  behind it, the drone heading on the way it was, continues the same pass: a drone that stopped there
+  (a fleet hold, a rewind) or shut its valve for a moment and goes on doses no
+  ground twice, so the two runs are not two passes that overlap by a lens. The
+  pass's footprint is the union of its runs' (the ground between them stays
+  unsprayed where no disc reached it). One that comes back the other way starts
+  a new pass.
 - Each cell counts the number of distinct passes (of any drone) that covered it:
   0 is under-sprayed, 1 is right, 2 or more is over-sprayed (two drones, or the
   same drone in two separate passes).
@@ -34,6 +41,10 @@ from agri_common.types import BoolArray, FloatArray, IntArray
 
 DEFAULT_RESOLUTION_M = 0.1
 DEFAULT_SPRAY_RADIUS_M = 3.0
+HEADING_BASE_M = 0.5
+REOPEN_BEHIND_TOLERANCE_M = DEFAULT_RESOLUTION_M
+"""A run that reopens more than this (m) behind where the last closed, along its heading, re-sprays."""
+"""Length (m) of track over which a run's heading at its end or start is taken."""
 _SIMPLIFY_TOLERANCE_M = 0.002
 
 
@@ -49,6 +60,11 @@ class SprayTrack:
     spray: BoolArray
     radius_m: float = DEFAULT_SPRAY_RADIUS_M
 
+    @property
+    def resume_within_m(self) -> float:
+        """A valve that reopens closer than this (m) to where it closed may continue the pass: the radius."""
+        return self.radius_m
+
     def __post_init__(self) -> None:
         xy = np.asarray(self.xy_m, dtype=np.float64)
         if xy.ndim != 2 or xy.shape[1] not in (2, 3):
@@ -63,14 +79,47 @@ class SprayTrack:
         object.__setattr__(self, "xy_m", np.ascontiguousarray(xy[:, :2]))
         object.__setattr__(self, "spray", spray)
 
-    def passes(self) -> Iterator[FloatArray]:
-        """The (M, 2) polylines of each contiguous valve-on run."""
+    def runs(self) -> Iterator[tuple[int, int]]:
+        """(start, stop) sample indices of each contiguous valve-on run."""
         on = self.spray.astype(np.int8)
         edges = np.diff(np.concatenate(([0], on, [0])))
-        starts = np.flatnonzero(edges == 1)
-        stops = np.flatnonzero(edges == -1)
-        for a, b in zip(starts, stops, strict=True):
-            yield self.xy_m[a:b]
+        yield from zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True)
+
+    def passes(self) -> Iterator[tuple[FloatArray, ...]]:
+        """Each pass as the (M, 2) polylines of its runs: a run, and the runs after it that
+        each continue the one before (:meth:`continues`)."""
+        group: list[FloatArray] = []
+        prev: tuple[int, int] | None = None
+        for a, b in self.runs():
+            if prev is not None and not self.continues(prev[1], a):
+                yield tuple(group)
+                group = []
+            group.append(self.xy_m[a:b])
+            prev = (a, b)
+        if group:
+            yield tuple(group)
+
+    def continues(self, b0: int, a1: int) -> bool:
+        """Whether the valve-on run from sample ``a1`` continues the one that ended before sample
+        ``b0``: the valve reopened less than ``resume_within_m`` from where it closed, not
+        behind it, heading on the same way (the track's heading over ``HEADING_BASE_M``
+        before the close and after the reopen). A continuing run doses no ground twice: a
+        point between the two was under the closing disc, then the reopening one, each for
+        part of what one pass gives it."""
+        closed, opened = self.xy_m[b0 - 1], self.xy_m[a1]
+        if float(np.linalg.norm(opened - closed)) >= self.resume_within_m:
+            return False
+        # the headings of the motion (valve on or not) over HEADING_BASE_M before the close and after the reopen
+        back = np.linalg.norm(self.xy_m[:b0] - closed, axis=1)
+        ahead = np.linalg.norm(self.xy_m[a1:] - opened, axis=1)
+        i, j = np.flatnonzero(back >= HEADING_BASE_M), np.flatnonzero(ahead >= HEADING_BASE_M)
+        if i.size == 0 or j.size == 0:
+            return False  # a track that does not move there has no heading: its own pass
+        h_close = closed - self.xy_m[int(i[-1])]
+        h_open = self.xy_m[a1 + int(j[0])] - opened
+        # reopened behind where it closed: the ground between is under both runs' discs again
+        behind = float((opened - closed) @ h_close) / float(np.linalg.norm(h_close)) < -REOPEN_BEHIND_TOLERANCE_M
+        return float(h_close @ h_open) > 0.0 and not behind
 
 
 @dataclass(frozen=True)
@@ -262,9 +311,23 @@ def coverage_counts(grid: CoverageGrid, tracks: Iterable[SprayTrack]) -> IntArra
     """Per cell, the number of distinct passes that covered it."""
     counts = np.zeros(grid.shape, dtype=np.int16)
     for track in tracks:
-        for poly in track.passes():
-            r0, c0, local = _pass_window(grid, poly, track.radius_m)
-            counts[r0:r0 + local.shape[0], c0:c0 + local.shape[1]] += local
+        for runs in track.passes():
+            if len(runs) == 1:
+                r0, c0, local = _pass_window(grid, runs[0], track.radius_m)
+                counts[r0:r0 + local.shape[0], c0:c0 + local.shape[1]] += local
+                continue
+            windows = [_pass_window(grid, poly, track.radius_m) for poly in runs]
+            windows = [w for w in windows if w[2].size]
+            if not windows:
+                continue
+            r0 = min(w[0] for w in windows)
+            c0 = min(w[1] for w in windows)
+            r1 = max(w[0] + w[2].shape[0] for w in windows)
+            c1 = max(w[1] + w[2].shape[1] for w in windows)
+            union = np.zeros((r1 - r0, c1 - c0), dtype=np.bool_)
+            for wr, wc, local in windows:  # the pass covers a cell once, whichever of its runs do
+                union[wr - r0:wr - r0 + local.shape[0], wc - c0:wc - c0 + local.shape[1]] |= local
+            counts[r0:r1, c0:c1] += union
     return counts
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
@@ -103,7 +103,33 @@ def test_one_drone_two_passes_is_over_spray_but_one_pass_is_not() -> None:
     back = SprayTrack(0, xy, np.array([True, True, False, True]))
     assert coverage_stats(grid, coverage_counts(grid, [once])).over_spray_m2 == 0.0
     assert coverage_stats(grid, coverage_counts(grid, [back])).over_spray_m2 > 0.0
-    assert len(list(back.passes())) == 2
+    assert len(list(back.passes())) == 2  # it came back the other way: a second pass
+
+
+def test_a_valve_that_reopens_where_it_closed_resumes_the_pass() -> None:
+    field = _rect_field()
+    grid = make_grid(field)
+    # a stop at x = 15 (the valve shut while the drone waited, moved 0.3 m and reopened there) ...
+    stop = np.array([[0.0, 3.0], [15.0, 3.0], [15.2, 3.1], [15.3, 3.0], [30.0, 3.0]])
+    held = SprayTrack(0, stop, np.array([True, True, False, True, True]))
+    assert len(list(held.passes())) == 1
+    assert coverage_stats(grid, coverage_counts(grid, [held])).over_spray_m2 == 0.0
+    # reopened 2 m behind where it closed (a rewind that opened early): the 2 m are sprayed twice
+    early = np.array([[0.0, 3.0], [15.0, 3.0], [12.0, 3.0], [13.0, 3.0], [30.0, 3.0]])
+    rewound = SprayTrack(0, early, np.array([True, True, False, True, True]))
+    assert len(list(rewound.passes())) == 2
+    assert coverage_stats(grid, coverage_counts(grid, [rewound])).over_spray_m2 > 0.0
+    # a valve shut for 2 m of a pass: one pass (no ground dosed twice), nothing missed (the discs reach over)
+    skip = np.array([[0.0, 3.0], [14.0, 3.0], [15.0, 3.0], [16.0, 3.0], [30.0, 3.0]])
+    skipped = SprayTrack(0, skip, np.array([True, True, False, True, True]))
+    assert len(list(skipped.passes())) == 1
+    stats = coverage_stats(grid, coverage_counts(grid, [skipped]))
+    assert stats.over_spray_m2 == 0.0
+    # shut for 8 m (more than the 3 m radius): two passes, and the ground between them is missed
+    far = np.array([[0.0, 3.0], [11.0, 3.0], [15.0, 3.0], [19.0, 3.0], [30.0, 3.0]])
+    gap = SprayTrack(0, far, np.array([True, True, False, True, True]))
+    assert len(list(gap.passes())) == 2
+    assert coverage_stats(grid, coverage_counts(grid, [gap])).under_spray_m2 > 0.0
 
 
 def test_obstacle_cells_are_excluded() -> None:
@@ -133,3 +159,23 @@ def test_pass_mask_equals_the_distance_rule(points: list[tuple[float, float]], r
     dist = shapely.distance(geom, shapely.points(gx.ravel(), gy.ravel())).reshape(gx.shape)
     clear = np.abs(dist - radius) > 0.005  # away from the rim (simplification tolerance 2 mm)
     np.testing.assert_array_equal(mask[clear], (dist <= radius)[clear])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.floats(1.0, 27.0), st.floats(0.05, 2.9)), min_size=1, max_size=4))
+def test_valve_gaps_shorter_than_the_radius_never_count_a_straight_pass_twice(
+    gaps: list[tuple[float, float]]
+) -> None:
+    field = _rect_field()
+    grid = make_grid(field)
+    xy = np.stack([np.linspace(0.0, 30.0, 301), np.full(301, 3.0)], axis=1)  # 0.1 m samples along y = 3
+    spray = np.ones(301, dtype=np.bool_)
+    for start, length in gaps:  # the valve shut over [start, start + length)
+        spray[(xy[:, 0] >= start) & (xy[:, 0] < start + length)] = False
+    spray[[0, -1]] = True
+    off = np.diff(np.concatenate(([0], (~spray).astype(np.int8), [0])))
+    assume(bool(np.all(np.flatnonzero(off == -1) - np.flatnonzero(off == 1) < 29)))  # merged gaps < 2.9 m
+    split = coverage_counts(grid, [SprayTrack(0, xy, spray)])
+    whole = coverage_counts(grid, [SprayTrack(0, xy, np.ones(301, dtype=np.bool_))])
+    assert int(split.max()) <= 1  # one pass, however often the valve shut
+    assert np.all(split <= whole)  # and no ground the unbroken pass does not cover
