@@ -140,8 +140,9 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
         assert float(step.sum()) < 1.0, f"drone {d.drone_id} moved {step.sum():.2f} m while the fleet held"
     # spray follows the flight: the one pass is sprayed end to end (planned: ~0 % missed)
     assert rep.under_spray_pct <= 1.0, rep
-    disc_pct = 100.0 * np.pi * 3.0**2 / rep.field_area_m2
-    assert rep.over_spray_pct <= 1.0 + N_DRONES * disc_pct, rep
+    # ... and once: every drone's valve shut at the hold and reopened where it had shut, which the
+    # coverage model takes as one pass continued (it counted a disc-sized lens per drone before)
+    assert rep.over_spray_pct <= 1.0, rep
     healthy = [r for r in rep.drones if r.drone_id != FAULTY]
     assert all(r.rms_tracking_error_m <= 0.3 for r in healthy), rep
     assert all(r.max_tracking_error_m <= 2.0 for r in healthy), rep

@@ -91,7 +91,7 @@ class SprayTrack:
         group: list[FloatArray] = []
         prev: tuple[int, int] | None = None
         for a, b in self.runs():
-            if prev is not None and not self.continues(prev[1], a):
+            if prev is not None and not self.continues(*prev, a, b):
                 yield tuple(group)
                 group = []
             group.append(self.xy_m[a:b])
@@ -99,27 +99,27 @@ class SprayTrack:
         if group:
             yield tuple(group)
 
-    def continues(self, b0: int, a1: int) -> bool:
-        """Whether the valve-on run from sample ``a1`` continues the one that ended before sample
-        ``b0``: the valve reopened less than ``resume_within_m`` from where it closed, not
-        behind it, heading on the same way (the track's heading over ``HEADING_BASE_M``
-        before the close and after the reopen). A continuing run doses no ground twice: a
-        point between the two was under the closing disc, then the reopening one, each for
-        part of what one pass gives it."""
+    def continues(self, a0: int, b0: int, a1: int, b1: int) -> bool:
+        """Whether valve-on run ``[a1, b1)`` continues run ``[a0, b0)``: the valve reopened less
+        than ``resume_within_m`` from where it closed, not behind it, heading on the same way.
+        A run's heading is its own motion over ``HEADING_BASE_M`` at that end; a run that
+        moved less (a flicker of the valve, a standstill) has none and constrains nothing.
+        A continuing run doses no ground twice: a point between the two was under the
+        closing disc, then the reopening one, each for part of what one pass gives it."""
         closed, opened = self.xy_m[b0 - 1], self.xy_m[a1]
         if float(np.linalg.norm(opened - closed)) >= self.resume_within_m:
             return False
-        # the headings of the motion (valve on or not) over HEADING_BASE_M before the close and after the reopen
-        back = np.linalg.norm(self.xy_m[:b0] - closed, axis=1)
-        ahead = np.linalg.norm(self.xy_m[a1:] - opened, axis=1)
-        i, j = np.flatnonzero(back >= HEADING_BASE_M), np.flatnonzero(ahead >= HEADING_BASE_M)
-        if i.size == 0 or j.size == 0:
-            return False  # a track that does not move there has no heading: its own pass
-        h_close = closed - self.xy_m[int(i[-1])]
-        h_open = self.xy_m[a1 + int(j[0])] - opened
-        # reopened behind where it closed: the ground between is under both runs' discs again
-        behind = float((opened - closed) @ h_close) / float(np.linalg.norm(h_close)) < -REOPEN_BEHIND_TOLERANCE_M
-        return float(h_close @ h_open) > 0.0 and not behind
+        back = np.flatnonzero(np.linalg.norm(self.xy_m[a0:b0] - closed, axis=1) >= HEADING_BASE_M)
+        ahead = np.flatnonzero(np.linalg.norm(self.xy_m[a1:b1] - opened, axis=1) >= HEADING_BASE_M)
+        h_close = closed - self.xy_m[a0 + int(back[-1])] if back.size else None
+        h_open = self.xy_m[a1 + int(ahead[0])] - opened if ahead.size else None
+        if h_close is not None:
+            # reopened behind where it closed: the ground between is under both runs' discs again
+            if float((opened - closed) @ h_close) / float(np.linalg.norm(h_close)) < -REOPEN_BEHIND_TOLERANCE_M:
+                return False
+            if h_open is not None and float(h_close @ h_open) <= 0.0:
+                return False  # it came back the other way
+        return True
 
 
 @dataclass(frozen=True)

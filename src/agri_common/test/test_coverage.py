@@ -98,9 +98,9 @@ def test_abutting_swaths_cover_once_and_overlap_counts_twice() -> None:
 def test_one_drone_two_passes_is_over_spray_but_one_pass_is_not() -> None:
     field = _rect_field()
     grid = make_grid(field)
-    xy = np.array([[0.0, 3.0], [10.0, 3.0], [20.0, 3.0], [10.0, 3.0]])
+    xy = np.array([[0.0, 3.0], [10.0, 3.0], [20.0, 3.0], [10.0, 3.0], [5.0, 3.0]])
     once = SprayTrack(0, xy[:3], np.array([True, True, True]))
-    back = SprayTrack(0, xy, np.array([True, True, False, True]))
+    back = SprayTrack(0, xy, np.array([True, True, False, True, True]))  # out to 20 m, back spraying 10 -> 5
     assert coverage_stats(grid, coverage_counts(grid, [once])).over_spray_m2 == 0.0
     assert coverage_stats(grid, coverage_counts(grid, [back])).over_spray_m2 > 0.0
     assert len(list(back.passes())) == 2  # it came back the other way: a second pass
