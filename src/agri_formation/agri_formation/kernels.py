@@ -146,40 +146,89 @@ def best_split_kernel(
 
 
 @jit
-def interp_rows_kernel(x: FloatArray, xp: FloatArray, fps: FloatArray, out: FloatArray, idx: IntArray) -> None:
-    """``out[r] = np.interp(x, xp, fps[r])`` for every row r of ``fps`` (numpy's formula,
-    NaN fallbacks included), sharing one search, and
-    ``idx = clip(searchsorted(xp, x, 'right') - 1, 0, len(xp) - 1)``. ``x`` is searched
-    from the last position (a pointer walk when it is sorted)."""
-    n, rows = xp.shape[0], fps.shape[0]
+def _lerp(xv: float, x0: float, x1: float, f0: float, f1: float) -> float:
+    """``np.interp``'s value between two samples: ``slope (x - x0) + f0``, and its NaN fallbacks."""
+    slope = (f1 - f0) / (x1 - x0)
+    v = slope * (xv - x0) + f0
+    if math.isnan(v):
+        v = slope * (xv - x1) + f1
+        if math.isnan(v) and f0 == f1:
+            v = f0
+    return v
+
+
+@jit
+def _interp_at(xv: float, xp: FloatArray, fp: FloatArray, j: int) -> float:
+    """``np.interp(xv, xp, fp)`` with ``j`` the last sample ``xp[j] <= xv`` (clipped)."""
+    n = xp.shape[0]
+    if xv < xp[0]:
+        return float(fp[0])
+    if xv >= xp[n - 1]:
+        return float(fp[n - 1])
+    if xv == xp[j]:
+        return float(fp[j])
+    return _lerp(xv, xp[j], xp[j + 1], fp[j], fp[j + 1])
+
+
+@jit
+def _walk(xp: FloatArray, xv: float, j: int) -> int:
+    """The last ``j`` with ``xp[j] <= xv`` (0 when none), searched from ``j`` (a pointer walk
+    when the queries are sorted)."""
+    n = xp.shape[0]
+    if j > 0 and xv < xp[j]:
+        j = max(int(np.searchsorted(xp, xv, side="right")) - 1, 0)
+    while j + 1 < n and xp[j + 1] <= xv:
+        j += 1
+    return j
+
+
+@jit
+def retime_kernel(
+    tau: FloatArray, sigma: FloatArray, dt: float, xy: FloatArray, z: FloatArray, yaw: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, IntArray]:
+    """:func:`agri_formation.timelaw.retime`'s arithmetic in numpy's order: the stretched clock
+    ``t = cumsum(0.5 (sigma[1:] + sigma[:-1]) diff(tau))`` (from 0), ``m = max(ceil(t[-1] / dt
+    - 1e-9), 1)`` steps, the grid ``k dt``, its leader times
+    ``tau_j = np.interp(grid * (t[-1] / (m dt)), t, tau)`` and the leader's (x, y), z and yaw
+    there (``np.interp`` over ``tau``), with ``idx = clip(searchsorted(tau, tau_j, 'right') - 1,
+    0, len - 1)``. Returns (t, grid, tau_j, xy (M, 2), z, yaw, idx): one pass instead of ~12
+    numpy calls and copies (searches as pointer walks: both queries are sorted)."""
+    n = tau.shape[0]
+    t = np.empty(n)
+    t[0] = 0.0
+    for k in range(1, n):
+        t[k] = t[k - 1] + 0.5 * (sigma[k] + sigma[k - 1]) * (tau[k] - tau[k - 1])
+    total = t[n - 1]
+    m = max(math.ceil(total / dt - 1e-9), 1)
+    scale = total / (m * dt)
+    grid = np.empty(m + 1)
+    tau_j = np.empty(m + 1)
+    xy_out = np.empty((m + 1, 2))
+    z_out, yaw_out = np.empty(m + 1), np.empty(m + 1)
+    idx = np.empty(m + 1, dtype=np.int64)
     j = 0
-    for i in range(x.shape[0]):
-        xv = x[i]
-        if j > 0 and xv < xp[j]:
-            j = max(np.searchsorted(xp, xv, side="right") - 1, 0)
-        while j + 1 < n and xp[j + 1] <= xv:
-            j += 1
-        idx[i] = j if xv >= xp[0] else 0
-        if xv < xp[0]:
-            for r in range(rows):
-                out[r, i] = fps[r, 0]
-        elif xv >= xp[n - 1]:
-            for r in range(rows):
-                out[r, i] = fps[r, n - 1]
-        elif xv == xp[j]:
-            for r in range(rows):
-                out[r, i] = fps[r, j]
+    q = 0
+    for i in range(m + 1):
+        grid[i] = i * dt
+        xv = grid[i] * scale
+        j = _walk(t, xv, j)
+        tv = _interp_at(xv, t, tau, j)
+        tau_j[i] = tv
+        q = _walk(tau, tv, q)
+        idx[i] = q if tv >= tau[0] else 0
+        if tv < tau[0]:
+            xy_out[i, 0], xy_out[i, 1], z_out[i], yaw_out[i] = xy[0, 0], xy[0, 1], z[0], yaw[0]
+        elif tv >= tau[n - 1]:
+            xy_out[i, 0], xy_out[i, 1], z_out[i], yaw_out[i] = xy[n - 1, 0], xy[n - 1, 1], z[n - 1], yaw[n - 1]
+        elif tv == tau[q]:
+            xy_out[i, 0], xy_out[i, 1], z_out[i], yaw_out[i] = xy[q, 0], xy[q, 1], z[q], yaw[q]
         else:
-            dx = xp[j + 1] - xp[j]
-            for r in range(rows):
-                f0, f1 = fps[r, j], fps[r, j + 1]
-                slope = (f1 - f0) / dx
-                v = slope * (xv - xp[j]) + f0
-                if math.isnan(v):
-                    v = slope * (xv - xp[j + 1]) + f1
-                    if math.isnan(v) and f0 == f1:
-                        v = f0
-                out[r, i] = v
+            x0, x1 = tau[q], tau[q + 1]
+            xy_out[i, 0] = _lerp(tv, x0, x1, xy[q, 0], xy[q + 1, 0])
+            xy_out[i, 1] = _lerp(tv, x0, x1, xy[q, 1], xy[q + 1, 1])
+            z_out[i] = _lerp(tv, x0, x1, z[q], z[q + 1])
+            yaw_out[i] = _lerp(tv, x0, x1, yaw[q], yaw[q + 1])
+    return t, grid, tau_j, xy_out, z_out, yaw_out, idx
 
 
 @jit

@@ -25,7 +25,7 @@ from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, UInt8Array
 from agri_formation.config import FormationConfig
 from agri_formation.diff_kernels import derivatives_kernel, kinematics_kernel
-from agri_formation.kernels import interp_rows_kernel, refine_excess_kernel
+from agri_formation.kernels import refine_excess_kernel, retime_kernel
 from agri_formation.lateral import envelope
 
 _ACCEL_SHARE = 0.9
@@ -137,22 +137,11 @@ def retime(leader: LeaderSamples, sigma: FloatArray, dt_s: float) -> tuple[Leade
     Returns the resampled leader (its ``t_s`` the new times from 0) and, per new
     sample, the leader time ``tau`` it came from.
     """
-    tau = leader.t_s
-    t_new = np.concatenate(([0.0], np.cumsum(0.5 * (sigma[1:] + sigma[:-1]) * np.diff(tau))))
-    total = float(t_new[-1])
-    # A whole number of samples: the stretched clock is slowed by < dt / total to end on one.
-    m = max(int(np.ceil(total / dt_s - 1e-9)), 1)
-    grid = np.arange(m + 1, dtype=np.float64) * dt_s
-    tau_j = np.interp(grid * (total / (m * dt_s)), t_new, tau)
-    rows = np.empty((4, tau_j.shape[0]))
-    idx = np.empty(tau_j.shape[0], dtype=np.int64)
-    interp_rows_kernel(tau_j, np.ascontiguousarray(tau, dtype=np.float64),
-                       np.ascontiguousarray(np.stack([leader.xy_m[:, 0], leader.xy_m[:, 1], leader.z_m,
-                                                      leader.yaw_rad])), rows, idx)
-    out = LeaderSamples(
-        t_s=grid, xy_m=np.ascontiguousarray(rows[:2].T), z_m=rows[2], yaw_rad=rows[3],
-        spray=leader.spray[idx], phase=leader.phase[idx],
-    )
+    _, grid, tau_j, xy, z, yaw, idx = retime_kernel(
+        np.ascontiguousarray(leader.t_s, dtype=np.float64), np.ascontiguousarray(sigma, dtype=np.float64),
+        float(dt_s), np.ascontiguousarray(leader.xy_m, dtype=np.float64),
+        np.ascontiguousarray(leader.z_m, dtype=np.float64), np.ascontiguousarray(leader.yaw_rad, dtype=np.float64))
+    out = LeaderSamples(t_s=grid, xy_m=xy, z_m=z, yaw_rad=yaw, spray=leader.spray[idx], phase=leader.phase[idx])
     return out, tau_j
 
 

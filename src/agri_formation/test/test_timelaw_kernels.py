@@ -1,4 +1,4 @@
-"""The time law's refinement kernel against its numpy form."""
+"""The time law's kernels (refinement, retiming) against their numpy forms."""
 
 from __future__ import annotations
 
@@ -41,3 +41,29 @@ def test_refine_excess_kernel_is_the_numpy_form(seed: int, n_lead: int, n_new: i
     assert over == (want is not None)
     if want is not None:
         np.testing.assert_array_equal(got, want)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 300), st.floats(0.003, 0.05), st.booleans())
+def test_retime_kernel_is_the_numpy_form(seed: int, n: int, dt: float, flat: bool) -> None:
+    from agri_formation.kernels import retime_kernel
+
+    rng = np.random.default_rng(seed)
+    tau = np.cumsum(rng.uniform(0.001, 0.03, n))
+    sigma = np.ones(n) if flat else 1.0 + rng.uniform(0.0, 1.5, n)
+    xy, z, yaw = rng.normal(0.0, 10.0, (n, 2)), rng.uniform(0.0, 5.0, n), rng.normal(0.0, 3.0, n)
+    # retime's numpy form (before the kernel)
+    t_new = np.concatenate(([0.0], np.cumsum(0.5 * (sigma[1:] + sigma[:-1]) * np.diff(tau))))
+    total = float(t_new[-1])
+    m = max(int(np.ceil(total / dt - 1e-9)), 1)
+    grid = np.arange(m + 1, dtype=np.float64) * dt
+    tau_j = np.interp(grid * (total / (m * dt)), t_new, tau)
+    idx = np.clip(np.searchsorted(tau, tau_j, side="right") - 1, 0, n - 1)
+    t_got, grid_got, tau_got, xy_got, z_got, yaw_got, idx_got = retime_kernel(tau, sigma, dt, xy, z, yaw)
+    np.testing.assert_array_equal(t_got, t_new)
+    np.testing.assert_array_equal(grid_got, grid)
+    np.testing.assert_array_equal(tau_got, tau_j)
+    np.testing.assert_array_equal(xy_got, np.stack([np.interp(tau_j, tau, xy[:, k]) for k in range(2)], axis=1))
+    np.testing.assert_array_equal(z_got, np.interp(tau_j, tau, z))
+    np.testing.assert_array_equal(yaw_got, np.interp(tau_j, tau, yaw))
+    np.testing.assert_array_equal(idx_got, idx)
