@@ -12,6 +12,9 @@ times (after one warm-up) and writes::
      "max_speed_mps": [per drone], "max_accel_mps2": [per drone],
      "desync_separation_1s_m", "desync_separation_2s_m": {phase: closest approach when one drone
      runs up to 1 / 2 s late (agri_formation.desync): what a fleet hold can meet}, "targets": {...},
+     "desync_plan": {the plan the MAVLink backends fly (``--desync-tolerance-s``, 1 s, for the
+     transit and return; the leader's turns at ``--turn-speed-mps``, 2 m/s): "mission_duration_s",
+     "fanout_ms" (one run), "desync_separation_1s_m", "planned_over_spray_pct", ...},
      "field_test": {the same keys on the paper's field-test field (three poles)}}
 
 ``fanout_*`` (wall clock; ``fanout_cpu_median_ms`` the thread's CPU time, less
@@ -41,7 +44,7 @@ from agri_common.coverage import SprayTrack, coverage_counts, coverage_stats, ma
 from agri_common.errors import AgriError
 from agri_common.field import load_field
 from agri_common.types import Phase
-from agri_formation.config import FormationConfig
+from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.desync import desync_separation
 from agri_formation.fanout import fan_out
 from agri_formation.heap import keep_freed_heap
@@ -57,6 +60,37 @@ def _field_path(name: str = "paper_sim_field.yaml") -> Path:
     from ament_index_python.packages import get_package_share_directory
 
     return Path(get_package_share_directory("agri_planner")) / "config" / name
+
+
+def _coverage_pct(fld: Any, plan: Any, radius_m: float) -> tuple[float, float]:
+    grid = make_grid(fld)
+    stats = coverage_stats(grid, coverage_counts(grid, [SprayTrack(t.drone_id, t.position_m, t.spray, radius_m)
+                                                        for t in plan.trajectories]))
+    return stats.over_spray_pct, stats.under_spray_pct
+
+
+def desync_plan(fld: Any, desync_tolerance_s: float, turn_speed_mps: float) -> dict[str, Any]:
+    """The plan for a fleet that can fall out of step (the MAVLink backends): its length, its
+    fan-out time (one run) and its closest approaches with one drone 1 s late."""
+    from agri_planner.planner import PlannerConfig, plan_leader
+    from agri_planner.timelaw import TimeLawConfig
+
+    leader = plan_leader(fld, PlannerConfig(time_law=TimeLawConfig(turn_speed_mps=turn_speed_mps))).trajectory
+    cfg, mission = FormationConfig(), MissionConfig(desync_tolerance_s=desync_tolerance_s)
+    fan_out(leader, fld, cfg, mission)  # warm-up
+    t0 = time.perf_counter()
+    plan = fan_out(leader, fld, cfg, mission)
+    fanout_ms = 1e3 * (time.perf_counter() - t0)
+    over, under = _coverage_pct(fld, plan, cfg.spray_radius_m)
+    worst = desync_separation(np.stack([t.position_m for t in plan.trajectories]), plan.trajectories[0].phase,
+                              cfg.dt_s, 1.0)
+    return {
+        "desync_tolerance_s": desync_tolerance_s, "turn_speed_mps": turn_speed_mps,
+        "mission_duration_s": plan.trajectories[0].duration_s, "fanout_ms": fanout_ms,
+        "desync_separation_1s_m": {ph.name.lower(): c.distance_m for ph, c in sorted(worst.items())},
+        "min_separation_m": plan.min_separation_m, "min_clearance_m": plan.min_clearance_m,
+        "planned_over_spray_pct": over, "planned_under_spray_pct": under,
+    }
 
 
 def run(runs: int, field_path: Path, heap_kept: bool = False) -> dict[str, Any]:
@@ -123,6 +157,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--json", required=True, type=Path, help="output JSON file")
     ap.add_argument("--runs", type=int, default=11, help="timed fan-outs (default 11)")
     ap.add_argument("--field", type=Path, default=None, help="field file (default: the paper's simulation field)")
+    ap.add_argument("--desync-tolerance-s", type=float, default=1.0,
+                    help="desync_plan: one drone this late on the transit and return (default 1, as fleet.py's "
+                         "MAVLink backends)")
+    ap.add_argument("--turn-speed-mps", type=float, default=2.0,
+                    help="desync_plan: the leader's turn speed cap (default 2, as fleet.py's MAVLink backends)")
     ap.add_argument("--default-heap", action="store_true",
                     help="leave glibc's heap trimming as it is (formation_node keeps freed memory; see heap.py)")
     args = ap.parse_args(argv)
@@ -132,6 +171,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     heap_kept = not args.default_heap and keep_freed_heap()  # as formation_node does
     try:
         result = run(args.runs, args.field or _field_path(), heap_kept)
+        result["desync_plan"] = desync_plan(load_field(args.field or _field_path()), args.desync_tolerance_s,
+                                            args.turn_speed_mps)
         if args.field is None:
             result["field_test"] = run(max(args.runs // 3, 1), _field_path("paper_field_test.yaml"), heap_kept)
     except AgriError as exc:
@@ -146,6 +187,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"min clearance {result['min_clearance_m']:.3f} m, min separation {result['min_separation_m']:.3f} m; "
         f"planned over-spray {result['planned_over_spray_pct']:.3f} %, under-spray "
         f"{result['planned_under_spray_pct']:.3f} %; mission {result['mission_duration_s']:.1f} s"
+        + f"; desync plan: mission {result['desync_plan']['mission_duration_s']:.1f} s, 1 s late >= "
+        f"{min(result['desync_plan']['desync_separation_1s_m'].values()):.2f} m"
         + (f"; field test: mission {ft['mission_duration_s']:.1f} s, over/under "
            f"{ft['planned_over_spray_pct']:.3f}/{ft['planned_under_spray_pct']:.3f} %" if ft else "")
         + f"; wrote {args.json}"
