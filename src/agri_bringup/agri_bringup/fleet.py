@@ -48,6 +48,9 @@ before the fleet hold has stopped the others; lockstep simulation cannot fall ou
 MAVLINK_TURN_SPEED_MPS = 2.0
 """MAVLink backends: the turns' speed cap (planner ``turn_speed_mps``). The rigid formation turns
 in trail, 6 m apart along one shape; a drone 1 s late closes by v x 1 s, so 2 m/s keeps 4 m."""
+MAVLINK_TURN_CAP_FROM_DEG = 48.0
+"""... only where the turn heads more than this from the passes (planner ``turn_cap_from_deg``):
+nearer the passes' heading, neighbours' lines are >= 6 m x cos(48 deg) = 4 m apart across it."""
 
 
 class Backend(enum.Enum):
@@ -287,6 +290,7 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         "field_file": str(opts.field_file), "n_drones": n,
         # ... and the turns, flown in trail by the rigid formation, at (6 m lanes - 4 m) / 1 s
         "turn_speed_mps": 0.0 if lockstep else MAVLINK_TURN_SPEED_MPS,
+        "turn_cap_from_deg": 0.0 if lockstep else MAVLINK_TURN_CAP_FROM_DEG,
     }))
     if opts.group is Group.ALL:
         return out

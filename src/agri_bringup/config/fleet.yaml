@@ -23,7 +23,8 @@ planner:
     speed_mps: 4.0
     accel_mps2: 2.0
     # turn_speed_mps: fleet.py sets 2.0 for the MAVLink backends (0 = cruise in lockstep):
-    # the rigid formation turns in trail, and 2 m/s keeps 4 m with one drone 1 s late.
+    # the rigid formation turns in trail, and 2 m/s keeps 4 m with one drone 1 s late;
+    # turn_cap_from_deg 48: only where the turn heads > 48 deg from the passes.
 formation:
   ros__parameters:
     n_drones: 5

@@ -13,7 +13,8 @@ times (after one warm-up) and writes::
      "desync_separation_1s_m", "desync_separation_2s_m": {phase: closest approach when one drone
      runs up to 1 / 2 s late (agri_formation.desync): what a fleet hold can meet}, "targets": {...},
      "desync_plan": {the plan the MAVLink backends fly (``--desync-tolerance-s``, 1 s, for the
-     transit and return; the leader's turns at ``--turn-speed-mps``, 2 m/s): "mission_duration_s",
+     transit and return; the leader's turns at ``--turn-speed-mps``, 2 m/s, where they head more
+     than 48 deg from the passes): "mission_duration_s",
      "fanout_ms" (one run), "desync_separation_1s_m", "planned_over_spray_pct", ...},
      "field_test": {the same keys on the paper's field-test field (three poles)}}
 
@@ -69,13 +70,15 @@ def _coverage_pct(fld: Any, plan: Any, radius_m: float) -> tuple[float, float]:
     return stats.over_spray_pct, stats.under_spray_pct
 
 
-def desync_plan(fld: Any, desync_tolerance_s: float, turn_speed_mps: float) -> dict[str, Any]:
+def desync_plan(fld: Any, desync_tolerance_s: float, turn_speed_mps: float,
+                turn_cap_from_deg: float = 48.0) -> dict[str, Any]:
     """The plan for a fleet that can fall out of step (the MAVLink backends): its length, its
     fan-out time (one run) and its closest approaches with one drone 1 s late."""
     from agri_planner.planner import PlannerConfig, plan_leader
     from agri_planner.timelaw import TimeLawConfig
 
-    leader = plan_leader(fld, PlannerConfig(time_law=TimeLawConfig(turn_speed_mps=turn_speed_mps))).trajectory
+    law = TimeLawConfig(turn_speed_mps=turn_speed_mps, turn_cap_from_deg=turn_cap_from_deg)
+    leader = plan_leader(fld, PlannerConfig(time_law=law)).trajectory
     cfg, mission = FormationConfig(), MissionConfig(desync_tolerance_s=desync_tolerance_s)
     fan_out(leader, fld, cfg, mission)  # warm-up
     t0 = time.perf_counter()
@@ -86,6 +89,7 @@ def desync_plan(fld: Any, desync_tolerance_s: float, turn_speed_mps: float) -> d
                               cfg.dt_s, 1.0)
     return {
         "desync_tolerance_s": desync_tolerance_s, "turn_speed_mps": turn_speed_mps,
+        "turn_cap_from_deg": turn_cap_from_deg,
         "mission_duration_s": plan.trajectories[0].duration_s, "fanout_ms": fanout_ms,
         "desync_separation_1s_m": {ph.name.lower(): c.distance_m for ph, c in sorted(worst.items())},
         "min_separation_m": plan.min_separation_m, "min_clearance_m": plan.min_clearance_m,

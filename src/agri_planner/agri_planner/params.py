@@ -42,6 +42,9 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("speed_mps", _T.speed_mps, "cruise speed along the path (m/s)"),
     ParamSpec("turn_speed_mps", _T.turn_speed_mps,
               "speed cap in the turns (m/s); 0: the cruise speed (MAVLink fleets: 2, drones in trail)"),
+    ParamSpec("turn_cap_from_deg", _T.turn_cap_from_deg,
+              "the turn cap applies where the heading is more than this from the passes (deg); 0: everywhere "
+              "(MAVLink fleets: 48 = acos(4 m / 6 m))"),
     ParamSpec("accel_mps2", _T.accel_mps2, "bound on the total acceleration (m/s^2)"),
     ParamSpec("dt_s", _T.dt_s, "trajectory sample period (s)"),
     ParamSpec("apf_Rp_m", _A.Rp_m, "APF formation radius Rp: a1 within, a2 beyond (m)"),
@@ -78,6 +81,7 @@ def planner_config(values: Mapping[str, ParamValue]) -> PlannerConfig:
         time_law=TimeLawConfig(
             speed_mps=float(v["speed_mps"]), accel_mps2=float(v["accel_mps2"]), dt_s=float(v["dt_s"]),
             altitude_m=float(v["altitude_m"]), turn_speed_mps=float(v["turn_speed_mps"]),
+            turn_cap_from_deg=float(v["turn_cap_from_deg"]),
         ),
         method=Method.parse(str(v["method"])),
     )

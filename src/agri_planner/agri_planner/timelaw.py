@@ -52,6 +52,11 @@ class TimeLawConfig:
             trail, one lane spacing apart along the same shape; a drone running ``tau`` late
             closes on its neighbour by ``v tau``, so the turn speed bounds that closing
             (``(spacing - separation) / tau``: 2 m/s for 6 m lanes, 4 m and 1 s).
+        turn_cap_from_deg: the turn speed cap applies only on TURN points heading more than
+            this far (deg) from the passes; 0 (the default): on every TURN point. Where the
+            heading is within ``acos(separation / spacing)`` of the passes (48 deg for 6 m
+            lanes and 4 m), neighbours' lines are the separation apart across the heading,
+            and no lateness closes them.
     """
 
     speed_mps: float = 4.0
@@ -61,6 +66,7 @@ class TimeLawConfig:
     resample_m: float = 0.1
     smoothing_m: float = 1.0
     turn_speed_mps: float = 0.0
+    turn_cap_from_deg: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("speed_mps", "accel_mps2", "dt_s", "altitude_m", "resample_m"):
@@ -72,6 +78,8 @@ class TimeLawConfig:
         if not (math.isfinite(self.turn_speed_mps) and self.turn_speed_mps >= 0):
             raise PlannerConfigError(f"turn_speed_mps must be finite and >= 0 (0: the cruise speed), "
                                      f"got {self.turn_speed_mps!r}")
+        if not (math.isfinite(self.turn_cap_from_deg) and 0.0 <= self.turn_cap_from_deg < 90.0):
+            raise PlannerConfigError(f"turn_cap_from_deg must be in [0, 90), got {self.turn_cap_from_deg!r}")
 
     @property
     def turn_cap_mps(self) -> float:
@@ -136,9 +144,25 @@ def smooth_path(path_xy_m: FloatArray, phase: UInt8Array, config: TimeLawConfig)
     return SmoothPath(xy, s, tangent, kappa, phases)
 
 
+def pass_axis(sp: SmoothPath) -> FloatArray | None:
+    """Unit direction (either sense) of the passes: the axial mean of the SPRAY points' tangents
+    (None without any)."""
+    t = sp.tangent[sp.phase == int(Phase.SPRAY)]
+    if t.shape[0] == 0:
+        return None
+    ang = np.arctan2(t[:, 1], t[:, 0])
+    mean2 = math.atan2(float(np.sum(np.sin(2.0 * ang))), float(np.sum(np.cos(2.0 * ang))))
+    return np.array([math.cos(0.5 * mean2), math.sin(0.5 * mean2)])
+
+
 def speed_caps2(sp: SmoothPath, config: TimeLawConfig) -> FloatArray:
-    """(N,) squared speed cap of each point (m^2/s^2): the cruise speed, the turn cap on TURN points."""
-    return np.where(sp.phase == int(Phase.TURN), config.turn_cap_mps**2, config.speed_mps**2)
+    """(N,) squared speed cap of each point (m^2/s^2): the cruise speed, the turn cap on the TURN
+    points (those heading more than ``turn_cap_from_deg`` from the passes, when set)."""
+    capped = sp.phase == int(Phase.TURN)
+    axis = pass_axis(sp) if config.turn_cap_from_deg > 0.0 else None
+    if axis is not None:
+        capped &= np.abs(sp.tangent @ axis) < math.cos(math.radians(config.turn_cap_from_deg))
+    return np.where(capped, config.turn_cap_mps**2, config.speed_mps**2)
 
 
 def speed_profile(sp: SmoothPath, config: TimeLawConfig) -> FloatArray:

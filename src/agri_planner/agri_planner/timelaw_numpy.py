@@ -14,7 +14,7 @@ import numpy as np
 from agri_common.trajectory import LEADER_ID, Trajectory
 from agri_common.types import FloatArray, IntArray, Phase, UInt8Array
 from agri_planner.errors import PlannerError
-from agri_planner.timelaw import SmoothPath, TimeLawConfig, checked_path
+from agri_planner.timelaw import SmoothPath, TimeLawConfig, checked_path, speed_caps2
 
 
 def clean_path(path_xy_m: FloatArray, phase: UInt8Array) -> tuple[FloatArray, UInt8Array]:
@@ -147,8 +147,7 @@ def speed_profile_numpy(sp: SmoothPath, config: TimeLawConfig) -> FloatArray:
     np.maximum(k_near[:-1], k[1:], out=k_near[:-1])
     np.maximum(k_near[1:], k[:-1], out=k_near[1:])
     with np.errstate(divide="ignore", over="ignore"):
-        v_max2 = np.where(sp.phase == int(Phase.TURN), config.turn_cap_mps**2, config.speed_mps**2)
-        cap2 = np.minimum(v_max2, config.normal_accel_mps2 / k_near)
+        cap2 = np.minimum(speed_caps2(sp, config), config.normal_accel_mps2 / k_near)  # the same per-point caps
     cap2[0] = cap2[-1] = 0.0
     two_a = 2.0 * config.tangential_accel_mps2
     s = sp.s_m

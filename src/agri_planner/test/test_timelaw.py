@@ -91,7 +91,8 @@ def test_bounds_hold_on_any_polyline(pts: list[tuple[float, float]], speed: floa
 
 @pytest.mark.parametrize("kwargs", [{"speed_mps": 0.0}, {"accel_mps2": -1.0}, {"dt_s": math.nan},
                                     {"smoothing_m": -0.1}, {"altitude_m": math.inf},
-                                    {"turn_speed_mps": -1.0}, {"turn_speed_mps": math.nan}])
+                                    {"turn_speed_mps": -1.0}, {"turn_speed_mps": math.nan},
+                                    {"turn_cap_from_deg": -1.0}, {"turn_cap_from_deg": 90.0}])
 def test_time_law_config_rejects_bad_values(kwargs: dict[str, float]) -> None:
     with pytest.raises(PlannerConfigError):
         TimeLawConfig(**kwargs)
@@ -113,3 +114,17 @@ def test_the_turn_speed_caps_only_the_turns() -> None:
     assert spray_s[0] == pytest.approx(spray_s[1], abs=2 * dt)  # the passes, stopping at the corners, unchanged
     above, _ = time_law(path, phase, TimeLawConfig(speed_mps=4.0, accel_mps2=2.0, smoothing_m=0.0, turn_speed_mps=9.0))
     assert above.t_s[-1] == pytest.approx(fast.t_s[-1])  # a cap above the cruise changes nothing
+
+
+def test_the_turn_cap_can_spare_the_turn_legs_that_head_near_the_passes() -> None:
+    # a pass east, a turn leg at 30 deg from it, one at 90 deg, a pass west
+    path = np.array([[0.0, 0.0], [100.0, 0.0], [117.32, 10.0], [117.32, 30.0], [0.0, 30.0]])
+    phase = np.array([int(Phase.SPRAY), int(Phase.TURN), int(Phase.TURN), int(Phase.SPRAY)], dtype=np.uint8)
+    law = TimeLawConfig(speed_mps=4.0, accel_mps2=2.0, smoothing_m=0.0, turn_speed_mps=1.5, turn_cap_from_deg=48.0)
+    traj, _ = time_law(path, phase, law)
+    speed = np.linalg.norm(traj.velocity_mps[:, :2], axis=1)
+    xy = traj.position_m[:, :2]
+    diagonal = (traj.phase == int(Phase.TURN)) & (xy[:, 1] > 3.0) & (xy[:, 1] < 7.0)  # mid 30-degree leg
+    north = (traj.phase == int(Phase.TURN)) & (xy[:, 1] > 12.0)  # the 90-degree leg
+    assert speed[diagonal].max() > 3.0  # spared: its neighbours' lines are 6 cos 30 m apart
+    assert speed[north].max() <= 1.5 + 1e-9
