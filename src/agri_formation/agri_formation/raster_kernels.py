@@ -60,6 +60,22 @@ def _flush(nx: int, i: int, lo: int, hi: int, counts: IntArray, mark: IntArray, 
 
 
 @njit
+def _merge_span(
+    nx: int, i: int, j_lo: int, j_hi: int, run_lo: IntArray, run_hi: IntArray, counts: IntArray, mark: IntArray,
+    pid: int, index: IntArray,
+) -> None:
+    """Merge row ``i``'s span [j_lo, j_hi] into the row's open run, or flush the run and start anew."""
+    if run_hi[i] < run_lo[i]:
+        run_lo[i], run_hi[i] = j_lo, j_hi
+    elif j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:
+        run_lo[i] = min(run_lo[i], j_lo)
+        run_hi[i] = max(run_hi[i], j_hi)
+    else:
+        _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
+        run_lo[i], run_hi[i] = j_lo, j_hi
+
+
+@njit
 def _stamp_passes(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, on: BoolArray, r: float,
     min_step: float, counts: IntArray, mark: IntArray, pid: int, index: IntArray,
@@ -100,14 +116,7 @@ def _stamp_passes(
                     j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
                     if j_lo > j_hi:
                         continue
-                    if run_hi[i] < run_lo[i]:
-                        run_lo[i], run_hi[i] = j_lo, j_hi
-                    elif j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:
-                        run_lo[i] = min(run_lo[i], j_lo)
-                        run_hi[i] = max(run_hi[i], j_hi)
-                    else:
-                        _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
-                        run_lo[i], run_hi[i] = j_lo, j_hi
+                    _merge_span(nx, i, j_lo, j_hi, run_lo, run_hi, counts, mark, pid, index)
                 m = k if last or skip > 0 else straight_end(xy, on, k, tol)
                 skip -= 1
                 qx, qy = xy[m, 0], xy[m, 1]
@@ -121,14 +130,7 @@ def _stamp_passes(
                         j_lo, j_hi = capsule_span(x0, y0, res, nx, px, py, qx, qy, r - tol, i)
                         if j_lo > j_hi:
                             continue
-                        if run_hi[i] < run_lo[i]:
-                            run_lo[i], run_hi[i] = j_lo, j_hi
-                        elif j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:
-                            run_lo[i] = min(run_lo[i], j_lo)
-                            run_hi[i] = max(run_hi[i], j_hi)
-                        else:
-                            _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
-                            run_lo[i], run_hi[i] = j_lo, j_hi
+                        _merge_span(nx, i, j_lo, j_hi, run_lo, run_hi, counts, mark, pid, index)
                     k = m - 1  # the stretch's last sample is stamped as a disc next
                     lx, ly = np.inf, np.inf
             k += 1
