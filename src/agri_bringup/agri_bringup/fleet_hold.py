@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 from agri_bringup.errors import MissionConfigError
 from agri_common.fleet_clock import DEFAULT_RAMP_S, FleetClock
+from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S
 
 
 @dataclass(frozen=True)
@@ -48,8 +49,8 @@ class HoldConfig:
     """Every watched drone ok for this long before the fleet goes on (a flapping link does not
     start and stop the fleet every second)."""
     ramp_s: float = DEFAULT_RAMP_S
-    min_rewind_s: float = 0.2
-    """Rejoin lags below this need no rewind (the drone is at its reference)."""
+    min_rewind_s: float = MIN_REJOIN_LAG_S
+    """Rejoin lags below this need no rewind: the bridge flies such a drone to its reference itself."""
 
     def __post_init__(self) -> None:
         if self.n_drones < 1:

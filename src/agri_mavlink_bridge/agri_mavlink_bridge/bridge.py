@@ -332,22 +332,20 @@ class Bridge(BridgeServices):
                 if d.hold_reason is not HoldReason.NO_COMMAND_YET:
                     LOG.warning("hold: %s", d.hold_reason.value)
             sp = self._hold_setpoint() if d.hold_reason is not HoldReason.NO_COMMAND_YET else None
-            if sp is not None and streaming:
-                self._send_setpoint(sp)
-                self.counters.holds_sent += 1
+            holding = True
         elif self._waiting_to_rejoin():
             if self._hold is None:
                 LOG.warning("fleet hold: %.1f m from the stopped reference: holding here until the fleet's "
                             "reference is rewound to this drone", self._distance_to_reference(now))
-            sp = self._hold_setpoint()
-            if sp is not None and streaming:
-                self._send_setpoint(sp)
-                self.counters.holds_sent += 1
+            sp, holding = self._hold_setpoint(), True
         else:
             self._hold = None
-            sp = self._active_setpoint(now)
-            if sp is not None and streaming:
-                self._send_setpoint(sp)
+            sp, holding = self._active_setpoint(now), False
+        if sp is not None and streaming:
+            self._send_setpoint(sp)
+            if holding:
+                self.counters.holds_sent += 1
+            else:
                 self.flying_reference = True
         self._update_spray(d.spray_on, now)
         return d

@@ -19,7 +19,7 @@ REJOIN_RADIUS_M = 2.0
 line: it holds where it is until the fleet's reference is rewound to it."""
 MIN_REJOIN_LAG_S = 0.2
 """Below this lag a drone flies to its stopped reference; mission_node's supervisor rewinds for no less
-(agri_bringup.fleet_hold.HoldConfig.min_rewind_s)."""
+(agri_bringup.fleet_hold.HoldConfig.min_rewind_s defaults to this)."""
 REJOIN_SEARCH_S = 60.0
 """How far back along its reference (reference s) a stopped drone's nearest point is looked for."""
 
