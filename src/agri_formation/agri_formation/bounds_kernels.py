@@ -107,13 +107,14 @@ def widest_kernel(runs: IntArray, w: FloatArray) -> IntArray:
 @jit
 def bounds_kernel(
     runs: IntArray, a: FloatArray, b: FloatArray, h: FloatArray, offsets: FloatArray, ks: IntArray,
-    lo_f: FloatArray, hi_f: FloatArray, tol: float, d: float, clear_weight: float, lower: FloatArray,
-    upper: FloatArray,
+    lo_f: FloatArray, hi_f: FloatArray, tol: float, d: float, clear_weight: float, widen: float,
+    lower: FloatArray, upper: FloatArray,
 ) -> None:
     """The bounds of every run (rows k, start, stop) into ``lower`` / ``upper`` (n, N): the
     drones strictly inside keep-out k's chord (``tol``) are blocked; at the run's widest
     line ``ks`` the split of :func:`agri_formation.kernels.best_split_kernel` (field limits
-    ``lo_f``/``hi_f`` there) sends the lower ones below the chord, the others above."""
+    ``lo_f``/``hi_f`` there) sends the lower ones below the chord, the others above; each
+    bound ``widen`` beyond the chord, but not beyond the field limits at ``ks`` (0: the chord)."""
     n, n_k = offsets.shape[0], h.shape[1]
     blocked = np.zeros(n, dtype=np.bool_)
     for t in range(runs.shape[0]):
@@ -151,9 +152,15 @@ def bounds_kernel(
             for j in range(r0, r1):
                 if h[j, k] == h[j, k] and offsets[i] > a[j, k] + tol and offsets[i] < b[j, k] - tol:
                     if rank < split:
-                        upper[i, j] = min(upper[i, j], a[j, k])
+                        ub = a[j, k]
+                        if widen > 0.0:  # not beyond the field limit where the chord is within it
+                            ub = min(ub, max(ub - widen, lo_f[t]))
+                        upper[i, j] = min(upper[i, j], ub)
                     else:
-                        lower[i, j] = max(lower[i, j], b[j, k])
+                        lb = b[j, k]
+                        if widen > 0.0:
+                            lb = max(lb, min(lb + widen, hi_f[t]))
+                        lower[i, j] = max(lower[i, j], lb)
 
 
 @jit

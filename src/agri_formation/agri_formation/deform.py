@@ -55,14 +55,15 @@ def solve_line(offsets: FloatArray, lower: FloatArray, upper: FloatArray, spacin
 
 def lateral_bounds(
     origin_m: FloatArray, axis: FloatArray, offsets: FloatArray, field: Field, *,
-    regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
+    regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig, widen_m: float = 0.0,
 ) -> tuple[FloatArray, FloatArray, IntArray]:
     """Per drone and sample, the keep-out lower and upper bounds on ``s`` (n, N), and the
     runs of samples where some bound is set, as rows (keep-out, start, stop), half-open
     (everywhere else the bounds are -inf/inf).
 
     ``regions`` is (field plus margin while spraying, field plus turn margin); the
-    region of a sample follows ``spraying``.
+    region of a sample follows ``spraying``. Each bound is ``widen_m`` beyond its chord (the
+    blocked lanes are those inside the chord itself).
     """
     n, N = offsets.shape[0], origin_m.shape[0]
     lower = np.full((n, N), -np.inf)
@@ -81,17 +82,19 @@ def lateral_bounds(
         if np.any(sel):
             lo_f[sel], hi_f[sel] = field_limits(origin_m[ks[sel]], axis[ks[sel]], regions[r])
     bounds_kernel(found, a, b, h, off, ks, lo_f, hi_f, _INSIDE_TOL_M, cfg.min_separation_m, cfg.clear_lane_weight,
-                  lower, upper)
+                  widen_m, lower, upper)
     return lower, upper, found
 
 
 def deform_lateral(
     origin_m: FloatArray, axis: FloatArray, arclength_m: FloatArray, offsets: FloatArray, *,
     field: Field, regions: tuple[Polygon, Polygon], spraying: BoolArray, cfg: FormationConfig,
+    widen_m: float = 0.0,
 ) -> FloatArray:
-    """(n, N) lateral coordinates of every drone on every cross line (m)."""
+    """(n, N) lateral coordinates of every drone on every cross line (m); the keep-outs' bounds
+    and the spacing ``widen_m`` wider."""
     lower, upper, touched = lateral_bounds(origin_m, axis, offsets, field, regions=regions, spraying=spraying,
-                                           cfg=cfg)
+                                           cfg=cfg, widen_m=widen_m)
     result: FloatArray = np.repeat(offsets[:, None], origin_m.shape[0], axis=1)
     # Only the stretches with a bound, grown by the widest bump any requirement there can
     # make, change: elsewhere every requirement is zero (the lanes are >= min_separation_m
@@ -106,7 +109,7 @@ def deform_lateral(
     for a, b in _grown_runs(active, arclength_m, reach):
         out = np.empty((offsets.shape[0], b - a))
         sweeps_kernel(np.ascontiguousarray(lower[:, a:b]), np.ascontiguousarray(upper[:, a:b]),
-                      np.ascontiguousarray(arclength_m[a:b]), off, cfg.min_separation_m, cfg.detour_slope,
+                      np.ascontiguousarray(arclength_m[a:b]), off, cfg.min_separation_m + widen_m, cfg.detour_slope,
                       cfg.detour_min_width_m, cfg.detour_max_curvature_per_m, out)
         result[:, a:b] = out
     return result

@@ -41,12 +41,18 @@ from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.publish import fleet_trajectories
+from agri_formation.resample_kernels import resampled_kernel
 from agri_formation.section import base_spray, section_control
 from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, retime, warp_factor
 
 _RETIME_ROUNDS = 4
 """Retimings at most: the first uses the detours on the leader's samples; later ones
 slow down where the published samples still exceed the acceleration budget."""
+
+RESAMPLE_WIDENING_M = 2e-3
+"""How much wider the first round plans the keep-outs' bounds and the spacing when later
+rounds interpolate its detours at their own samples (m): for the interpolant's sag
+between the leader's samples."""
 
 DETOUR_TOLERANCE_M = 1e-3
 """A sample whose lateral coordinate differs from its lane by more than this is a detour (m)."""
@@ -104,28 +110,39 @@ def _validate(leader: Trajectory, field: Field, cfg: FormationConfig) -> None:
 
 
 def formation_part(
-    leader: Trajectory, field: Field, cfg: FormationConfig, regions: tuple[Polygon, Polygon]
+    leader: Trajectory, field: Field, cfg: FormationConfig, regions: tuple[Polygon, Polygon], *, exact: bool = False,
 ) -> FormationPart:
-    """Detoured, retimed formation part (steps 2 and 3)."""
+    """Detoured, retimed formation part (steps 2 and 3).
+
+    Unless ``exact``, the detours are planned once, on the leader's samples (bounds
+    :data:`RESAMPLE_WIDENING_M` wider), and every later round interpolates them at its
+    resampled samples (:mod:`agri_formation.resample_kernels`); ``exact`` plans them afresh
+    on every round's samples.
+    """
     offsets = np.asarray(cfg.offsets_m)
 
-    def geometry(ls: LeaderSamples) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def geometry(ls: LeaderSamples, widen_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
         spraying = ls.phase == int(Phase.SPRAY)
         ell = np.empty(ls.n)
         arclength_kernel(np.ascontiguousarray(ls.xy_m), ell)
         s = deform_lateral(ls.xy_m, axis, ell, offsets, field=field, regions=regions,
-                           spraying=spraying, cfg=cfg)
+                           spraying=spraying, cfg=cfg, widen_m=widen_m)
         pos = np.empty((s.shape[0], ls.n, 3))
         positions_kernel(np.ascontiguousarray(ls.xy_m), s, np.ascontiguousarray(axis), ls.z_m, pos)
         return axis, s, pos
 
     ls0 = LeaderSamples.from_trajectory(leader)
-    _, _, pos0 = geometry(ls0)
+    _, s0, pos0 = geometry(ls0, 0.0 if exact else RESAMPLE_WIDENING_M)
     sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg)
     for _ in range(_RETIME_ROUNDS):
         ls1, tau_j = retime(ls0, sigma, cfg.dt_s)
-        axis, s, pos = geometry(ls1)
+        if exact:
+            axis, s, pos = geometry(ls1, 0.0)
+        else:
+            axis = lateral_axes(ls1.yaw_rad, ls1.spray, cfg.frame)
+            s, pos = np.empty((offsets.shape[0], ls1.n)), np.empty((offsets.shape[0], ls1.n, 3))
+            resampled_kernel(ls0.t_s, s0, tau_j, ls1.xy_m, np.ascontiguousarray(axis), ls1.z_m, s, pos)
         sigma, done = refine_warp(sigma, ls0.t_s, tau_j, ls1.t_s, positions_m=pos, leader_xy_m=ls1.xy_m,
                                   cfg=cfg)
         if done:
@@ -139,6 +156,33 @@ def _concat(segments: list[Segment], n: int) -> tuple[FloatArray, FloatArray]:
     pos = np.concatenate([s.positions_m for s in segments], axis=1)
     phase = np.concatenate([np.full(s.positions_m.shape[1], int(s.phase), dtype=np.uint8) for s in segments])
     return pos, phase
+
+
+def _checked_part(
+    leader: Trajectory, field: Field, cfg: FormationConfig, regions: tuple[Polygon, Polygon], *, exact: bool,
+) -> tuple[FormationPart, float, float, BoolArray]:
+    """The formation part, its clearance and separation and its base valve flags, once every
+    guarantee holds at every sample (else :class:`FormationError`)."""
+    part = formation_part(leader, field, cfg, regions, exact=exact)
+    spraying = part.leader.phase == int(Phase.SPRAY)
+    why, clr_mid, sep_mid = checked_margins(field, part.positions_m, cfg.min_separation_m,
+                                            clearance_min_m=cfg.tracking_buffer_m)
+    if why is not None:
+        raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
+    # Base valve flags: on only over the field (within TOLERANCE_M of it), where a sample is at
+    # most TOLERANCE_M outside the field plus margin (margin >= 0); so the spraying check need
+    # only visit the spraying samples with the valve off, and finds the same excess above it.
+    spray_mid = base_spray(field, part.positions_m[..., :2], spraying[None, :])
+    for what, excess in (
+        ("spraying", max_field_excess_where_m(regions[0], part.positions_m, spraying[None, :] & ~spray_mid)),
+        ("turning", max_field_excess_m(regions[1], part.positions_m, ~spraying) if np.any(~spraying) else 0.0),
+    ):
+        if excess > TOLERANCE_M:
+            raise FormationError(
+                f"formation part of plan {leader.plan_id} ({what}): a drone leaves the field plus margin "
+                f"by {excess:.3f} m"
+            )
+    return part, clr_mid, sep_mid, spray_mid
 
 
 def fan_out(
@@ -162,26 +206,11 @@ def fan_out(
         field.keepout_margin_m + cfg.tracking_buffer_m if cfg.field_margin_m is None else cfg.field_margin_m
     )
     regions = (field_region(field, spray_margin_m), field_region(field, cfg.turn_margin_m))
-    part = formation_part(leader, field, cfg, regions)
-    spraying = part.leader.phase == int(Phase.SPRAY)
-    why, clr_mid, sep_mid = checked_margins(field, part.positions_m, cfg.min_separation_m,
-                                            clearance_min_m=cfg.tracking_buffer_m)
-    if why is not None:
-        raise FormationError(f"formation part of plan {leader.plan_id}: {why}")
-    # Base valve flags: on only over the field (within TOLERANCE_M of it), where a sample is at
-    # most TOLERANCE_M outside the field plus margin (margin >= 0); so the spraying check need
-    # only visit the spraying samples with the valve off, and finds the same excess above it.
+    try:
+        part, clr_mid, sep_mid, spray_mid = _checked_part(leader, field, cfg, regions, exact=False)
+    except FormationError:  # planned again the exact way (the first round's bumps did not hold)
+        part, clr_mid, sep_mid, spray_mid = _checked_part(leader, field, cfg, regions, exact=True)
     xy_mid = part.positions_m[..., :2]
-    spray_mid = base_spray(field, xy_mid, spraying[None, :])
-    for what, excess in (
-        ("spraying", max_field_excess_where_m(regions[0], part.positions_m, spraying[None, :] & ~spray_mid)),
-        ("turning", max_field_excess_m(regions[1], part.positions_m, ~spraying) if np.any(~spraying) else 0.0),
-    ):
-        if excess > TOLERANCE_M:
-            raise FormationError(
-                f"formation part of plan {leader.plan_id} ({what}): a drone leaves the field plus margin "
-                f"by {excess:.3f} m"
-            )
 
     def ok(p: FloatArray) -> str | None:
         return violation(field, p, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)

@@ -10,7 +10,7 @@ from agri_common.types import Phase
 from agri_formation.checks import TOLERANCE_M, field_region, max_field_excess_m, min_separation_m, violation
 from agri_formation.config import FormationConfig
 from agri_formation.demo_leader import boustrophedon_leader
-from agri_formation.fanout import FormationPlan, fan_out
+from agri_formation.fanout import RESAMPLE_WIDENING_M, FormationPlan, fan_out
 
 PAPER_FIELD = {
     "name": "paper-simulation",
@@ -191,10 +191,12 @@ def test_detouring_drones_outrun_the_cruise_within_the_speed_limit(field: Field,
 def test_drones_beside_the_water_tower_hug_it_on_both_sides(plan: FormationPlan) -> None:
     # Pass 2: drone 3 (lane 51) passes below the tower, drone 4 (lane 57) above, and the
     # clear lane 45 gives way by 0.75 m for the separation; nobody detours 14.75 m over it.
+    # (The detours are planned RESAMPLE_WIDENING_M beyond the keep-outs and the spacing.)
     mid = plan.formation_slice
     pos = np.stack([t.position_m[mid] for t in plan.trajectories])
     near = (np.abs(pos[2, :, 0] - 60.0) < 1.0) & (np.abs(pos[2, :, 1] - 45.0) < 1.0)
     assert np.any(near)
-    np.testing.assert_allclose(pos[3, near, 1].min(), 57.0 - 8.75, atol=1e-3)
-    np.testing.assert_allclose(pos[4, near, 1].max(), 57.0 + 8.75, atol=1e-3)
-    assert pos[2, near, 1].min() == pytest.approx(57.0 - 8.75 - 4.0, abs=1e-3)
+    wide = RESAMPLE_WIDENING_M
+    np.testing.assert_allclose(pos[3, near, 1].min(), 57.0 - 8.75 - wide, atol=1e-3)
+    np.testing.assert_allclose(pos[4, near, 1].max(), 57.0 + 8.75 + wide, atol=1e-3)
+    assert pos[2, near, 1].min() == pytest.approx(57.0 - 8.75 - 4.0 - 2.0 * wide, abs=1e-3)
