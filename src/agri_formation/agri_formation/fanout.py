@@ -41,7 +41,7 @@ from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.publish import fleet_trajectories
-from agri_formation.resample_kernels import resampled_kernel
+from agri_formation.resample_kernels import hermite_slopes, resampled_kernel
 from agri_formation.section import base_spray, section_control
 from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, retime, warp_factor
 
@@ -135,6 +135,9 @@ def formation_part(
     ls0 = LeaderSamples.from_trajectory(leader)
     _, s0, pos0 = geometry(ls0, 0.0 if exact else RESAMPLE_WIDENING_M)
     sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg)
+    slopes, moving = np.empty_like(s0), np.empty(ls0.n, dtype=np.bool_)
+    if not exact:
+        hermite_slopes(ls0.t_s, s0, slopes, moving)
     for _ in range(_RETIME_ROUNDS):
         ls1, tau_j = retime(ls0, sigma, cfg.dt_s)
         if exact:
@@ -142,7 +145,7 @@ def formation_part(
         else:
             axis = lateral_axes(ls1.yaw_rad, ls1.spray, cfg.frame)
             s, pos = np.empty((offsets.shape[0], ls1.n)), np.empty((offsets.shape[0], ls1.n, 3))
-            resampled_kernel(ls0.t_s, s0, tau_j, ls1.xy_m, np.ascontiguousarray(axis), ls1.z_m, s, pos)
+            resampled_kernel(ls0.t_s, s0, slopes, moving, tau_j, ls1.xy_m, np.ascontiguousarray(axis), ls1.z_m, s, pos)
         sigma, done = refine_warp(sigma, ls0.t_s, tau_j, ls1.t_s, positions_m=pos, leader_xy_m=ls1.xy_m,
                                   cfg=cfg)
         if done:

@@ -11,7 +11,7 @@ from agri_common.field import field_from_dict
 from agri_formation import fanout
 from agri_formation.config import FormationConfig
 from agri_formation.demo_leader import boustrophedon_leader
-from agri_formation.resample_kernels import resampled_kernel
+from agri_formation.resample_kernels import hermite_slopes, resampled_kernel
 
 
 def _resample(tau: np.ndarray, s0: np.ndarray, tau_j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -19,7 +19,9 @@ def _resample(tau: np.ndarray, s0: np.ndarray, tau_j: np.ndarray) -> tuple[np.nd
     xy = np.stack([np.linspace(0.0, 10.0, m), np.zeros(m)], axis=1)
     axis = np.tile([0.0, 1.0], (m, 1))
     s, pos = np.empty((s0.shape[0], m)), np.empty((s0.shape[0], m, 3))
-    resampled_kernel(tau, s0, tau_j, xy, axis, np.full(m, 5.0), s, pos)
+    slopes, moving = np.empty_like(s0), np.empty(tau.shape[0], dtype=np.bool_)
+    hermite_slopes(tau, s0, slopes, moving)
+    resampled_kernel(tau, s0, slopes, moving, tau_j, xy, axis, np.full(m, 5.0), s, pos)
     np.testing.assert_array_equal(pos[..., 0], np.broadcast_to(xy[:, 0], s.shape))
     np.testing.assert_array_equal(pos[..., 1], s)  # xy + s * axis, axis (0, 1)
     assert np.all(pos[..., 2] == 5.0)
