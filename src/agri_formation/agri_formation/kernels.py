@@ -263,7 +263,7 @@ def refine_excess_kernel(
     where moving (else 0), ``idx = clip(searchsorted(tau_j, tau_s), 0, M - 1)``, the scatter-max
     ``peak`` of the ratios at ``clip(searchsorted(tau_s, tau_j), 0, L - 1)``,
     ``near = max(ratio[idx], ratio[max(idx - 1, 0)], peak, peak shifted by one)`` and
-    ``sigma * near * 1.02 - sigma`` where ``near > 1.001`` (searches as pointer walks: both
+    ``sigma * near * 1.03 - sigma`` where ``near > 1.001`` (searches as pointer walks: both
     arrays are sorted)."""
     n_new, n_lead = tau_j.shape[0], tau_s.shape[0]
     ratio = np.empty(n_new)
@@ -288,7 +288,7 @@ def refine_excess_kernel(
         i = min(q, n_new - 1)
         nxt = peak[k + 1] if k + 1 < n_lead else 0.0
         near = max(max(max(ratio[i], ratio[max(i - 1, 0)]), peak[k]), nxt)  # noqa: PLW3301 (numpy's order)
-        excess[k] = sigma[k] * near * 1.02 - sigma[k] if near > 1.0 + 1e-3 else 0.0
+        excess[k] = sigma[k] * near * 1.03 - sigma[k] if near > 1.0 + 1e-3 else 0.0
     return True
 
 

@@ -120,8 +120,8 @@ def refine_warp(
     # Back onto the leader's time (refine_excess_kernel): the largest excess of the new samples
     # near each tau (the two that bracket it and every one in the leader intervals on either
     # side: where the clock is slowed there are several new samples per leader sample, and a
-    # kink's peak between two leader samples would otherwise need another round), with a 2 %
-    # margin; only where a limit is exceeded (not a blanket stretch elsewhere), and only where
+    # kink's peak between two leader samples would otherwise need another round), with a 3 %
+    # margin (2 % left the sim field's third round a sample at 1.0016); only where a limit is exceeded (not a blanket stretch elsewhere), and only where
     # some drone moves relative to the leader.
     excess = np.empty(tau_s.shape[0])
     if not refine_excess_kernel(np.ascontiguousarray(sigma, dtype=np.float64), np.ascontiguousarray(tau_s),

@@ -19,7 +19,7 @@ def _numpy_excess(sigma: np.ndarray, tau_s: np.ndarray, tau_j: np.ndarray, speed
     peak = np.zeros(tau_s.shape[0])
     np.maximum.at(peak, np.clip(np.searchsorted(tau_s, tau_j), 0, tau_s.shape[0] - 1), ratio)
     near = np.maximum.reduce([ratio[idx], ratio[np.maximum(idx - 1, 0)], peak, np.concatenate([peak[1:], [0.0]])])
-    out: np.ndarray = np.where(near > 1.0 + 1e-3, sigma * near * 1.02 - sigma, 0.0)
+    out: np.ndarray = np.where(near > 1.0 + 1e-3, sigma * near * 1.03 - sigma, 0.0)
     return out
 
 
