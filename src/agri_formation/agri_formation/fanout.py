@@ -23,6 +23,7 @@ from shapely.geometry import Polygon
 from agri_common.field import Field
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, Phase
+from agri_formation.assemble_kernels import masks_kernel, yaw_kernel
 from agri_formation.checks import (
     TOLERANCE_M,
     checked_margins,
@@ -35,7 +36,6 @@ from agri_formation.checks import (
 )
 from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.deform import deform_lateral
-from agri_formation.diff_kernels import gradient_kernel
 from agri_formation.errors import FormationConfigError, FormationError
 from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
@@ -239,21 +239,16 @@ def fan_out(
     phase = np.concatenate([pre_phase, part.leader.phase, post_phase]).astype(np.uint8)
     mid = slice(n_pre, n_pre + n_mid)
     vel, acc = derivatives(t, positions)
-    yaw_mid = part.leader.yaw_rad
-    yaw_u = np.concatenate([np.full(n_pre, yaw_mid[0]), yaw_mid, np.full(n_post, yaw_mid[-1])])
-    yaw_rate = np.zeros_like(t)
-    if t.size > 2:
-        gradient_kernel(yaw_u, t, yaw_rate)  # np.gradient(yaw_u, t)
-    yaw = np.angle(np.exp(1j * yaw_u))
+    yaw, yaw_rate = np.empty_like(t), np.empty_like(t)
+    yaw_kernel(np.ascontiguousarray(part.leader.yaw_rad, dtype=np.float64), n_pre, n_post, t, yaw, yaw_rate)
 
-    offsets = np.asarray(cfg.offsets_m)
-    detour = np.zeros((n, t.size), dtype=np.bool_)
-    detour[:, mid] = part.detour(offsets)
-    spray = np.zeros((n, t.size), dtype=np.bool_)
-    if cfg.section_control and np.any(detour[:, mid] & spray_mid):
-        spray_mid = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
-                                    min_new_fraction=cfg.section_min_new_fraction)
-    spray[:, mid] = spray_mid
+    detour = np.empty((n, t.size), dtype=np.bool_)
+    spray = np.empty((n, t.size), dtype=np.bool_)
+    detour_on = masks_kernel(part.lateral_m, np.ascontiguousarray(cfg.offsets_m, dtype=np.float64),
+                             DETOUR_TOLERANCE_M, np.ascontiguousarray(spray_mid, dtype=np.bool_), n_pre, detour, spray)
+    if cfg.section_control and detour_on:
+        spray[:, mid] = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
+                                        min_new_fraction=cfg.section_min_new_fraction)
     trajs = fleet_trajectories(t, positions, vel, acc, yaw_rad=yaw, yaw_rate_radps=yaw_rate, spray=spray, phase=phase,
                                plan_id=leader.plan_id)
     return FormationPlan(

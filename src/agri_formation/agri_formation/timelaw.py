@@ -23,6 +23,7 @@ import numpy as np
 
 from agri_common.trajectory import Trajectory
 from agri_common.types import BoolArray, FloatArray, UInt8Array
+from agri_formation.assemble_kernels import unwrap_kernel
 from agri_formation.config import FormationConfig
 from agri_formation.diff_kernels import derivatives_kernel, kinematics_kernel
 from agri_formation.kernels import refine_excess_kernel, retime_kernel
@@ -47,9 +48,12 @@ class LeaderSamples:
     @classmethod
     def from_trajectory(cls, traj: Trajectory) -> LeaderSamples:
         """Arrays of a core trajectory."""
+        yaw = np.empty(traj.yaw_rad.shape[0])
+        if not unwrap_kernel(np.ascontiguousarray(traj.yaw_rad, dtype=np.float64), yaw):
+            yaw = np.unwrap(traj.yaw_rad)
         return cls(
             t_s=np.asarray(traj.t_s, dtype=np.float64), xy_m=np.array(traj.position_m[:, :2]),
-            z_m=np.array(traj.position_m[:, 2]), yaw_rad=np.unwrap(traj.yaw_rad),
+            z_m=np.array(traj.position_m[:, 2]), yaw_rad=yaw,
             spray=np.array(traj.spray), phase=np.array(traj.phase),
         )
 
@@ -121,8 +125,9 @@ def refine_warp(
     # near each tau (the two that bracket it and every one in the leader intervals on either
     # side: where the clock is slowed there are several new samples per leader sample, and a
     # kink's peak between two leader samples would otherwise need another round), with a 3 %
-    # margin (2 % left the sim field's third round a sample at 1.0016); only where a limit is exceeded (not a blanket stretch elsewhere), and only where
-    # some drone moves relative to the leader.
+    # margin (2 % left the sim field's second round one sample at 1.0016); only where a limit
+    # is exceeded (not a blanket stretch elsewhere), and only where some drone moves relative
+    # to the leader.
     excess = np.empty(tau_s.shape[0])
     if not refine_excess_kernel(np.ascontiguousarray(sigma, dtype=np.float64), np.ascontiguousarray(tau_s),
                                 np.ascontiguousarray(tau_j), speed, acc, moving, cfg.max_accel_mps2,
