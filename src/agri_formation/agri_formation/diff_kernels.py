@@ -107,9 +107,11 @@ def _diff_coef(f: FloatArray, t: FloatArray, uni: bool, dxu: float, ca: FloatArr
 @jit
 def kinematics_kernel(
     t: FloatArray, positions: FloatArray, leader: FloatArray, speed: FloatArray, acc: FloatArray,
-    moving: BoolArray,
+    moving: BoolArray, changing: BoolArray, given: bool,
 ) -> None:
-    """:func:`agri_formation.timelaw.kinematics` into ``speed``, ``acc``, ``moving`` (N,)."""
+    """:func:`agri_formation.timelaw.kinematics` into ``speed``, ``acc``, ``moving`` (N,). With
+    ``given``, ``changing[k]`` says where some drone's offset from the leader may change
+    between samples k and k + 1 (else it is found from the positions)."""
     n, big_n = positions.shape[0], positions.shape[1]
     pad = KINEMATICS_PAD
     vx, vy = np.empty(big_n), np.empty(big_n)
@@ -123,14 +125,14 @@ def kinematics_kernel(
         moving[k] = False
     mask = np.zeros(big_n, dtype=np.bool_)
     for k in range(big_n - 1):
-        changing = False
+        change = changing[k] if given else False
         lx0, ly0, lx1, ly1 = leader[k, 0], leader[k, 1], leader[k + 1, 0], leader[k + 1, 1]
-        for i in range(n):
+        for i in range(0 if given else n):
             if positions[i, k + 1, 0] - lx1 != positions[i, k, 0] - lx0 or (
                     positions[i, k + 1, 1] - ly1 != positions[i, k, 1] - ly0):
-                changing = True
+                change = True
                 break
-        if changing:
+        if change:
             for j in range(max(k - pad, 0), min(k + pad + 1, big_n)):
                 mask[j] = True
     a = 0

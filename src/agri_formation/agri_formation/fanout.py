@@ -41,7 +41,7 @@ from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.publish import fleet_trajectories
-from agri_formation.resample_kernels import hermite_slopes, resampled_kernel
+from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_kernel
 from agri_formation.section import base_spray, section_control
 from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, retime, warp_factor
 
@@ -133,8 +133,12 @@ def formation_part(
         return axis, s, pos
 
     ls0 = LeaderSamples.from_trajectory(leader)
-    _, s0, pos0 = geometry(ls0, 0.0 if exact else RESAMPLE_WIDENING_M)
-    sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg)
+    axis0, s0, pos0 = geometry(ls0, 0.0 if exact else RESAMPLE_WIDENING_M)
+    changing = None
+    if not exact:
+        changing = np.empty(max(ls0.n - 1, 0), dtype=np.bool_)
+        changing_kernel(s0, np.ascontiguousarray(axis0), changing)
+    sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg, changing)
     slopes, moving = np.empty_like(s0), np.empty(ls0.n, dtype=np.bool_)
     if not exact:
         hermite_slopes(ls0.t_s, s0, slopes, moving)
@@ -143,11 +147,13 @@ def formation_part(
         if exact:
             axis, s, pos = geometry(ls1, 0.0)
         else:
-            axis = lateral_axes(ls1.yaw_rad, ls1.spray, cfg.frame)
+            axis = np.ascontiguousarray(lateral_axes(ls1.yaw_rad, ls1.spray, cfg.frame))
             s, pos = np.empty((offsets.shape[0], ls1.n)), np.empty((offsets.shape[0], ls1.n, 3))
-            resampled_kernel(ls0.t_s, s0, slopes, moving, tau_j, ls1.xy_m, np.ascontiguousarray(axis), ls1.z_m, s, pos)
+            resampled_kernel(ls0.t_s, s0, slopes, moving, tau_j, ls1.xy_m, axis, ls1.z_m, s, pos)
+            changing = np.empty(max(ls1.n - 1, 0), dtype=np.bool_)
+            changing_kernel(s, axis, changing)
         sigma, done = refine_warp(sigma, ls0.t_s, tau_j, ls1.t_s, positions_m=pos, leader_xy_m=ls1.xy_m,
-                                  cfg=cfg)
+                                  cfg=cfg, changing=changing)
         if done:
             break
     return FormationPart(ls1, axis, s, pos)

@@ -96,3 +96,17 @@ def resampled_kernel(
             pi[j, 0] = xy[j, 0] + si[j] * axis[j, 0]
             pi[j, 1] = xy[j, 1] + si[j] * axis[j, 1]
             pi[j, 2] = z[j]
+
+
+@jit
+def changing_kernel(s: FloatArray, axis: FloatArray, out: BoolArray) -> None:
+    """``out[k]`` (N - 1,) where some drone's lateral coordinate ``s`` (n, N) or the axis
+    (N, 2) differs between samples k and k + 1: where a drone's offset from the leader
+    ``s u`` can change (:func:`agri_formation.timelaw.kinematics`)."""
+    n, m = s.shape
+    for k in range(m - 1):
+        out[k] = axis[k + 1, 0] != axis[k, 0] or axis[k + 1, 1] != axis[k, 1]
+    for i in range(n):
+        row = s[i]
+        for k in range(m - 1):
+            out[k] |= row[k + 1] != row[k]

@@ -64,7 +64,7 @@ class LeaderSamples:
 
 
 def kinematics(
-    t_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray
+    t_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray, changing: BoolArray | None = None,
 ) -> tuple[FloatArray, FloatArray, BoolArray]:
     """(N,) largest speed and acceleration over the drones, and where some drone moves
     relative to the leader (finite differences over ``t_s``, ``np.gradient``'s; the
@@ -73,28 +73,34 @@ def kinematics(
     Only the stretches where a drone's offset from the leader changes (padded by a few
     samples) are differenced per drone; elsewhere every drone moves as the leader does,
     so its speed is the leader's and nothing moves relative to it
-    (:func:`agri_formation.diff_kernels.kinematics_kernel`).
+    (:func:`agri_formation.diff_kernels.kinematics_kernel`). ``changing`` (N - 1,), when given,
+    marks where a drone's lateral coordinate or axis changes from one sample to the next (a
+    superset of where its offset from the leader does), instead of finding that from the
+    positions (where the rounding of ``(leader + o u) - leader`` also marks some clear lanes).
     """
     n = t_s.shape[0]
     speed, acc = np.empty(n), np.empty(n)
     moving = np.empty(n, dtype=np.bool_)
+    given = changing is not None
+    chg = np.ascontiguousarray(changing, dtype=np.bool_) if changing is not None else np.zeros(0, dtype=np.bool_)
     kinematics_kernel(np.ascontiguousarray(t_s, dtype=np.float64), np.ascontiguousarray(positions_m, dtype=np.float64),
-                      np.ascontiguousarray(leader_xy_m, dtype=np.float64), speed, acc, moving)
+                      np.ascontiguousarray(leader_xy_m, dtype=np.float64), speed, acc, moving, chg, given)
     return speed, acc, moving
 
 
 def warp_factor(
-    tau_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray, cfg: FormationConfig
+    tau_s: FloatArray, positions_m: FloatArray, leader_xy_m: FloatArray, cfg: FormationConfig,
+    changing: BoolArray | None = None,
 ) -> FloatArray:
     """(N,) clock stretch sigma >= 1 over the leader's time ``tau_s``.
 
     ``positions_m`` is (n, N, >=2), the drones' paths, and ``leader_xy_m`` (N, 2) the
     leader's, both sampled at ``tau_s``. Where no drone moves relative to the leader
-    the leader's own time law (the planner's) stands.
+    the leader's own time law (the planner's) stands (``changing``: :func:`kinematics`).
     """
     if tau_s.shape[0] < 3:
         return np.ones_like(tau_s)
-    speed, acc, moving = kinematics(tau_s, positions_m, leader_xy_m)
+    speed, acc, moving = kinematics(tau_s, positions_m, leader_xy_m, changing)
     # Where some drone moves relative to the leader (a detour, a lane turning in the path
     # frame) its whole acceleration is budgeted; elsewhere the leader's time law stands.
     acc_n = np.where(moving, acc / _ACCEL_SHARE, 0.0)
@@ -107,7 +113,7 @@ def warp_factor(
 
 def refine_warp(
     sigma: FloatArray, tau_s: FloatArray, tau_j: FloatArray, t_j: FloatArray, *, positions_m: FloatArray,
-    leader_xy_m: FloatArray, cfg: FormationConfig,
+    leader_xy_m: FloatArray, cfg: FormationConfig, changing: BoolArray | None = None,
 ) -> tuple[FloatArray, bool]:
     """Stretch ``sigma`` (over ``tau_s``) where the retimed samples still break a limit.
 
@@ -116,11 +122,11 @@ def refine_warp(
     leader exceeds the acceleration budget or the speed limit, the clock is slowed by
     the acceleration excess (a smooth bend's acceleration scales as 1 / sigma^2, a
     kink's between two samples only as 1 / sigma, so the full ratio) or by the speed
-    excess. Returns the new sigma and whether nothing needed it.
+    excess (``changing``: :func:`kinematics`). Returns the new sigma and whether nothing needed it.
     """
     if t_j.shape[0] < 3:
         return sigma, True
-    speed, acc, moving = kinematics(t_j, positions_m, leader_xy_m)
+    speed, acc, moving = kinematics(t_j, positions_m, leader_xy_m, changing)
     # Back onto the leader's time (refine_excess_kernel): the largest excess of the new samples
     # near each tau (the two that bracket it and every one in the leader intervals on either
     # side: where the clock is slowed there are several new samples per leader sample, and a

@@ -11,7 +11,8 @@ from agri_common.field import field_from_dict
 from agri_formation import fanout
 from agri_formation.config import FormationConfig
 from agri_formation.demo_leader import boustrophedon_leader
-from agri_formation.resample_kernels import hermite_slopes, resampled_kernel
+from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_kernel
+from agri_formation.timelaw import kinematics
 
 
 def _resample(tau: np.ndarray, s0: np.ndarray, tau_j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,3 +87,25 @@ def test_a_resampled_plan_that_fails_a_check_is_planned_again_exactly(monkeypatc
     for a, b in zip(got.trajectories, want.trajectories, strict=True):
         np.testing.assert_array_equal(a.position_m, b.position_m)
         np.testing.assert_array_equal(a.spray, b.spray)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(4, 80), st.booleans())
+def test_kinematics_with_the_changing_mask_moves_where_it_did(seed: int, m: int, path_frame: bool) -> None:
+    rng = np.random.default_rng(seed)
+    t = np.arange(m) * 0.01
+    leader = np.cumsum(rng.normal(0.04, 0.01, (m, 2)), axis=0) + 30.0
+    s = np.repeat(np.array([-6.0, 0.0, 6.0])[:, None], m, axis=1)
+    a, b = sorted(rng.integers(0, m, 2))
+    s[0, a:b] += np.sin(np.linspace(0.0, np.pi, b - a)) * rng.uniform(0.0, 2.0)  # one detour
+    yaw = np.cumsum(rng.normal(0.0, 0.05, m)) if path_frame else np.zeros(m)
+    axis = np.ascontiguousarray(np.stack([-np.sin(yaw), np.cos(yaw)], axis=1))
+    pos = np.zeros((3, m, 3))
+    pos[..., :2] = leader[None] + s[..., None] * axis[None]
+    changing = np.empty(m - 1, dtype=np.bool_)
+    changing_kernel(s, axis, changing)
+    sp0, acc0, mv0 = kinematics(t, pos, leader)
+    sp1, acc1, mv1 = kinematics(t, pos, leader, changing)
+    np.testing.assert_array_equal(mv1, mv0)
+    np.testing.assert_allclose(acc1[mv1], acc0[mv0], rtol=1e-12)  # other windows: rounding only
+    np.testing.assert_allclose(sp1, sp0, rtol=1e-9)
