@@ -5,8 +5,9 @@ Pipeline (all ROS-free):
 1. validate the inputs (finite, increasing time, non-empty, the formation fits the field);
 2. lanes ``leader + o_i u`` and detours on the cross line (:mod:`agri_formation.deform`);
 3. the formation's time law: stretch the clock where a detour needs it, resample at
-   ``dt_s`` (:mod:`agri_formation.timelaw`) and recompute the detours on the new samples,
-   so the guarantees hold exactly at the published samples;
+   ``dt_s`` (:mod:`agri_formation.timelaw`) and carry the detours to the new samples
+   (:mod:`agri_formation.resample_kernels`; recomputed there when a check fails), so the
+   guarantees are checked exactly at the published samples;
 4. the mission wrap (:mod:`agri_formation.mission`);
 5. spray flags and section control (:mod:`agri_formation.section`);
 6. the guarantees checked on every sample (:mod:`agri_formation.checks`); a plan that
