@@ -7,7 +7,10 @@ then stays silent for ``status_timeout_s`` of wall time *and* of sim time is
 *dead* (both: a slow, overloaded run advances sim time slowly, and a
 stalled sim advances none, so neither alone proves a death): its drone is
 reported once and excluded from the completion rule (in lockstep the simulator
-drops it after ``lockstep_drone_timeout_s`` and the drone holds). The mission is
+drops it after ``lockstep_drone_timeout_s`` and the drone holds). A dead
+controller that is heard again is live again, and is reported once as *back*
+(an overloaded machine can stall every controller for longer than the timeout:
+the real-time MAVLink fleet at load 8-12 did at its start). The mission is
 *complete* when every live drone is LANDED and at least one drone landed.
 """
 
@@ -65,6 +68,8 @@ class FleetReport:
     drones: tuple[DroneView, ...]
     outcome: Outcome
     newly_dead: tuple[int, ...] = ()
+    newly_back: tuple[tuple[int, float], ...] = ()
+    """(drone id, wall s it was silent) of each dead controller heard again since the last report"""
 
     @property
     def progress_pct(self) -> float:
@@ -93,6 +98,7 @@ class FleetMonitor:
 
     config: MonitorConfig
     _views: list[DroneView] = field(default_factory=list)
+    _back: list[tuple[int, float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self._views = [DroneView(i) for i in range(self.config.n_drones)]
@@ -106,6 +112,9 @@ class FleetMonitor:
             ph = Phase(phase)
         except ValueError:
             return False
+        prev = self._views[drone_id]
+        if prev.dead and prev.last_seen_s is not None:
+            self._back.append((drone_id, wall_s - prev.last_seen_s))
         self._views[drone_id] = DroneView(drone_id, ph, float(progress_pct), detail, wall_s, sim_s, dead=False)
         return True
 
@@ -128,4 +137,5 @@ class FleetMonitor:
             outcome = Outcome.COMPLETE if len(live) == len(views) else Outcome.COMPLETE_WITH_LOSSES
         else:
             outcome = Outcome.RUNNING
-        return FleetReport(views, outcome, tuple(newly))
+        back, self._back = tuple(self._back), []
+        return FleetReport(views, outcome, tuple(newly), back)

@@ -241,6 +241,11 @@ class MissionNode(Node):
             self.get_logger().error(
                 f"drone {i}: controller dead (no mission status for {self.config.status_timeout_s:.1f} s, "
                 f"last phase {v.phase.name if v.phase else 'none'}, {v.progress_pct:.1f} %); its drone holds")
+        for i, silent_s in rep.newly_back:
+            v = rep.drones[i]
+            self.get_logger().warning(
+                f"drone {i}: controller back after {silent_s:.1f} s without mission status "
+                f"(phase {v.phase.name if v.phase else 'none'}, {v.progress_pct:.1f} %)")
         self.get_logger().info(rep.line(sim if sim > 0 else None, label="sim" if self.clock == "sim" else "t"))
         if self.exit_code is None and rep.outcome is not Outcome.RUNNING:
             self._finish(rep, *self._last)

@@ -45,6 +45,23 @@ def test_silent_controller_is_dead_once_and_the_others_still_complete() -> None:
     assert m.report(3.1).outcome is Outcome.COMPLETE_WITH_LOSSES
 
 
+def test_dead_controller_heard_again_is_back_once_and_counts_for_completion() -> None:
+    m = _mon(n=2, timeout_s=2.0)
+    m.on_status(0, int(Phase.TAKEOFF), 1.0, "", 0.0)
+    m.on_status(1, int(Phase.TAKEOFF), 1.0, "", 0.0)
+    m.on_status(1, int(Phase.TAKEOFF), 2.0, "", 2.4)
+    assert m.report(2.5).newly_dead == (0,)
+    m.on_status(0, int(Phase.SPRAY), 10.0, "", 3.5)
+    rep = m.report(3.6)
+    assert rep.dead == ()
+    assert rep.newly_back == ((0, pytest.approx(3.5)),), "silent from its last status at 0.0 s to 3.5 s"
+    assert m.report(3.7).newly_back == (), "a return is reported once"
+    m.on_status(0, int(Phase.LANDED), 100.0, "", 4.0)
+    assert m.report(4.1).outcome is Outcome.RUNNING, "drone 1 is live and not landed"
+    m.on_status(1, int(Phase.LANDED), 100.0, "", 4.2)
+    assert m.report(4.3).outcome is Outcome.COMPLETE, "no losses: the returned drone landed too"
+
+
 def test_never_heard_drones_are_not_dead_and_block_completion() -> None:
     m = _mon(n=2)
     m.on_status(0, int(Phase.LANDED), 100.0, "", 0.0)
