@@ -20,6 +20,7 @@ from agri_smc_controller.config import (
     FeedForward,
     Method,
     PidConfig,
+    PidGains,
     SmcConfig,
     SmcGains,
     Switching,
@@ -42,6 +43,23 @@ class ParamSpec:
 
 
 _G = SmcGains()
+_P = PidGains()
+_PID_GAINS: tuple[tuple[str, str], ...] = (
+    ("kp_xy", "horizontal position gain (1/s^2)"),
+    ("kd_xy", "horizontal velocity gain (1/s)"),
+    ("ki_xy", "horizontal integral gain (1/s^3)"),
+    ("kp_z", "vertical position gain (1/s^2)"),
+    ("kd_z", "vertical velocity gain (1/s)"),
+    ("ki_z", "vertical integral gain (1/s^3)"),
+    ("integral_limit_m_s", "bound of the position error integral (m s)"),
+    ("kp_att", "angle loop gain (1/s)"),
+    ("kp_rate", "body-rate loop gain (1/s)"),
+    ("ki_rate", "body-rate integral gain (1/s^2)"),
+    ("kp_yaw", "yaw angle gain (1/s)"),
+    ("kp_yaw_rate", "yaw rate gain (1/s)"),
+    ("rate_integral_limit_rad", "bound of the body-rate error integral (rad)"),
+)
+"""The cascaded PID baseline's gains (:class:`PidGains`), each a ``pid_<name>`` parameter."""
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("method", "smc", "controller: 'smc' (sliding mode, the paper's §3) or 'pid' (cascaded baseline)"),
     ParamSpec("control_rate_hz", 100.0, "control rate (Hz); real-time timer and nominal differencing step"),
@@ -68,6 +86,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("start_from_vehicle", False, "start the reference clock at the time on 'reference_start' (the MAVLink "
               "bridge, once its vehicle flies the reference); false: at the first state answered"),
     ParamSpec("status_rate_hz", 2.0, "rate of /drone_<i>/mission_status (Hz), > 0"),
+    *(ParamSpec(f"pid_{name}", float(getattr(_P, name)), f"PID baseline (method 'pid'): {text}, > 0")
+      for name, text in _PID_GAINS),
 )
 PARAMETER_NAMES = frozenset(p.name for p in PARAMETERS)
 
@@ -134,7 +154,12 @@ def build_settings(values: Mapping[str, ParamValue], vehicle: VehicleParams | No
     limits = ControllerLimits.from_vehicle(veh, max_tilt_rad=math.radians(tilt_deg))
     smc = SmcConfig(gains=gains, switching=switching, limits=limits, vehicle=veh, control_rate_hz=rate,
                     feedforward=feedforward)
-    pid = PidConfig(limits=limits, vehicle=veh, control_rate_hz=rate)
+    pid_values = {name: _float(merged, f"pid_{name}") for name, _ in _PID_GAINS}
+    for name, value in pid_values.items():
+        if not (math.isfinite(value) and value > 0.0):
+            raise ControllerConfigError(f"parameter pid_{name}={value!r} must be > 0")
+    pid_gains = PidGains(**pid_values)
+    pid = PidConfig(gains=pid_gains, limits=limits, vehicle=veh, control_rate_hz=rate)
     runtime = RuntimeConfig(
         lockstep=bool(merged["lockstep"]), require_reference=bool(merged["require_reference"]),
         state_timeout_s=_float(merged, "state_timeout_s"), landing_speed_mps=_float(merged, "landing_speed_mps"),

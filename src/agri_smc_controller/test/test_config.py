@@ -14,6 +14,7 @@ from agri_smc_controller import smc_laws as laws
 from agri_smc_controller.config import ControllerLimits, Method, PidGains, SmcConfig, SmcGains, Switching
 from agri_smc_controller.errors import ControllerConfigError
 from agri_smc_controller.params import PARAMETERS, build_settings
+from agri_smc_controller.pid import PidController
 from agri_smc_controller.smc import pack_smc_params
 
 STRICT_GAINS = ("c1", "k1", "k2", "c2", "k3", "k4", "eta1_mps2", "eta2_radps2", "phi1_mps", "phi2_radps", "eps",
@@ -79,6 +80,7 @@ def test_parameters_defaults_build_table_1_smc() -> None:
     ({"method": "adat"}, "method"), ({"switching": "tanh"}, "switching"), ({"c1": -8.0}, "c1"),
     ({"k4": 0.0}, "k4"), ({"max_tilt_deg": 95.0}, "max_tilt_deg"), ({"status_rate_hz": 0.0}, "status_rate_hz"),
     ({"k2": "ten"}, "k2"), ({"gain_c1": 8.0}, "unknown"), ({"state_timeout_s": -1.0}, "state_timeout_s"),
+    ({"pid_kp_xy": 0.0}, "pid_kp_xy"), ({"pid_ki_rate": float("nan")}, "pid_ki_rate"), ({"pid_kd_z": "x"}, "pid_kd_z"),
 ])
 def test_bad_parameters_are_rejected_with_the_name(values: dict[str, object], needle: str) -> None:
     with pytest.raises(ControllerConfigError, match=needle):
@@ -91,3 +93,12 @@ def test_parameters_select_method_and_switching() -> None:
     assert s.smc.switching is Switching.SGN
     assert s.smc.gains.c2 == 4.0
     assert type(s.make_controller()).__name__ == "PidController"
+
+
+def test_pid_gains_are_parameters_defaulting_to_the_baseline() -> None:
+    assert build_settings({}).pid.gains == PidGains()
+    s = build_settings({"method": "pid", "pid_kp_xy": 2.5, "pid_kp_rate": 20.0})
+    assert s.pid.gains == dataclasses.replace(PidGains(), kp_xy=2.5, kp_rate=20.0)
+    ctrl = s.make_controller()
+    assert isinstance(ctrl, PidController)
+    assert ctrl.config.gains.kp_xy == 2.5
