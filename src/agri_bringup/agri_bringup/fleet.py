@@ -188,6 +188,20 @@ def check_field(path: Path) -> Field:
         raise FleetConfigError(f"refusing to take off: field file {path}: {exc}") from exc
 
 
+def field_origin_params(fld: Field, path: Path) -> dict[str, object]:
+    """The bridges' ``field_origin_*`` parameters for real aircraft, from the field's WGS84 origin.
+
+    Each real vehicle reports its position from its own EKF origin (where it first had GPS); the bridge
+    places it in the field frame from that origin and the field's (:mod:`agri_mavlink_bridge.vehicle_frame`).
+    A field without an origin cannot place them: refused, nothing is started."""
+    if fld.origin is None:
+        raise FleetConfigError(
+            f"refusing to take off: field file {path} has no WGS84 origin, so real vehicles, each in the local "
+            "frame of its own EKF origin, cannot be placed on the field: use a GeoJSON field or add "
+            "'origin: {lat_deg: ..., lon_deg: ...}' (the field frame's (0, 0)) to the YAML field")
+    return {"field_origin_lat_deg": float(fld.origin.lat_deg), "field_origin_lon_deg": float(fld.origin.lon_deg)}
+
+
 def load_fleet_urls(path: Path, n_drones: int) -> list[str]:
     """Per-drone MAVLink URLs from a fleet file (``drones: [{id, url}, ...]``)."""
     try:
@@ -259,14 +273,17 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
                 **({"link_outages": ",".join(opts.link_outages)} if opts.link_outages else {}),
             }))
             urls = [f"udpout:127.0.0.1:{MAVLINK_SIM_BASE_PORT + i * MAVLINK_SIM_PORT_STEP}" for i in ids]
+            placement: dict[str, object] = {}  # the simulated vehicles share the field's origin
         else:
             urls = load_fleet_urls(opts.fleet_file, n)
+            placement = field_origin_params(check_field(opts.field_file), opts.field_file)
         for i, url in enumerate(urls):
             out.append(_spec(f"bridge_{i}", "agri_mavlink_bridge", "bridge_node", opts, {
                 "drone_id": i, "connection_url": url, "target_system": i + 1,
                 # simulated vehicles only: the bridge arms, takes off and lands by itself
                 "auto_start": opts.backend is Backend.MAVLINK_SIM,
                 "wait_for_fleet_start": True,  # real ones too: the operator's take-off, then one start
+                **placement,
             }, namespace=f"/drone_{i}"))
     if shared and not composed:
         out.append(_spec("controller_container", "agri_smc_controller", "controller_container", opts,

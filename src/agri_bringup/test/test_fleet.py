@@ -24,6 +24,9 @@ from agri_bringup.fleet import (
     load_fleet_urls,
 )
 
+GEO_FIELD = Path(__file__).resolve().parents[2] / "agri_planner" / "config" / "paper_field_test.geojson"
+"""The paper's field-test field at a WGS84 origin (what real aircraft need)."""
+
 
 def _arg(spec_args: tuple[str, ...], key: str) -> str:
     """Value of ``-p key:=value`` in a --ros-args list."""
@@ -122,7 +125,8 @@ def test_mavlink_sim_backend_has_a_bridge_per_drone_and_realtime_controllers() -
 def test_real_aircraft_are_never_auto_started(tmp_path: Path) -> None:
     f = tmp_path / "fleet.yaml"
     f.write_text("drones:\n  - {id: 0, url: 'udpin:0.0.0.0:15001'}\n")
-    procs = build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=1, fleet_file=f, bag_path="/b"))
+    procs = build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=1, fleet_file=f, bag_path="/b",
+                                         field_file=GEO_FIELD))
     bridges = [p for p in procs if p.exe == "bridge_node"]
     assert bridges
     assert all(_arg(b.ros_args, "auto_start") == "false" for b in bridges)
@@ -137,7 +141,7 @@ def test_mavlink_backend_takes_urls_from_the_fleet_file(tmp_path: Path) -> None:
     f = tmp_path / "fleet.yaml"
     f.write_text("drones:\n  - {id: 1, url: 'udpin:0.0.0.0:15001'}\n  - {id: 0, url: 'tcp:10.0.0.2:5760'}\n")
     assert load_fleet_urls(f, 2) == ["tcp:10.0.0.2:5760", "udpin:0.0.0.0:15001"]
-    procs = build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=2, fleet_file=f))
+    procs = build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=2, fleet_file=f, field_file=GEO_FIELD))
     assert [_arg(p.ros_args, "connection_url") for p in procs if p.exe == "bridge_node"] == [
         "tcp:10.0.0.2:5760", "udpin:0.0.0.0:15001"]
     with pytest.raises(FleetConfigError, match="no url for drones \\[2\\]"):
@@ -212,8 +216,8 @@ def test_ground_and_air_groups_partition_the_fleet(backend: Backend, n: int) -> 
     from agri_bringup.fleet import Group
 
     def names(group: Group) -> list[str]:
-        return [p.name for p in build_processes(FleetOptions(backend=backend, n_drones=n, bag_path="/b",
-                                                             group=group, fleet_file=_FLEET_FILE))]
+        return [p.name for p in build_processes(FleetOptions(backend=backend, n_drones=n, bag_path="/b", group=group,
+                                                             fleet_file=_FLEET_FILE, field_file=GEO_FIELD))]
 
     ground, air, every = names(Group.GROUND), names(Group.AIR), names(Group.ALL)
     assert sorted(ground + air) == sorted(every)
@@ -221,3 +225,18 @@ def test_ground_and_air_groups_partition_the_fleet(backend: Backend, n: int) -> 
 
 
 _FLEET_FILE = Path(__file__).resolve().parents[1] / "config" / "fleet_mavlink.yaml"
+
+
+def test_real_aircraft_are_placed_by_the_fields_origin_and_refused_without_one(tmp_path: Path) -> None:
+    f = tmp_path / "fleet.yaml"
+    f.write_text("drones:\n  - {id: 0, url: 'udpin:0.0.0.0:15001'}\n")
+    origin = check_field(GEO_FIELD).origin
+    assert origin is not None
+    procs = build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=1, fleet_file=f, field_file=GEO_FIELD))
+    bridge = next(p for p in procs if p.exe == "bridge_node")
+    assert float(_arg(bridge.ros_args, "field_origin_lat_deg")) == pytest.approx(origin.lat_deg)
+    assert float(_arg(bridge.ros_args, "field_origin_lon_deg")) == pytest.approx(origin.lon_deg)
+    with pytest.raises(FleetConfigError, match="has no WGS84 origin"):
+        build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=1, fleet_file=f))  # the YAML sim field
+    sim = build_processes(FleetOptions(backend=Backend.MAVLINK_SIM, n_drones=1))
+    assert "field_origin_lat_deg" not in " ".join(next(p for p in sim if p.exe == "bridge_node").ros_args)

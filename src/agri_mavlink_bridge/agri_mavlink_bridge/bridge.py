@@ -38,12 +38,18 @@ from agri_mavlink_bridge.setpoints import (
 )
 from agri_mavlink_bridge.signing import SigningKey
 from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
+from agri_mavlink_bridge.vehicle_frame import VehicleFrame
 
 LOG = logging.getLogger("agri_mavlink_bridge.bridge")
 STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_POSITION_INT", 33, 0.5),
               ("SYS_STATUS", 1, 0.04), ("BATTERY_STATUS", 147, 0.04))
 """(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
 SPRAY_REFRESH_S = 1.0
+MAV_CMD_REQUEST_MESSAGE = 512
+MSG_GPS_GLOBAL_ORIGIN = 49
+ORIGIN_REQUEST_PERIOD_S = 1.0
+"""With a field origin configured, GPS_GLOBAL_ORIGIN is requested this often (s) until it comes
+(:mod:`agri_mavlink_bridge.vehicle_frame`); positions count as unknown till then."""
 FLIGHT_OK_TELEMETRY_AGE_S = 0.5
 """``flight_health.flying`` needs a position this fresh: 25 missed LOCAL_POSITION_NED at 50 Hz tell a dropped link
 1 s before the HEARTBEAT timeout does (4 m less of the fleet flying on at the 4 m/s cruise). 0.3 s held
@@ -74,7 +80,9 @@ class Bridge(BridgeServices):
         self.sleep = sleep
         self.link = MavLink(config, key)
         self.failsafe = Failsafe(config.command_timeout_s, config.heartbeat_timeout_s)
-        self.telemetry = TelemetryTracker(config.autopilot, config.target_system)
+        self.telemetry = TelemetryTracker(config.autopilot, config.target_system,
+                                          frame=VehicleFrame(config.field_origin))
+        self._next_origin_request_s = -math.inf
         self.counters = BridgeCounters()
         self.decision = FailsafeDecision(LinkState.NO_LINK, HoldReason.NONE, spray_on=False)
         self._reference: Trajectory | None = None
@@ -232,6 +240,10 @@ class Bridge(BridgeServices):
         used = 0
         for msg in self.link.messages():
             used += int(self._handle(msg, now))
+        events = self.telemetry.frame_events
+        while events:
+            event = events.pop(0)
+            (LOG.info if self.telemetry.frame.known or "set" in event else LOG.error)("%s", event)
         return used
 
     def _handle(self, msg: Any, now_s: float) -> bool:
@@ -286,6 +298,11 @@ class Bridge(BridgeServices):
         if now >= self._next_timesync_s and self.failsafe.heartbeat_fresh(now):
             self._next_timesync_s = now + self.config.timesync_period_s
             self.link.send_timesync(self.latency.request(now))
+        if (self.telemetry.frame.needs_origin and now >= self._next_origin_request_s
+                and self.failsafe.heartbeat_fresh(now)):
+            self._next_origin_request_s = now + ORIGIN_REQUEST_PERIOD_S
+            request = (float(MSG_GPS_GLOBAL_ORIGIN), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            self.link.send_command(CommandLong(MAV_CMD_REQUEST_MESSAGE, request))
         have_ref = self._reference is not None or self.config.setpoint_mode is SetpointMode.ATTITUDE
         d = self.failsafe.tick(now, have_reference=have_ref)
         self.decision = d
@@ -375,7 +392,7 @@ class Bridge(BridgeServices):
             snap = self.snapshot()
             if not snap.have_position:
                 return None
-            self._hold = hold_target(snap.position_m, float(snap.attitude_rad[2]))
+            self._hold = hold_target(snap.position_m, float(snap.attitude_rad[2]), self.telemetry.frame.offset_enu_m)
         return self._hold
 
     def _active_setpoint(self, now_s: float) -> Setpoint | None:
@@ -389,7 +406,8 @@ class Bridge(BridgeServices):
         start = self._flight_start_s()
         t = now_s + setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
         clock = self._fleet_clock
-        return position_target(clock.warp(self._reference.sample(clock.reference_time_s(t, start)), t))
+        return position_target(clock.warp(self._reference.sample(clock.reference_time_s(t, start)), t),
+                               self.telemetry.frame.offset_enu_m)
 
     def _send_setpoint(self, sp: Setpoint) -> None:
         self.link.send_setpoint(sp)

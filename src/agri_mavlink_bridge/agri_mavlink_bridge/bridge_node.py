@@ -94,6 +94,10 @@ _DESCRIPTIONS: dict[str, str] = {
     "telemetry_rate_hz": "LOCAL_POSITION_NED / ATTITUDE rate requested by SET_MESSAGE_INTERVAL (Hz)",
     "guided_mode": "the mode setpoints are flown in (ArduPilot GUIDED or GUIDED_NOGPS, PX4 OFFBOARD)",
     "auto_start": "simulated fleets only: GUIDED, arm, take off to the reference, fly it and land on its own",
+    "field_origin_lat_deg": "WGS84 latitude of the field frame's origin (deg; the field file's origin); NaN: the "
+                            "vehicle's local frame is the field's (simulation). Set: positions are moved by the "
+                            "vehicle's EKF origin (GPS_GLOBAL_ORIGIN), and nothing flies until it is known",
+    "field_origin_lon_deg": "WGS84 longitude of the field frame's origin (deg); set with field_origin_lat_deg",
     "wait_for_fleet_start": "stream no reference until /fleet/start (mission_node's start barrier); 'ready' once at "
                             "the take-off height (auto_start's or the operator's take-off): one clock for the fleet",
 }
@@ -290,9 +294,13 @@ class BridgeNode(Node):
         return response
 
     def destroy_node(self) -> None:
-        """Spray off and close the link before the node goes."""
-        self.waker.stop()
-        self.bridge.close()
+        """Spray off and close the link before the node goes (a node whose configuration was refused in its
+        constructor has neither: rclpy's shutdown still destroys it)."""
+        waker, bridge = getattr(self, "waker", None), getattr(self, "bridge", None)
+        if waker is not None:
+            waker.stop()
+        if bridge is not None:
+            bridge.close()
         super().destroy_node()
 
 

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from agri_common.field import GeoOrigin
 from agri_common.vehicle import VehicleParams
 from agri_mavlink_bridge.errors import BridgeConfigError
 
@@ -81,12 +82,22 @@ class BridgeConfig:
     telemetry_rate_hz: float = 50.0
     guided_mode: str = "GUIDED"
     auto_start: bool = False
+    field_origin_lat_deg: float = math.nan
+    field_origin_lon_deg: float = math.nan
+    """WGS84 origin of the field's ENU frame (the field file's ``origin``); NaN (default): the vehicle's local frame is
+    the field frame (simulated vehicles). Set, the bridge moves positions by the vehicle's EKF origin
+    (:mod:`agri_mavlink_bridge.vehicle_frame`)."""
     wait_for_fleet_start: bool = False
     """Stream no reference until the fleet's one start time (``/fleet/start``), once at the take-off
     height (``auto_start``: the autopilot's take-off; else the operator's, see :mod:`fleet_start`),
     so that every drone flies the formation's plan on the same clock."""
 
     def __post_init__(self) -> None:
+        lat, lon = float(self.field_origin_lat_deg), float(self.field_origin_lon_deg)
+        if math.isnan(lat) != math.isnan(lon):
+            raise BridgeConfigError("field_origin_lat_deg and field_origin_lon_deg must be set together")
+        if not math.isnan(lat) and not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+            raise BridgeConfigError(f"field origin {lat}, {lon} is not a WGS84 latitude, longitude in degrees")
         object.__setattr__(self, "autopilot", _enum(Autopilot, self.autopilot, "autopilot"))
         object.__setattr__(self, "setpoint_mode", _enum(SetpointMode, self.setpoint_mode, "setpoint_mode"))
         object.__setattr__(self, "spray_actuator", _enum(SprayActuator, self.spray_actuator, "spray_actuator"))
@@ -126,6 +137,13 @@ class BridgeConfig:
             raise BridgeConfigError(
                 f"heartbeat_timeout_s={self.heartbeat_timeout_s} must exceed the 1 s HEARTBEAT period"
             )
+
+    @property
+    def field_origin(self) -> GeoOrigin | None:
+        """The field frame's WGS84 origin, or None (the vehicle's local frame is the field's)."""
+        if math.isnan(self.field_origin_lat_deg):
+            return None
+        return GeoOrigin(float(self.field_origin_lat_deg), float(self.field_origin_lon_deg))
 
     @property
     def setpoint_period_s(self) -> float:

@@ -77,20 +77,25 @@ class CommandLong:
     params: tuple[float, float, float, float, float, float, float]
 
 
-def position_target(ref: ReferencePoint) -> PositionTarget:
-    """Position target following a reference sample (ENU in, NED out)."""
+def position_target(ref: ReferencePoint, offset_enu_m: FloatArray | None = None) -> PositionTarget:
+    """Position target following a reference sample (field ENU in, vehicle NED out: the field-frame position
+    less ``offset_enu_m``, where the vehicle's local origin lies in the field frame; None: the same origin)."""
+    pos = ref.position_m if offset_enu_m is None else ref.position_m - offset_enu_m
     return PositionTarget(
         type_mask=MASK_POSITION_VELOCITY_ACCEL_YAW,
-        position_ned_m=enu_to_ned(ref.position_m), velocity_ned_mps=enu_to_ned(ref.velocity_mps),
+        position_ned_m=enu_to_ned(pos), velocity_ned_mps=enu_to_ned(ref.velocity_mps),
         acceleration_ned_mps2=enu_to_ned(ref.acceleration_mps2), yaw_ned_rad=yaw_enu_to_ned(ref.yaw_rad),
         yaw_rate_ned_radps=-ref.yaw_rate_radps,
     )
 
 
-def hold_target(position_enu_m: FloatArray, yaw_enu_rad: float) -> PositionTarget:
-    """Zero-velocity position target at ``position_enu_m`` keeping the heading."""
+def hold_target(position_enu_m: FloatArray, yaw_enu_rad: float,
+                offset_enu_m: FloatArray | None = None) -> PositionTarget:
+    """Zero-velocity position target at the field-frame ``position_enu_m`` keeping the heading (``offset_enu_m``
+    as in :func:`position_target`)."""
+    pos = position_enu_m if offset_enu_m is None else np.asarray(position_enu_m) - offset_enu_m
     return PositionTarget(
-        type_mask=MASK_POSITION_VELOCITY_YAW, position_ned_m=enu_to_ned(position_enu_m),
+        type_mask=MASK_POSITION_VELOCITY_YAW, position_ned_m=enu_to_ned(pos),
         velocity_ned_mps=np.zeros(3), acceleration_ned_mps2=np.zeros(3),
         yaw_ned_rad=yaw_enu_to_ned(yaw_enu_rad), is_hold=True,
     )

@@ -18,9 +18,11 @@ from agri_common.types import DroneStateCore, FloatArray
 from agri_mavlink_bridge.config import Autopilot
 from agri_mavlink_bridge.frames import euler_ned_to_enu, frd_to_flu, ned_to_enu
 from agri_mavlink_bridge.modes import MAV_MODE_FLAG_SAFETY_ARMED, mode_name
+from agri_mavlink_bridge.vehicle_frame import VehicleFrame
 
 TELEMETRY_TYPES = frozenset(
-    {"HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT", "SYS_STATUS", "BATTERY_STATUS"}
+    {"HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT", "SYS_STATUS", "BATTERY_STATUS",
+     "GPS_GLOBAL_ORIGIN"}
 )
 LANDED_ALT_M = 0.3
 """Relative altitude below which a slow vehicle counts as landed (m)."""
@@ -39,7 +41,8 @@ class TelemetryCounters:
 
 @dataclass(frozen=True)
 class VehicleSnapshot:
-    """The latest telemetry of the vehicle (ENU world, FLU body, SI)."""
+    """The latest telemetry of the vehicle (ENU world, FLU body, SI). Positions are in the field frame
+    (:mod:`agri_mavlink_bridge.vehicle_frame`); ``have_position`` is False until that frame is known."""
 
     position_m: FloatArray
     velocity_mps: FloatArray
@@ -93,6 +96,10 @@ class TelemetryTracker:
     _heartbeats: int = 0
     _position_time_s: float = -math.inf
     _position_boot_ms: int = -1
+    _have_relative_alt: bool = False
+    frame: VehicleFrame = field(default_factory=VehicleFrame)
+    frame_events: list[str] = field(default_factory=list)
+    """Messages of the frame tracker (origin set, moved or refused) for the bridge to log; it clears them."""
 
     def update(self, msg: Any, now_s: float) -> bool:
         """Take one decoded message (``get_type``, ``get_srcSystem`` and its fields)."""
@@ -116,12 +123,19 @@ class TelemetryTracker:
             self._have_position = True
             self._position_time_s = now_s
             self._position_boot_ms = int(msg.time_boot_ms)
+            self._ground_height()
         elif kind == "ATTITUDE":
             self._rpy_ned = np.array([msg.roll, msg.pitch, msg.yaw], dtype=np.float64)
             self._rates_frd = np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=np.float64)
             self._have_attitude = True
         elif kind == "GLOBAL_POSITION_INT":
             self._relative_alt_m = float(msg.relative_alt) / 1000.0
+            self._have_relative_alt = True
+            self._ground_height()
+        elif kind == "GPS_GLOBAL_ORIGIN":
+            event = self.frame.on_origin(int(msg.latitude), int(msg.longitude))
+            if event is not None:
+                self.frame_events.append(event)
         elif kind == "SYS_STATUS":
             present = int(msg.onboard_control_sensors_enabled)
             self._healthy = (int(msg.onboard_control_sensors_health) & present) == present
@@ -132,6 +146,11 @@ class TelemetryTracker:
         self.counters.accepted += 1
         return True
 
+    def _ground_height(self) -> None:
+        if self._have_position and self._have_relative_alt:
+            self.frame.on_ground_height(-float(self._pos_ned[2]), self._relative_alt_m,
+                                        bool(self._base_mode & MAV_MODE_FLAG_SAFETY_ARMED))
+
     def forget_position(self) -> None:
         """Mark the position as unknown (after a link loss: it is stale)."""
         self._have_position = False
@@ -140,13 +159,13 @@ class TelemetryTracker:
         """The current snapshot, converted to ENU/FLU."""
         battery_ok = self._battery_percent < 0 or self._battery_percent > LOW_BATTERY_PERCENT
         return VehicleSnapshot(
-            position_m=ned_to_enu(self._pos_ned), velocity_mps=ned_to_enu(self._vel_ned),
+            position_m=self.frame.to_field(ned_to_enu(self._pos_ned)), velocity_mps=ned_to_enu(self._vel_ned),
             attitude_rad=euler_ned_to_enu(self._rpy_ned), body_rate_radps=frd_to_flu(self._rates_frd),
             relative_alt_m=self._relative_alt_m, armed=bool(self._base_mode & MAV_MODE_FLAG_SAFETY_ARMED),
             mode=mode_name(self.autopilot, self._base_mode, self._custom_mode) if self._heartbeats else "",
             base_mode=self._base_mode, custom_mode=self._custom_mode, system_status=self._system_status,
             healthy=self._healthy and battery_ok, battery_percent=self._battery_percent,
-            have_position=self._have_position, have_attitude=self._have_attitude,
+            have_position=self._have_position and self.frame.known, have_attitude=self._have_attitude,
             heartbeat_count=self._heartbeats, position_time_s=self._position_time_s,
             position_boot_ms=self._position_boot_ms,
         )

@@ -31,4 +31,6 @@
     telemetry_rate_hz: 50.0
     guided_mode: "GUIDED"                        # ArduPilot GUIDED / GUIDED_NOGPS, PX4 OFFBOARD
     auto_start: false                            # simulated fleets only: GUIDED, arm, take off, fly, land by itself
+    field_origin_lat_deg: .nan                   # the field frame's WGS84 origin (deg); .nan: the vehicle's frame is the
+    field_origin_lon_deg: .nan                   #   field's (simulation); the fleet sets them for real aircraft
     wait_for_fleet_start: false                  # stream no reference before /fleet/start (fleet.sh sets it true)

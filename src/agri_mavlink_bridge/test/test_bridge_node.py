@@ -124,3 +124,19 @@ def test_services_state_and_parameters_over_a_signed_link(graph: tuple[Probe, No
     for secret_form in (SECRET.hex(), SECRET.hex().upper(), repr(SECRET), str(list(SECRET))):
         assert secret_form not in log
     assert key.with_name(key.name + ".timestamp").exists()
+
+
+@pytest.mark.parametrize(("params", "needle"), [
+    ({"field_origin_lat_deg": 34.75}, "must be set together"),
+    ({"field_origin_lat_deg": 95.0, "field_origin_lon_deg": 113.6}, "not a WGS84"),
+    ({"setpoint_rate_hz": 1.0}, "setpoint_rate_hz"),
+])
+def test_bad_parameters_exit_2_with_one_line(params: dict[str, object], needle: str) -> None:
+    import subprocess
+
+    run = subprocess.run(node_argv("agri_mavlink_bridge", "bridge_node", ros_args=ros_param_args(params)),
+                         capture_output=True, text=True, timeout=60, check=False)
+    lines = [line for line in run.stderr.splitlines() if line.strip()]
+    assert run.returncode == 2, run.stderr
+    assert len(lines) == 1, run.stderr  # no traceback from the half-built node's shutdown
+    assert needle in lines[0]

@@ -56,8 +56,8 @@ def replay() -> dict[str, VehicleSnapshot]:
 def test_every_vehicle_telemetry_message_is_used_and_gcs_ones_are_not(replay: dict[str, Any]) -> None:
     c = replay["counters"]
     # tlog md: ATTITUDE 1892 + LOCAL_POSITION_NED 1112 + GLOBAL_POSITION_INT 946 + SYS_STATUS 189
-    # + BATTERY_STATUS 189 + HEARTBEAT 103 from the vehicle
-    assert c.accepted == 1892 + 1112 + 946 + 189 + 189 + 103
+    # + BATTERY_STATUS 189 + HEARTBEAT 103 + GPS_GLOBAL_ORIGIN 2 from the vehicle
+    assert c.accepted == 1892 + 1112 + 946 + 189 + 189 + 103 + 2
     assert c.wrong_system == 97  # the GCS's own HEARTBEATs (system 255)
 
 
@@ -110,3 +110,29 @@ def test_gcs_setpoints_of_the_tlog_use_our_masks() -> None:
     assert masks_pos == {MASK_POSITION_ONLY, MASK_VELOCITY_ONLY}
     assert masks_att == {ATTITUDE_MASK_IGNORE_BODY_RATES}
     assert np.allclose(enu_to_ned(np.array([0.0, 20.0, 5.0])), [20.0, 0.0, -5.0])
+
+
+def test_the_recorded_vehicle_is_placed_by_its_gps_global_origin() -> None:
+    """ArduCopter sent GPS_GLOBAL_ORIGIN at origin set (19.87 s) and at arming: a field frame whose origin is
+    100 m west and 50 m south of it sees the whole flight 100 m east and 50 m north, and no position before."""
+    from agri_common.field import GeoOrigin
+    from agri_common.geojson import enu_to_lla
+    from agri_mavlink_bridge.vehicle_frame import VehicleFrame
+
+    msgs = _messages()
+    first = next(m for _t, m in msgs if m.get_type() == "GPS_GLOBAL_ORIGIN")
+    ekf = GeoOrigin(first.latitude * 1e-7, first.longitude * 1e-7)
+    lon, lat = enu_to_lla(np.array([[-100.0, -50.0]]), ekf)[0]
+    plain = TelemetryTracker(Autopilot.ARDUPILOT, target_system=1)
+    placed = TelemetryTracker(Autopilot.ARDUPILOT, target_system=1, frame=VehicleFrame(GeoOrigin(lat, lon)))
+    seen_before_origin = False
+    for t, msg in msgs:
+        plain.update(msg, t)
+        placed.update(msg, t)
+        if plain.snapshot().have_position and not placed.frame.known:
+            seen_before_origin |= placed.snapshot().have_position
+    assert not seen_before_origin
+    a, b = plain.snapshot(), placed.snapshot()
+    assert b.have_position
+    assert b.position_m - a.position_m == pytest.approx([100.0, 50.0, 0.0], abs=0.02)
+    assert placed.frame_events and "set" in placed.frame_events[0]

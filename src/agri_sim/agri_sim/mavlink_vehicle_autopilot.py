@@ -75,6 +75,8 @@ class CopterAutopilot:
         self.streams = StreamScheduler()
         self.home_enu_m = np.asarray(home_enu_m, dtype=np.float64).copy()
         self.geo_home = geo_home if geo_home is not None else GeoHome()
+        self.local_origin_enu_m = self.home_enu_m.copy() if config.ekf_origin_at_home else np.zeros(3)
+        """Where the EKF origin lies in the field frame (m): its local positions and targets are from here."""
         self.mode = STABILIZE
         self.armed = False
         self.land_complete = True
@@ -227,7 +229,8 @@ class CopterAutopilot:
         if self.mode != GUIDED or not self.armed or self.land_complete or int(msg.coordinate_frame) != 1:
             return  # on the ground ArduCopter only runs ground handling; a takeoff is not interrupted
         self.submode, self._target = position_target_from_msg(
-            msg, self.position_enu(), self.params["PILOT_SPEED_UP"] / 100.0, self.params["PILOT_SPEED_DN"] / 100.0)
+            msg, self.position_enu(), self.params["PILOT_SPEED_UP"] / 100.0, self.params["PILOT_SPEED_DN"] / 100.0,
+            self.local_origin_enu_m)
         self._target_s = now_s
         self._brake = None
 
@@ -340,13 +343,26 @@ class CopterAutopilot:
         del now_s
         return self.enc.heartbeat_encode(2, 3, self.base_mode(), self.mode, self.system_status())
 
+    def _origin_global(self) -> tuple[int, int, int]:
+        """(lat degE7, lon degE7, alt mm) of the EKF origin: the field origin, or (``ekf_origin_at_home``) home."""
+        if self.config.ekf_origin_at_home:
+            la, lo, al = self.geo_home.to_global(self.home_enu_m)
+        else:
+            h = self.geo_home
+            la, lo, al = h.lat_deg, h.lon_deg, h.alt_m
+        return round(la * 1e7), round(lo * 1e7), round(al * 1000)
+
+    def origin_message(self, now_s: float) -> Any:
+        """GPS_GLOBAL_ORIGIN (also the answer to MAV_CMD_REQUEST_MESSAGE 49)."""
+        lat, lon, alt = self._origin_global()
+        return self.enc.gps_global_origin_encode(lat, lon, alt, time_boot_ms(now_s) * 1000)
+
     def _send_home(self, now_s: float) -> None:
-        h = self.geo_home
-        lat, lon, alt = int(h.lat_deg * 1e7), int(h.lon_deg * 1e7), int(h.alt_m * 1000)
+        lat, lon, alt = self._origin_global()
         q = [1.0, 0.0, 0.0, 0.0]
         self.send(self.enc.home_position_encode(lat, lon, alt, 0.0, 0.0, 0.0, q, 0.0, 0.0, 0.0,
                                                 time_boot_ms(now_s) * 1000))
-        self.send(self.enc.gps_global_origin_encode(lat, lon, alt, time_boot_ms(now_s) * 1000))
+        self.send(self.origin_message(now_s))
 
     def _boot_events(self, now_s: float) -> None:
         b = self.config.boot
@@ -411,7 +427,9 @@ class CopterAutopilot:
         if msg_id == MSG_ATTITUDE:
             return encode_attitude(self.enc, now_s, s)
         if msg_id == MSG_LOCAL_POSITION_NED:
-            return encode_local_position(self.enc, now_s, s) if self.have_position(now_s) else None
+            if not self.have_position(now_s):
+                return None
+            return encode_local_position(self.enc, now_s, s, self.local_origin_enu_m)
         if msg_id == MSG_GLOBAL_POSITION_INT:
             home = self.geo_home if now_s >= self.config.boot.home_s else None
             return encode_global_position(self.enc, now_s, s, home, self.home_enu_m)

@@ -27,6 +27,8 @@ CMD_NAV_LAND = 21
 CMD_NAV_RTL = 20
 CMD_DO_SET_SERVO = 183
 CMD_DO_SET_RELAY = 181
+CMD_REQUEST_MESSAGE = 512
+MSG_GPS_GLOBAL_ORIGIN = 49
 FORCE_ARM_MAGIC = 21196
 ECHO_MASK_POS = 0x0DF8
 ECHO_MASK_VELACCEL = 0x0C07
@@ -68,6 +70,11 @@ class CommandHandler:
                 ap.text(4, why)
         elif cmd in (CMD_DO_SET_SERVO, CMD_DO_SET_RELAY):
             self._spray(cmd, msg)
+        elif cmd == CMD_REQUEST_MESSAGE and int(msg.param1) == MSG_GPS_GLOBAL_ORIGIN:
+            # ArduPilot accepts it; GPS_GLOBAL_ORIGIN goes out only once the EKF has an origin
+            self.ack(cmd, MAV_RESULT_ACCEPTED)
+            if now_s >= ap.config.boot.home_s:
+                ap.send(ap.origin_message(now_s))
         else:
             self.ack(cmd, MAV_RESULT_UNSUPPORTED)
 
@@ -142,7 +149,8 @@ class CommandHandler:
         if ap.mode != GUIDED or ap.submode in (Submode.ANGLE, Submode.NONE):
             return None
         t = ap.target(now_s)
-        p, v, a = enu_to_ned(t.position_m), enu_to_ned(t.velocity_mps), enu_to_ned(t.acceleration_mps2)
+        p = enu_to_ned(t.position_m - ap.local_origin_enu_m)
+        v, a = enu_to_ned(t.velocity_mps), enu_to_ned(t.acceleration_mps2)
         if ap.submode is Submode.TAKEOFF or not ap.armed:
             mask, p = ECHO_MASK_POS, p * 0.0
         elif ap.submode is Submode.POS:

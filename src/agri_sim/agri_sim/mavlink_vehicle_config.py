@@ -156,6 +156,10 @@ class EndpointConfig:
     spray_pwm_threshold_us: int = 1500
     params: CopterParams = field(default_factory=CopterParams)
     boot: BootTimeline = field(default_factory=BootTimeline)
+    ekf_origin_at_home: bool = False
+    """As a real fleet: the vehicle's EKF origin (the origin of its LOCAL_POSITION_NED, of the targets it takes and
+    of GPS_GLOBAL_ORIGIN) is where it boots, its home. False (default): every simulated vehicle shares the field
+    frame's origin, which the bridges then need not know."""
 
     def __post_init__(self) -> None:
         if not 1 <= self.system_id <= 255 or not 0 <= self.component_id <= 255:

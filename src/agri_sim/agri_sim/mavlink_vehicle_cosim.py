@@ -73,12 +73,14 @@ def free_udp_port() -> int:
 
 
 def one_vehicle(home_enu_m: tuple[float, float, float],
-                bridge_config: BridgeConfig | None = None, sprayer_tune: bool = False) -> tuple[CoSim, Bridge]:
+                bridge_config: BridgeConfig | None = None, sprayer_tune: bool = False,
+                ekf_origin_at_home: bool = False) -> tuple[CoSim, Bridge]:
     """A co-simulation of one quick-booting ArduCopter in calm air at ``home_enu_m`` and one bridge to it
     (``bridge_config``'s URL is replaced by the endpoint's; default: ``auto_start``). Fault injection:
     replace ``co.server.config`` with one that has ``link_outages`` (their start counts from the drone's
     first setpoint, ``co.server.first_setpoint_s``). ``sprayer_tune``: the vehicle flies
-    :data:`agri_sim.mavlink_vehicle_config.SPRAYER_TUNE` (else ArduCopter's defaults)."""
+    :data:`agri_sim.mavlink_vehicle_config.SPRAYER_TUNE` (else ArduCopter's defaults). ``ekf_origin_at_home``: its
+    local frame starts at its home, as a real vehicle's (see ``EndpointConfig``)."""
     from dataclasses import replace
 
     from agri_sim.disturbance import DisturbanceConfig
@@ -88,7 +90,8 @@ def one_vehicle(home_enu_m: tuple[float, float, float],
     port = free_udp_port()
     params = CopterParams(**SPRAYER_TUNE) if sprayer_tune else CopterParams()
     server = VehicleServer(ServerConfig(endpoints=(EndpointConfig(url=f"udpin:127.0.0.1:{port}",
-                                                                  boot=BootTimeline.quick(), params=params),),
+                                                                  boot=BootTimeline.quick(), params=params,
+                                                                  ekf_origin_at_home=ekf_origin_at_home),),
                                         homes_enu_m=(home_enu_m,), disturbance=DisturbanceConfig.calm()))
     co = CoSim(server)
     url = f"udpout:127.0.0.1:{port}"

@@ -36,12 +36,16 @@ class Submode(Enum):
 
 
 def position_target_from_msg(msg: Any, current_enu_m: FloatArray, max_climb_mps: float,
-                             max_descent_mps: float) -> tuple[Submode, GuidedTarget]:
-    """Sub-mode and target of one SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED frame)."""
+                             max_descent_mps: float,
+                             origin_enu_m: FloatArray | None = None) -> tuple[Submode, GuidedTarget]:
+    """Sub-mode and target of one SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED frame, from the EKF origin at
+    ``origin_enu_m`` in the field frame; None: the field's); the target comes back in the field frame."""
     mask = int(msg.type_mask)
     use_pos, use_vel, use_acc = not mask & 0x7, not mask & 0x38, not mask & 0x1C0
     yaw = math.nan if mask & 0x400 else yaw_ned_to_enu(float(msg.yaw))
     pos = ned_to_enu(np.array([msg.x, msg.y, msg.z])) if use_pos else current_enu_m
+    if use_pos and origin_enu_m is not None:
+        pos = pos + origin_enu_m
     vel = ned_to_enu(np.array([msg.vx, msg.vy, msg.vz])) if use_vel else np.zeros(3)
     acc = ned_to_enu(np.array([msg.afx, msg.afy, msg.afz])) if use_acc else np.zeros(3)
     if use_pos and not (use_vel or use_acc):

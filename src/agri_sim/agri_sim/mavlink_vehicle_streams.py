@@ -100,9 +100,10 @@ def time_boot_ms(now_s: float) -> int:
     return int(now_s * 1000.0) & 0xFFFFFFFF
 
 
-def encode_local_position(enc: Any, now_s: float, s: DroneStateCore) -> Any:
-    """LOCAL_POSITION_NED of the sim state."""
-    p, v = enu_to_ned(s.position_m), enu_to_ned(s.velocity_mps)
+def encode_local_position(enc: Any, now_s: float, s: DroneStateCore, origin_enu_m: Any = None) -> Any:
+    """LOCAL_POSITION_NED of the sim state, from the EKF origin at ``origin_enu_m`` (field ENU; None: the field's)."""
+    pos = s.position_m if origin_enu_m is None else s.position_m - origin_enu_m
+    p, v = enu_to_ned(pos), enu_to_ned(s.velocity_mps)
     return enc.local_position_ned_encode(time_boot_ms(now_s), *(float(x) for x in p), *(float(x) for x in v))
 
 

@@ -13,8 +13,10 @@ import pytest
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, Phase
 from agri_mavlink_bridge.autostart import Stage, takeoff_plan
+from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.setpoints import PositionTarget
 from agri_sim.mavlink_vehicle_cosim import one_vehicle
+from agri_sim.mavlink_vehicle_streams import GeoHome
 
 pytestmark = pytest.mark.slow
 
@@ -89,3 +91,45 @@ def test_auto_start_takes_off_flies_the_reference_and_lands() -> None:
     assert max(errors) < 0.3  # it flew the reference (calm air; ArduCopter's default tuning)
     assert float(np.linalg.norm(final_xy - ref.position_m[-1, 0:2])) < 0.3  # and landed where it ends
     assert t_first > 0.0
+
+
+def _fly(ref: Trajectory, bridge_config: BridgeConfig) -> tuple[float, float, float]:
+    """Fly ``ref`` with a vehicle whose EKF origin is its home; (the largest error of the true position from the
+    reference while flying it, of the bridge's reported position from the true one, and the landing's miss), m."""
+    home = tuple(float(v) for v in ref.position_m[0])
+    co, bridge = one_vehicle(home, bridge_config, ekf_origin_at_home=True)  # type: ignore[arg-type]
+    assert bridge.autostart is not None
+    flown, reported = [0.0], [0.0]
+    try:
+        bridge.on_reference(ref)
+        z = np.zeros(3)
+        co.feed[0] = lambda: bridge.on_command(ControlCommand(z, 392.0, z, z))
+        while bridge.autostart.stage is not Stage.DONE and co.t < ref.duration_s + 60.0:
+            co.advance(0.1)
+            truth = co.server.sim.states()[0].position_m
+            if bridge.snapshot().have_position:
+                reported.append(float(np.linalg.norm(bridge.snapshot().position_m - truth)))
+            if bridge.autostart.stage is Stage.FLYING:
+                want = ref.sample(co.t - bridge.autostart.flight_start_s).position_m
+                flown.append(float(np.linalg.norm(truth - want)))
+        miss = float(np.linalg.norm(co.server.sim.states()[0].position_m[0:2] - ref.position_m[-1, 0:2]))
+    finally:
+        co.close()
+    assert bridge.autostart.stage is Stage.DONE
+    return max(flown), max(reported), miss
+
+
+def test_field_origin_moves_positions_by_the_vehicles_own_ekf_origin() -> None:
+    """A real vehicle's local frame starts where it booted. With the field origin set, the bridge reads the
+    vehicle's GPS_GLOBAL_ORIGIN and flies the field-frame reference where it is; without, the whole flight
+    is shifted by the home's offset from the field origin (here 40 m east, 25 m south)."""
+    ref = _short_mission(home=(40.0, -25.0, 0.0))
+    origin = GeoHome()  # the simulated vehicles' field origin
+    placed = BridgeConfig(auto_start=True, field_origin_lat_deg=origin.lat_deg, field_origin_lon_deg=origin.lon_deg)
+    flown, reported, miss = _fly(ref, placed)
+    assert flown < 0.3
+    assert reported < 0.05, "the reported position is the true one in the field frame (degE7 origin: ~1 cm)"
+    assert miss < 0.3
+    _flown, reported_naive, miss_naive = _fly(ref, BridgeConfig(auto_start=True))
+    assert reported_naive > 40.0, "without the field origin the bridge reports the vehicle's local frame"
+    assert miss_naive > 40.0, "and flies the reference from the vehicle's home: the whole mission misplaced"
