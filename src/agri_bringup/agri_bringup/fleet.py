@@ -202,6 +202,17 @@ def field_origin_params(fld: Field, path: Path) -> dict[str, object]:
     return {"field_origin_lat_deg": float(fld.origin.lat_deg), "field_origin_lon_deg": float(fld.origin.lon_deg)}
 
 
+def sim_field_origin_params(fld: Field) -> dict[str, object]:
+    """``field_origin_*`` for the simulated vehicles and their bridges: the field's WGS84 origin, or the
+    simulator's default (:class:`agri_sim.mavlink_vehicle_streams.GeoHome`) for a field without one."""
+    if fld.origin is not None:
+        return {"field_origin_lat_deg": float(fld.origin.lat_deg), "field_origin_lon_deg": float(fld.origin.lon_deg)}
+    from agri_sim.mavlink_vehicle_streams import GeoHome
+
+    home = GeoHome()
+    return {"field_origin_lat_deg": home.lat_deg, "field_origin_lon_deg": home.lon_deg}
+
+
 def load_fleet_urls(path: Path, n_drones: int) -> list[str]:
     """Per-drone MAVLink URLs from a fleet file (``drones: [{id, url}, ...]``)."""
     try:
@@ -267,13 +278,16 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         out.append(_spec("sim", "agri_sim", "sim_node", opts, sim_params))
     else:
         if opts.backend is Backend.MAVLINK_SIM:
+            # as real aircraft: each simulated vehicle's EKF origin is its home, and the bridges place them on the
+            # field from the field's origin (the simulator's default one for a field without)
+            placement = sim_field_origin_params(check_field(opts.field_file))
             out.append(_spec("mavlink_vehicle", "agri_sim", "mavlink_vehicle", opts, {
                 "n_drones": n, "seed": opts.seed, "homes_m": [float(v) for v in homes.reshape(-1)],
                 "base_port": MAVLINK_SIM_BASE_PORT, "port_step": MAVLINK_SIM_PORT_STEP, "boot": "quick",
+                "ekf_origin_at_home": True, **placement,
                 **({"link_outages": ",".join(opts.link_outages)} if opts.link_outages else {}),
             }))
             urls = [f"udpout:127.0.0.1:{MAVLINK_SIM_BASE_PORT + i * MAVLINK_SIM_PORT_STEP}" for i in ids]
-            placement: dict[str, object] = {}  # the simulated vehicles share the field's origin
         else:
             urls = load_fleet_urls(opts.fleet_file, n)
             placement = field_origin_params(check_field(opts.field_file), opts.field_file)

@@ -238,5 +238,10 @@ def test_real_aircraft_are_placed_by_the_fields_origin_and_refused_without_one(t
     assert float(_arg(bridge.ros_args, "field_origin_lon_deg")) == pytest.approx(origin.lon_deg)
     with pytest.raises(FleetConfigError, match="has no WGS84 origin"):
         build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=1, fleet_file=f))  # the YAML sim field
+    # the simulated ones too: EKF origins at their homes, placed from the field origin the simulator is given
     sim = build_processes(FleetOptions(backend=Backend.MAVLINK_SIM, n_drones=1))
-    assert "field_origin_lat_deg" not in " ".join(next(p for p in sim if p.exe == "bridge_node").ros_args)
+    vehicle = next(p for p in sim if p.exe == "mavlink_vehicle")
+    sim_bridge = next(p for p in sim if p.exe == "bridge_node")
+    assert _arg(vehicle.ros_args, "ekf_origin_at_home") == "true"
+    for key in ("field_origin_lat_deg", "field_origin_lon_deg"):
+        assert _arg(vehicle.ros_args, key) == _arg(sim_bridge.ros_args, key)

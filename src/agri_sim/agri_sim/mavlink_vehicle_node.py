@@ -8,6 +8,7 @@ i * port_step>`` with MAVLink system id ``first_system_id + i``.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
@@ -24,6 +25,7 @@ from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.errors import SimConfigError
 from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig, parse_parm_file
 from agri_sim.mavlink_vehicle_server import LinkOutage, ServerConfig, VehicleServer
+from agri_sim.mavlink_vehicle_streams import GeoHome
 
 PARAMS: dict[str, tuple[Any, str]] = {
     "n_drones": (1, "number of simulated vehicles (one MAVLink port each)"),
@@ -44,6 +46,11 @@ PARAMS: dict[str, tuple[Any, str]] = {
     "link_outages": ("", "fault injection: radio dropouts DRONE:START_S:DURATION_S[,...], both ways, START_S "
                          "counted from the drone's first setpoint (its flight on the reference) ('' = none)"),
     "key_file": ("", "MAVLink 2 signing key file; when set, unsigned or badly signed packets are refused"),
+    "ekf_origin_at_home": (False, "as real vehicles: each one's EKF origin (LOCAL_POSITION_NED, targets, "
+                                  "GPS_GLOBAL_ORIGIN) at its home; false: all at the field frame's origin"),
+    "field_origin_lat_deg": (math.nan, "WGS84 latitude of the field frame's origin (deg); NaN: 34.7512, as the "
+                                       "reference SITL session's home"),
+    "field_origin_lon_deg": (math.nan, "WGS84 longitude of the field frame's origin (deg); NaN: 113.6205"),
 }
 
 
@@ -81,13 +88,18 @@ class MavlinkVehicleNode(Node):
                              "MOT_THST_HOVER": float(p["hover_thrust"]), **overrides})
         endpoints = tuple(
             EndpointConfig(url=f"udpin:{p['bind_address']}:{int(p['base_port']) + i * int(p['port_step'])}",
-                           system_id=int(p["first_system_id"]) + i, params=cp, boot=boot)
+                           system_id=int(p["first_system_id"]) + i, params=cp, boot=boot,
+                           ekf_origin_at_home=bool(p["ekf_origin_at_home"]))
             for i in range(n))
+        lat, lon = float(p["field_origin_lat_deg"]), float(p["field_origin_lon_deg"])
+        if math.isnan(lat) != math.isnan(lon) or not (math.isnan(lat) or (-90 <= lat <= 90 and -180 <= lon <= 180)):
+            raise SimConfigError(f"field origin {lat}, {lon}: give both, in WGS84 degrees, or neither")
+        geo = GeoHome() if math.isnan(lat) else GeoHome(lat, lon, GeoHome().alt_m)
         key = load_key(p["key_file"]) if p["key_file"] else None
         outages = tuple(LinkOutage.parse(x.strip()) for x in str(p["link_outages"]).split(",") if x.strip())
         self.server = VehicleServer(ServerConfig(endpoints=endpoints, homes_enu_m=homes_t,
                                                  speedup=float(p["speedup"]), disturbance=dist,
-                                                 seed=int(p["seed"]), link_outages=outages), key)
+                                                 seed=int(p["seed"]), link_outages=outages, geo_origin=geo), key)
         self.server.start()
         self.get_logger().info(
             f"{n} simulated ArduCopter(s) on {', '.join(e.url for e in endpoints)}, speedup {p['speedup']}, "

@@ -36,6 +36,7 @@ from agri_sim.fleet import FleetSim, SimConfig
 from agri_sim.mavlink_vehicle_autopilot import CopterAutopilot
 from agri_sim.mavlink_vehicle_config import EndpointConfig
 from agri_sim.mavlink_vehicle_control import CopterInnerLoops, InnerLoopGains, TargetKind
+from agri_sim.mavlink_vehicle_streams import GeoHome
 
 LOG = logging.getLogger("agri_sim.mavlink_vehicle")
 MAX_CATCH_UP_STEPS = 20
@@ -96,6 +97,8 @@ class ServerConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     seed: int = 0
     link_outages: tuple[LinkOutage, ...] = ()
+    geo_origin: GeoHome = field(default_factory=GeoHome)
+    """WGS84 position of the field frame's (0, 0, 0): GLOBAL_POSITION_INT, HOME_POSITION, GPS_GLOBAL_ORIGIN."""
 
     def __post_init__(self) -> None:
         bad = [o for o in self.link_outages if o.drone >= len(self.endpoints)]
@@ -121,7 +124,7 @@ class VehicleServer:
         self.sim = FleetSim(config.vehicle, config.disturbance, n, homes, seed=config.seed,
                             config=SimConfig(control_rate_hz=config.control_rate_hz))
         hover = config.endpoints[0].params.MOT_THST_HOVER
-        self.autopilots = [CopterAutopilot(e, homes[i]) for i, e in enumerate(config.endpoints)]
+        self.autopilots = [CopterAutopilot(e, homes[i], config.geo_origin) for i, e in enumerate(config.endpoints)]
         self.loops = [CopterInnerLoops(config.vehicle, InnerLoopGains.from_params(e.params), hover_thrust=hover)
                       for e in config.endpoints]
         self._param_generation = [0] * n
