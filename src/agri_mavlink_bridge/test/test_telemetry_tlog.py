@@ -135,4 +135,5 @@ def test_the_recorded_vehicle_is_placed_by_its_gps_global_origin() -> None:
     a, b = plain.snapshot(), placed.snapshot()
     assert b.have_position
     assert b.position_m - a.position_m == pytest.approx([100.0, 50.0, 0.0], abs=0.02)
-    assert placed.frame_events and "set" in placed.frame_events[0]
+    assert placed.frame_events
+    assert "set" in placed.frame_events[0]
