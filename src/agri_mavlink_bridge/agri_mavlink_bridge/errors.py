@@ -24,3 +24,7 @@ class CommandRefusedError(AgriError, RuntimeError):
 
 class CommandTimeoutError(AgriError, TimeoutError):
     """No COMMAND_ACK (or confirming HEARTBEAT) arrived in time."""
+
+
+class FenceError(AgriError, ValueError):
+    """A geofence cannot be made or would stop the drone on its own plan."""
