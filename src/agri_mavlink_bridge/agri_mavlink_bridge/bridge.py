@@ -22,6 +22,8 @@ from agri_common.types import ControlCommand, DroneStateCore
 from agri_mavlink_bridge.autostart import AutoStart, Stage
 from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
+from agri_mavlink_bridge.fence_service import BridgeFence
+from agri_mavlink_bridge.fence_upload import FenceUpload
 from agri_mavlink_bridge.fleet_start import FleetStartGate
 from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
@@ -68,7 +70,7 @@ class BridgeCounters:
     holds_sent: int = 0
 
 
-class Bridge(BridgeServices):
+class Bridge(BridgeServices, BridgeFence):
     """One drone's bridge over a :class:`MavLink`."""
 
     def __init__(self, config: BridgeConfig, key: SigningKey | None = None,
@@ -106,6 +108,8 @@ class Bridge(BridgeServices):
                                        wait_for_fleet_start=config.wait_for_fleet_start)
         self.start_gate = FleetStartGate() if config.wait_for_fleet_start and not config.auto_start else None
         self._next_timesync_s = -math.inf
+        self.fence_upload: FenceUpload | None = None
+        """The latest fence upload (:meth:`BridgeFence.start_fence_upload`), driven by poll and tick."""
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
         self.on_telemetry: Callable[[str], None] | None = None
@@ -266,6 +270,9 @@ class Bridge(BridgeServices):
             if first:
                 self._request_streams()
             return True
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"):
+            self._on_mission(msg, kind, now_s)
+            return False
         if kind == "TIMESYNC":
             if int(msg.tc1) != 0:  # a reply to ours (a request from the vehicle has tc1 = 0: not answered)
                 self.latency.on_reply(int(msg.ts1), now_s, int(msg.tc1))
@@ -303,6 +310,7 @@ class Bridge(BridgeServices):
             self._next_origin_request_s = now + ORIGIN_REQUEST_PERIOD_S
             request = (float(MSG_GPS_GLOBAL_ORIGIN), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
             self.link.send_command(CommandLong(MAV_CMD_REQUEST_MESSAGE, request))
+        self._tick_fence(now)
         have_ref = self._reference is not None or self.config.setpoint_mode is SetpointMode.ATTITUDE
         d = self.failsafe.tick(now, have_reference=have_ref)
         self.decision = d

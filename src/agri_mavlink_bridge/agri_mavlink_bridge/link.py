@@ -21,6 +21,8 @@ from pymavlink import mavutil
 
 from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.errors import LinkError
+from agri_mavlink_bridge.fence import MAV_FRAME_GLOBAL
+from agri_mavlink_bridge.fence_upload import MissionCount, MissionItem
 from agri_mavlink_bridge.setpoints import MAV_FRAME_LOCAL_NED, AttitudeTarget, CommandLong, PositionTarget
 from agri_mavlink_bridge.signing import SigningKey, initial_timestamp, save_timestamp
 
@@ -167,6 +169,19 @@ class MavLink:
         c = self.config
         self._send(self._mav().command_long_encode(c.target_system, c.target_component, cmd.command,
                                                    confirmation, *cmd.params))
+
+    def send_mission(self, out: MissionCount | MissionItem) -> None:
+        """MISSION_COUNT or MISSION_ITEM_INT (frame GLOBAL, degE7) of a fence upload."""
+        if self._conn is None:
+            return  # closed (reopening with backoff): nothing to send on
+        c, mav = self.config, self._mav()
+        if isinstance(out, MissionCount):
+            self._send(mav.mission_count_encode(c.target_system, c.target_component, out.count, out.mission_type))
+            return
+        it = out.item
+        self._send(mav.mission_item_int_encode(c.target_system, c.target_component, out.seq, MAV_FRAME_GLOBAL,
+                                               it.command, 0, 1, float(it.param1), 0.0, 0.0, 0.0, it.lat_e7,
+                                               it.lon_e7, 0.0, out.mission_type))
 
     def send_set_mode(self, base_mode: int, custom_mode: int) -> None:
         """SET_MODE message (ArduPilot answers with a HEARTBEAT only)."""

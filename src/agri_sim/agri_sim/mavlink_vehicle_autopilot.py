@@ -34,6 +34,7 @@ from agri_mavlink_bridge.modes import COPTER_MODES
 from agri_sim.mavlink_vehicle_command import CommandHandler
 from agri_sim.mavlink_vehicle_config import COPTER_PARAM_COUNT, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_control import GuidedTarget, TargetKind
+from agri_sim.mavlink_vehicle_fence import VehicleFence
 from agri_sim.mavlink_vehicle_guided import Submode, attitude_target_from_msg, braking_target, position_target_from_msg
 from agri_sim.mavlink_vehicle_streams import (
     MSG_ATTITUDE,
@@ -95,6 +96,7 @@ class CopterAutopilot:
         self._ready_flag = False
         self._brake: tuple[float, FloatArray, FloatArray] | None = None
         self.commands = CommandHandler(self)
+        self.fence = VehicleFence(self)
         self.param_generation = 0
         """Incremented by every accepted PARAM_SET (the server then rebuilds the inner-loop gains)."""
 
@@ -313,6 +315,10 @@ class CopterAutopilot:
                     self.text(SEV_WARNING, why)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self.on_position_target(msg, now_s)
+        elif kind == "MISSION_COUNT":
+            self.fence.on_count(msg)
+        elif kind == "MISSION_ITEM_INT":
+            self.fence.on_item(msg)
         elif kind == "SET_ATTITUDE_TARGET":
             self.on_attitude_target(msg, now_s)
         elif kind == "REQUEST_DATA_STREAM":
@@ -381,6 +387,10 @@ class CopterAutopilot:
             self.text(SEV_CRITICAL, "PreArm: Need Position Estimate")
 
     def _flight_logic(self, now_s: float) -> None:
+        if self._state is not None and self.fence.check(self._state.position_m, self.armed and not self.land_complete):
+            self.text(SEV_CRITICAL, "Fence Breach")
+            if self.mode != RTL:
+                self.set_mode(RTL, now_s)  # FENCE_ACTION 1
         if not self.armed or self._state is None:
             return
         s = self._state

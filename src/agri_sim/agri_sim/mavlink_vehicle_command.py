@@ -28,6 +28,7 @@ CMD_NAV_RTL = 20
 CMD_DO_SET_SERVO = 183
 CMD_DO_SET_RELAY = 181
 CMD_REQUEST_MESSAGE = 512
+CMD_DO_FENCE_ENABLE = 207
 MSG_GPS_GLOBAL_ORIGIN = 49
 FORCE_ARM_MAGIC = 21196
 ECHO_MASK_POS = 0x0DF8
@@ -70,6 +71,8 @@ class CommandHandler:
                 ap.text(4, why)
         elif cmd in (CMD_DO_SET_SERVO, CMD_DO_SET_RELAY):
             self._spray(cmd, msg)
+        elif cmd == CMD_DO_FENCE_ENABLE:
+            self.ack(cmd, MAV_RESULT_ACCEPTED if ap.fence.on_enable(float(msg.param1)) else MAV_RESULT_FAILED)
         elif cmd == CMD_REQUEST_MESSAGE and int(msg.param1) == MSG_GPS_GLOBAL_ORIGIN:
             # ArduPilot accepts it; GPS_GLOBAL_ORIGIN goes out only once the EKF has an origin
             self.ack(cmd, MAV_RESULT_ACCEPTED)

@@ -1,0 +1,100 @@
+"""The bridge's fence upload over its link (a mixin of :class:`agri_mavlink_bridge.bridge.Bridge`).
+
+:meth:`BridgeFence.start_fence_upload` sends MISSION_COUNT and returns; the bridge's ``poll`` hands the
+vehicle's MISSION_REQUEST(_INT) and MISSION_ACK to :meth:`BridgeFence._on_mission`, and its ``tick`` restarts
+a silent upload. :meth:`BridgeFence.upload_fence` does the same and waits, then enables the fence
+(ArduPilot: MAV_CMD_DO_FENCE_ENABLE; PX4 enforces an uploaded fence by its GF_ACTION parameter).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from agri_mavlink_bridge.config import Autopilot, BridgeConfig
+from agri_mavlink_bridge.fence import FenceItem
+from agri_mavlink_bridge.fence_upload import FenceUpload, UploadState
+from agri_mavlink_bridge.setpoints import CommandLong
+
+if TYPE_CHECKING:
+    from agri_mavlink_bridge.link import MavLink
+    from agri_mavlink_bridge.services import CommandResult
+
+LOG = logging.getLogger("agri_mavlink_bridge.bridge")
+MAV_CMD_DO_FENCE_ENABLE = 207
+
+
+class BridgeFence:
+    """Fence upload; the bridge provides the attributes declared here."""
+
+    config: BridgeConfig
+    link: MavLink
+    clock: Callable[[], float]
+    sleep: Callable[[float], None]
+    fence_upload: FenceUpload | None
+
+    def poll(self) -> int:
+        raise NotImplementedError
+
+    def tick(self) -> Any:
+        raise NotImplementedError
+
+    def command(self, cmd: CommandLong, what: str, timeout_s: float | None = None) -> CommandResult:
+        raise NotImplementedError
+
+    def start_fence_upload(self, items: tuple[FenceItem, ...]) -> None:
+        """Begin uploading a fence (replacing any upload in progress); :attr:`fence_upload` tells how it goes."""
+        self.fence_upload = FenceUpload(items, step_timeout_s=self.config.ack_timeout_s)
+        self.link.send_mission(self.fence_upload.start(self.clock()))
+
+    def upload_fence(self, items: tuple[FenceItem, ...], timeout_s: float = 20.0) -> CommandResult:
+        """Upload ``items``, polling and ticking until the vehicle's ACK, then enable the fence (ArduPilot)."""
+        from agri_mavlink_bridge.services import CommandResult
+
+        self.start_fence_upload(items)
+        up = self.fence_upload
+        assert up is not None
+        deadline = self.clock() + timeout_s
+        next_tick = self.clock() + self.config.setpoint_period_s
+        while up.state is UploadState.SENDING and self.clock() < deadline:
+            self.poll()
+            if self.clock() >= next_tick:
+                self.tick()
+                next_tick += self.config.setpoint_period_s
+            self.sleep(0.002)
+        if up.state is UploadState.SENDING:
+            return CommandResult(False, f"fence upload: not done within {timeout_s:.1f} s")
+        if up.state is UploadState.FAILED:
+            return CommandResult(False, f"fence upload: {up.reason}")
+        if self.config.autopilot is Autopilot.PX4:
+            return CommandResult(True, f"fence uploaded ({len(items)} items; PX4 enforces it by GF_ACTION)")
+        enabled = self.command(CommandLong(MAV_CMD_DO_FENCE_ENABLE, (1.0, 0, 0, 0, 0, 0, 0)), "fence enable")
+        if not enabled.success:
+            return enabled
+        return CommandResult(True, f"fence uploaded ({len(items)} items) and enabled")
+
+    def _on_mission(self, msg: Any, kind: str, now_s: float) -> None:
+        up = self.fence_upload
+        if up is None:
+            return
+        if kind == "MISSION_ACK":
+            up.on_ack(int(msg.type), int(msg.mission_type))
+            if up.reason:
+                LOG.error("fence upload: %s", up.reason)
+            elif up.state is UploadState.DONE:
+                LOG.info("fence uploaded: %d items", len(up.items))
+            return
+        out = up.on_request(int(msg.seq), int(msg.mission_type), now_s)
+        if out is not None:
+            self.link.send_mission(out)
+
+    def _tick_fence(self, now_s: float) -> None:
+        up = self.fence_upload
+        if up is None or up.state is not UploadState.SENDING:
+            return
+        again = up.tick(now_s)
+        if again is not None:
+            self.link.send_mission(again)
+        elif up.reason:
+            LOG.error("fence upload: %s", up.reason)
