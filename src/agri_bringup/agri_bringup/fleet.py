@@ -297,6 +297,8 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
                 # simulated vehicles only: the bridge arms, takes off and lands by itself
                 "auto_start": opts.backend is Backend.MAVLINK_SIM,
                 "wait_for_fleet_start": True,  # real ones too: the operator's take-off, then one start
+                # the autopilot's own geofence from the field and each drone's plan; no flight without it
+                "fence_field_file": str(opts.field_file),
                 **placement,
             }, namespace=f"/drone_{i}"))
     if shared and not composed:

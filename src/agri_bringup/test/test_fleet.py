@@ -236,6 +236,7 @@ def test_real_aircraft_are_placed_by_the_fields_origin_and_refused_without_one(t
     bridge = next(p for p in procs if p.exe == "bridge_node")
     assert float(_arg(bridge.ros_args, "field_origin_lat_deg")) == pytest.approx(origin.lat_deg)
     assert float(_arg(bridge.ros_args, "field_origin_lon_deg")) == pytest.approx(origin.lon_deg)
+    assert _arg(bridge.ros_args, "fence_field_file") == str(GEO_FIELD)
     with pytest.raises(FleetConfigError, match="has no WGS84 origin"):
         build_processes(FleetOptions(backend=Backend.MAVLINK, n_drones=1, fleet_file=f))  # the YAML sim field
     # the simulated ones too: EKF origins at their homes, placed from the field origin the simulator is given

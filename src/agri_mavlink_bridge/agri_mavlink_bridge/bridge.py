@@ -22,6 +22,7 @@ from agri_common.types import ControlCommand, DroneStateCore
 from agri_mavlink_bridge.autostart import AutoStart, Stage
 from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
+from agri_mavlink_bridge.fence import FenceItem
 from agri_mavlink_bridge.fence_service import BridgeFence
 from agri_mavlink_bridge.fence_upload import FenceUpload
 from agri_mavlink_bridge.fleet_start import FleetStartGate
@@ -109,6 +110,8 @@ class Bridge(BridgeServices, BridgeFence):
         self.start_gate = FleetStartGate() if config.wait_for_fleet_start and not config.auto_start else None
         self._next_timesync_s = -math.inf
         self.fence_upload: FenceUpload | None = None
+        self._fence_wanted: tuple[FenceItem, ...] | None = None
+        self._fence_retry_s = -math.inf
         """The latest fence upload (:meth:`BridgeFence.start_fence_upload`), driven by poll and tick."""
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -340,13 +343,14 @@ class Bridge(BridgeServices, BridgeFence):
             LOG.info("link up on %s: vehicle mode %s, %s", self.config.connection_url, snap.mode,
                      "armed" if snap.armed else "disarmed")
             self._warned_unreachable = False
-        if self.autostart is not None:
+        fence_ok = self.fence_ready or not self.config.require_fence
+        if self.autostart is not None and fence_ok:  # no take-off before the vehicle holds its fence
             start_cmd = self.autostart.step(now, self.snapshot(), self.config.guided_mode, self._reference, self._acks)
             if start_cmd is not None:
                 self.link.send_command(start_cmd)
         if self.start_gate is not None:
             self.start_gate.step(now, self.snapshot(), self.config.guided_mode, self._reference)
-        streaming = self._vehicle_accepts_setpoints()
+        streaming = self._vehicle_accepts_setpoints() and fence_ok
         if self.autostart is not None and not self.autostart.streaming:
             streaming = False  # the autopilot is taking off on its own: no target may cut that short
         if self.start_gate is not None and not self.start_gate.streaming:

@@ -17,8 +17,10 @@ The signing key is read from ``key_file``; only the path is a parameter.
 from __future__ import annotations
 
 import logging
+import math
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -32,6 +34,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool
 
 from agri_common.errors import AgriError, TrajectoryError
+from agri_common.field import Field, GeoOrigin, load_field
 from agri_common.fleet_clock import FleetClockError
 from agri_common.msg_convert import (
     command_from_msg,
@@ -42,7 +45,8 @@ from agri_common.msg_convert import (
 )
 from agri_mavlink_bridge.bridge import Bridge
 from agri_mavlink_bridge.config import BridgeConfig
-from agri_mavlink_bridge.errors import BridgeConfigError, SigningKeyError
+from agri_mavlink_bridge.errors import BridgeConfigError, FenceError, SigningKeyError
+from agri_mavlink_bridge.fence import fence_for
 from agri_mavlink_bridge.signing import key_file_is_private, load_key
 from agri_mavlink_bridge.waker import ReadableWaker
 from agri_msgs.msg import DroneCommand, DroneState, FleetHold, FlightHealth
@@ -61,6 +65,8 @@ silence as a dead bridge."""
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LIVE = ("setpoint_rate_hz", "setpoint_lead_s", "hover_thrust")
+NODE_ONLY = frozenset({"drone_id", "fence_field_file"})
+"""Parameters of the node itself, not of :class:`BridgeConfig`."""
 """Parameters that may change while running; the others are fixed at start (rejected on set)."""
 
 _DESCRIPTIONS: dict[str, str] = {
@@ -98,6 +104,9 @@ _DESCRIPTIONS: dict[str, str] = {
                             "vehicle's local frame is the field's (simulation). Set: positions are moved by the "
                             "vehicle's EKF origin (GPS_GLOBAL_ORIGIN), and nothing flies until it is known",
     "field_origin_lon_deg": "WGS84 longitude of the field frame's origin (deg); set with field_origin_lat_deg",
+    "fence_field_file": "field file (YAML or GeoJSON, with a WGS84 origin or field_origin_* set): upload a fence made "
+                        "from it and each reference (agri_mavlink_bridge.fence) and fly nothing before the vehicle "
+                        "holds it; '': no fence",
     "wait_for_fleet_start": "stream no reference until /fleet/start (mission_node's start barrier); 'ready' once at "
                             "the take-off height (auto_start's or the operator's take-off): one clock for the fleet",
 }
@@ -109,9 +118,9 @@ class BridgeNode(Node):
     def __init__(self) -> None:
         super().__init__("bridge")
         defaults = BridgeConfig()
-        values: dict[str, Any] = {"drone_id": 0}
+        values: dict[str, Any] = {"drone_id": 0, "fence_field_file": ""}
         for name in _DESCRIPTIONS:
-            if name == "drone_id":
+            if name in NODE_ONLY:
                 continue
             value = getattr(defaults, name)
             values[name] = value.value if hasattr(value, "value") else value
@@ -119,6 +128,8 @@ class BridgeNode(Node):
             self.declare_parameter(name, value, ParameterDescriptor(
                 description=_DESCRIPTIONS[name], type=_param_type(value), read_only=False))
         self.drone_id = int(self.get_parameter("drone_id").value)
+        self.fence_field, self.fence_origin = _fence_field(str(self.get_parameter("fence_field_file").value),
+                                                           self.get_parameter)
         self.config = self._config_from({n: self.get_parameter(n).value for n in values})
         key = load_key(self.config.key_file) if self.config.key_file else None
         if key is not None and not key_file_is_private(key.path):
@@ -157,8 +168,8 @@ class BridgeNode(Node):
 
     @staticmethod
     def _config_from(values: dict[str, Any]) -> BridgeConfig:
-        kwargs = {k: v for k, v in values.items() if k != "drone_id"}
-        return BridgeConfig(**kwargs)
+        kwargs = {k: v for k, v in values.items() if k not in NODE_ONLY}
+        return BridgeConfig(**kwargs, require_fence=bool(values.get("fence_field_file")))
 
     def _on_set(self, params: list[Any]) -> SetParametersResult:
         changes = {p.name: p.value for p in params}
@@ -196,6 +207,16 @@ class BridgeNode(Node):
             start = time.monotonic() - age_s
         self.bridge.on_reference(traj, start)
         self.get_logger().info(f"reference: {traj.n} samples, {traj.duration_s:.1f} s")
+        if self.fence_field is not None and self.fence_origin is not None:
+            try:
+                fence = fence_for(self.fence_field, self.fence_origin, traj.position_m,
+                                  source=f"drone {self.drone_id}'s reference")
+            except FenceError as exc:
+                self.get_logger().error(f"no fence for this reference, so nothing is flown: {exc}")
+                return
+            self.bridge.set_fence(fence.items)
+            self.get_logger().info(f"fence for the reference: {len(fence.inclusion_enu_m)}-vertex inclusion polygon, "
+                                   f"{len(fence.exclusions)} exclusion circle(s); uploading")
 
     def _on_telemetry(self, kind: str) -> None:
         have_pos = self.bridge.snapshot().have_position
@@ -302,6 +323,22 @@ class BridgeNode(Node):
         if bridge is not None:
             bridge.close()
         super().destroy_node()
+
+
+def _fence_field(path: str, get: Any) -> tuple[Field | None, GeoOrigin | None]:
+    """The fence's field and its WGS84 origin (the field's own, else ``field_origin_*``); (None, None) without one."""
+    if not path:
+        return None, None
+    try:
+        fld = load_field(Path(path))
+    except (OSError, ValueError) as exc:
+        raise BridgeConfigError(f"fence_field_file {path}: {exc}") from exc
+    lat, lon = float(get("field_origin_lat_deg").value), float(get("field_origin_lon_deg").value)
+    origin = fld.origin if fld.origin is not None else (None if math.isnan(lat) else GeoOrigin(lat, lon))
+    if origin is None:
+        raise BridgeConfigError(f"fence_field_file {path} has no WGS84 origin and field_origin_* are not set: "
+                                "a fence is in WGS84")
+    return fld, origin
 
 
 def _param_type(value: object) -> int:

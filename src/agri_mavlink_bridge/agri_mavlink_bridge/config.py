@@ -87,6 +87,9 @@ class BridgeConfig:
     """WGS84 origin of the field's ENU frame (the field file's ``origin``); NaN (default): the vehicle's local frame is
     the field frame (simulated vehicles). Set, the bridge moves positions by the vehicle's EKF origin
     (:mod:`agri_mavlink_bridge.vehicle_frame`)."""
+    require_fence: bool = False
+    """Stream no reference, and (``auto_start``) do not take off, until the vehicle holds the fence wanted for it
+    (:meth:`agri_mavlink_bridge.bridge.Bridge.set_fence`): the node sets it with a ``fence_field_file``."""
     wait_for_fleet_start: bool = False
     """Stream no reference until the fleet's one start time (``/fleet/start``), once at the take-off
     height (``auto_start``: the autopilot's take-off; else the operator's, see :mod:`fleet_start`),

@@ -23,6 +23,8 @@ if TYPE_CHECKING:
 
 LOG = logging.getLogger("agri_mavlink_bridge.bridge")
 MAV_CMD_DO_FENCE_ENABLE = 207
+FENCE_RETRY_S = 5.0
+"""A failed upload of the wanted fence is started again this long after it failed (s)."""
 
 
 class BridgeFence:
@@ -33,6 +35,12 @@ class BridgeFence:
     clock: Callable[[], float]
     sleep: Callable[[float], None]
     fence_upload: FenceUpload | None
+    _fence_wanted: tuple[FenceItem, ...] | None
+    _fence_retry_s: float
+
+    @property
+    def link_ok(self) -> bool:
+        raise NotImplementedError
 
     def poll(self) -> int:
         raise NotImplementedError
@@ -42,6 +50,20 @@ class BridgeFence:
 
     def command(self, cmd: CommandLong, what: str, timeout_s: float | None = None) -> CommandResult:
         raise NotImplementedError
+
+    def set_fence(self, items: tuple[FenceItem, ...]) -> None:
+        """The fence the vehicle should hold (for the current reference): uploaded by ``tick`` whenever the link
+        is up and it is not yet on the vehicle, again after a failure (every :data:`FENCE_RETRY_S`)."""
+        if items != self._fence_wanted:
+            self._fence_wanted, self._fence_retry_s = items, -float("inf")
+
+    @property
+    def fence_ready(self) -> bool:
+        """The wanted fence is on the vehicle (True when none is wanted)."""
+        if self._fence_wanted is None:
+            return True
+        up = self.fence_upload
+        return up is not None and up.items == self._fence_wanted and up.state is UploadState.DONE
 
     def start_fence_upload(self, items: tuple[FenceItem, ...]) -> None:
         """Begin uploading a fence (replacing any upload in progress); :attr:`fence_upload` tells how it goes."""
@@ -84,13 +106,20 @@ class BridgeFence:
                 LOG.error("fence upload: %s", up.reason)
             elif up.state is UploadState.DONE:
                 LOG.info("fence uploaded: %d items", len(up.items))
+                if self.config.autopilot is Autopilot.ARDUPILOT and up.items == self._fence_wanted:
+                    self.link.send_command(CommandLong(MAV_CMD_DO_FENCE_ENABLE, (1.0, 0, 0, 0, 0, 0, 0)))
             return
         out = up.on_request(int(msg.seq), int(msg.mission_type), now_s)
         if out is not None:
             self.link.send_mission(out)
 
     def _tick_fence(self, now_s: float) -> None:
-        up = self.fence_upload
+        wanted, up = self._fence_wanted, self.fence_upload
+        if wanted is not None and self.link_ok and now_s >= self._fence_retry_s and (
+                up is None or up.items != wanted or up.state is UploadState.FAILED):
+            self._fence_retry_s = now_s + FENCE_RETRY_S
+            self.start_fence_upload(wanted)
+            return
         if up is None or up.state is not UploadState.SENDING:
             return
         again = up.tick(now_s)

@@ -33,4 +33,5 @@
     auto_start: false                            # simulated fleets only: GUIDED, arm, take off, fly, land by itself
     field_origin_lat_deg: .nan                   # the field frame's WGS84 origin (deg); .nan: the vehicle's frame is the
     field_origin_lon_deg: .nan                   #   field's (simulation); the fleet sets them for real aircraft
+    fence_field_file: ""                         # field file of the fence uploaded per reference; "": no fence
     wait_for_fleet_start: false                  # stream no reference before /fleet/start (fleet.sh sets it true)
