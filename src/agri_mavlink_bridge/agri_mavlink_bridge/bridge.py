@@ -343,7 +343,7 @@ class Bridge(BridgeServices, BridgeFence):
             LOG.info("link up on %s: vehicle mode %s, %s", self.config.connection_url, snap.mode,
                      "armed" if snap.armed else "disarmed")
             self._warned_unreachable = False
-        fence_ok = self.fence_ready or not self.config.require_fence
+        fence_ok = not self.config.require_fence or self.fence_ready
         if self.autostart is not None and fence_ok:  # no take-off before the vehicle holds its fence
             start_cmd = self.autostart.step(now, self.snapshot(), self.config.guided_mode, self._reference, self._acks)
             if start_cmd is not None:

@@ -213,6 +213,7 @@ class BridgeNode(Node):
                                   source=f"drone {self.drone_id}'s reference")
             except FenceError as exc:
                 self.get_logger().error(f"no fence for this reference, so nothing is flown: {exc}")
+                self.bridge.set_fence(None)
                 return
             self.bridge.set_fence(fence.items)
             self.get_logger().info(f"fence for the reference: {len(fence.inclusion_enu_m)}-vertex inclusion polygon, "

@@ -51,17 +51,18 @@ class BridgeFence:
     def command(self, cmd: CommandLong, what: str, timeout_s: float | None = None) -> CommandResult:
         raise NotImplementedError
 
-    def set_fence(self, items: tuple[FenceItem, ...]) -> None:
+    def set_fence(self, items: tuple[FenceItem, ...] | None) -> None:
         """The fence the vehicle should hold (for the current reference): uploaded by ``tick`` whenever the link
-        is up and it is not yet on the vehicle, again after a failure (every :data:`FENCE_RETRY_S`)."""
+        is up and it is not yet on the vehicle, again after a failure (every :data:`FENCE_RETRY_S`). None: no
+        fence is wanted (with ``require_fence`` nothing then flies: a reference without its fence)."""
         if items != self._fence_wanted:
             self._fence_wanted, self._fence_retry_s = items, -float("inf")
 
     @property
     def fence_ready(self) -> bool:
-        """The wanted fence is on the vehicle (True when none is wanted)."""
+        """A fence is wanted and is on the vehicle."""
         if self._fence_wanted is None:
-            return True
+            return False
         up = self.fence_upload
         return up is not None and up.items == self._fence_wanted and up.state is UploadState.DONE
 

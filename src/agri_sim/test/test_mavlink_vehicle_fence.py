@@ -94,3 +94,32 @@ def test_a_drone_flying_into_an_exclusion_circle_is_sent_home_by_its_autopilot()
     assert ap.fence.breaches == 1  # type: ignore[attr-defined]
     assert "Fence Breach" in texts
     assert stage is not Stage.DONE
+
+
+def test_a_bridge_that_requires_a_fence_takes_off_only_once_the_vehicle_holds_it() -> None:
+    ref = _east_leg()
+    fld = _field(pole_x_m=40.0)
+    assert fld.origin is not None
+    co, bridge = one_vehicle(HOME, BridgeConfig(auto_start=True, require_fence=True))
+    ap = co.server.autopilots[0]
+    assert bridge.autostart is not None
+    try:
+        bridge.on_reference(ref)
+        z = np.zeros(3)
+        co.feed[0] = lambda: bridge.on_command(ControlCommand(z, 392.0, z, z))
+        co.advance(8.0)  # booted, position known: it would have armed by now
+        assert bridge.autostart.stage is Stage.WAIT
+        assert not ap.armed
+        assert bridge.counters.setpoints_sent == 0
+        bridge.set_fence(fence_for(fld, fld.origin, ref.position_m).items)
+        co.advance(6.0)
+        assert bridge.fence_ready
+        assert ap.fence.enabled, "enabled after the upload without a blocking call"
+        assert ap.armed
+        assert bridge.autostart.stage is not Stage.WAIT
+        bridge.set_fence(None)  # a reference without its fence: nothing more is streamed
+        sent = bridge.counters.setpoints_sent
+        co.advance(1.0)
+        assert bridge.counters.setpoints_sent == sent
+    finally:
+        co.close()
