@@ -36,22 +36,8 @@ from agri_sim.mavlink_vehicle_config import COPTER_PARAM_COUNT, CopterParams, En
 from agri_sim.mavlink_vehicle_control import GuidedTarget, TargetKind
 from agri_sim.mavlink_vehicle_fence import VehicleFence
 from agri_sim.mavlink_vehicle_guided import Submode, attitude_target_from_msg, braking_target, position_target_from_msg
-from agri_sim.mavlink_vehicle_streams import (
-    MSG_ATTITUDE,
-    MSG_BATTERY_STATUS,
-    MSG_GLOBAL_POSITION_INT,
-    MSG_LOCAL_POSITION_NED,
-    MSG_POSITION_TARGET_LOCAL_NED,
-    MSG_SYS_STATUS,
-    GeoHome,
-    StreamScheduler,
-    encode_attitude,
-    encode_battery_status,
-    encode_global_position,
-    encode_local_position,
-    encode_sys_status,
-    time_boot_ms,
-)
+from agri_sim.mavlink_vehicle_streams import GeoHome, StreamScheduler
+from agri_sim.mavlink_vehicle_telemetry import AutopilotTelemetry
 
 STABILIZE, ALT_HOLD, GUIDED, LOITER, RTL, LAND, BRAKE, GUIDED_NOGPS = (
     COPTER_MODES[n] for n in ("STABILIZE", "ALT_HOLD", "GUIDED", "LOITER", "RTL", "LAND", "BRAKE", "GUIDED_NOGPS"))
@@ -65,7 +51,7 @@ AIRBORNE_ALT_M = 1.0
 TOUCHDOWN_DISARM_S = 2.0
 
 
-class CopterAutopilot:
+class CopterAutopilot(AutopilotTelemetry):
     """One simulated ArduCopter (see the module doc). ``home_enu_m`` is where it boots."""
 
     def __init__(self, config: EndpointConfig, home_enu_m: FloatArray, geo_home: GeoHome | None = None) -> None:
@@ -349,27 +335,6 @@ class CopterAutopilot:
         del now_s
         return self.enc.heartbeat_encode(2, 3, self.base_mode(), self.mode, self.system_status())
 
-    def _origin_global(self) -> tuple[int, int, int]:
-        """(lat degE7, lon degE7, alt mm) of the EKF origin: the field origin, or (``ekf_origin_at_home``) home."""
-        if self.config.ekf_origin_at_home:
-            la, lo, al = self.geo_home.to_global(self.home_enu_m)
-        else:
-            h = self.geo_home
-            la, lo, al = h.lat_deg, h.lon_deg, h.alt_m
-        return round(la * 1e7), round(lo * 1e7), round(al * 1000)
-
-    def origin_message(self, now_s: float) -> Any:
-        """GPS_GLOBAL_ORIGIN (also the answer to MAV_CMD_REQUEST_MESSAGE 49)."""
-        lat, lon, alt = self._origin_global()
-        return self.enc.gps_global_origin_encode(lat, lon, alt, time_boot_ms(now_s) * 1000)
-
-    def _send_home(self, now_s: float) -> None:
-        lat, lon, alt = self._origin_global()
-        q = [1.0, 0.0, 0.0, 0.0]
-        self.send(self.enc.home_position_encode(lat, lon, alt, 0.0, 0.0, 0.0, q, 0.0, 0.0, 0.0,
-                                                time_boot_ms(now_s) * 1000))
-        self.send(self.origin_message(now_s))
-
     def _boot_events(self, now_s: float) -> None:
         b = self.config.boot
         events = ((b.ready_s, "ready", "ArduPilot Ready"), (b.home_s, "home", "EKF3 IMU0 origin set"),
@@ -432,26 +397,3 @@ class CopterAutopilot:
             msg = self._stream_message(msg_id, now_s, state)
             if msg is not None:
                 self.send(msg)
-
-    def _stream_message(self, msg_id: int, now_s: float, s: DroneStateCore) -> Any:
-        if msg_id == MSG_ATTITUDE:
-            return encode_attitude(self.enc, now_s, s)
-        if msg_id == MSG_LOCAL_POSITION_NED:
-            if not self.have_position(now_s):
-                return None
-            return encode_local_position(self.enc, now_s, s, self.local_origin_enu_m)
-        if msg_id == MSG_GLOBAL_POSITION_INT:
-            home = self.geo_home if now_s >= self.config.boot.home_s else None
-            return encode_global_position(self.enc, now_s, s, home, self.home_enu_m)
-        if msg_id == MSG_SYS_STATUS:
-            return encode_sys_status(self.enc, self._battery_percent(s))
-        if msg_id == MSG_BATTERY_STATUS:
-            return encode_battery_status(self.enc, self._battery_percent(s))
-        if msg_id == MSG_POSITION_TARGET_LOCAL_NED:
-            return self.commands.position_target_echo(now_s)
-        return None
-
-    @staticmethod
-    def _battery_percent(s: DroneStateCore) -> int:
-        del s
-        return 90
