@@ -20,23 +20,21 @@ from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore
 from agri_mavlink_bridge.autostart import AutoStart, Stage
-from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
+from agri_mavlink_bridge.bridge_stream import BridgeStream
+from agri_mavlink_bridge.config import BridgeConfig, SetpointMode
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
 from agri_mavlink_bridge.fence import FenceItem
 from agri_mavlink_bridge.fence_service import BridgeFence
 from agri_mavlink_bridge.fence_upload import FenceUpload
 from agri_mavlink_bridge.fleet_start import FleetStartGate
-from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
+from agri_mavlink_bridge.latency import LatencyEstimator
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
-from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S, distance_to_reference_m, rejoin_lag_s
+from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S, rejoin_lag_s
 from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE, BridgeServices
 from agri_mavlink_bridge.setpoints import (
     CommandLong,
     Setpoint,
-    attitude_target,
-    hold_target,
-    position_target,
     spray_command,
 )
 from agri_mavlink_bridge.signing import SigningKey
@@ -47,7 +45,6 @@ LOG = logging.getLogger("agri_mavlink_bridge.bridge")
 STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_POSITION_INT", 33, 0.5),
               ("SYS_STATUS", 1, 0.04), ("BATTERY_STATUS", 147, 0.04))
 """(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
-SPRAY_REFRESH_S = 1.0
 MAV_CMD_REQUEST_MESSAGE = 512
 MSG_GPS_GLOBAL_ORIGIN = 49
 ORIGIN_REQUEST_PERIOD_S = 1.0
@@ -71,7 +68,7 @@ class BridgeCounters:
     holds_sent: int = 0
 
 
-class Bridge(BridgeServices, BridgeFence):
+class Bridge(BridgeServices, BridgeFence, BridgeStream):
     """One drone's bridge over a :class:`MavLink`."""
 
     def __init__(self, config: BridgeConfig, key: SigningKey | None = None,
@@ -378,60 +375,6 @@ class Bridge(BridgeServices, BridgeFence):
                 self.flying_reference = True
         self._update_spray(d.spray_on, now)
         return d
-
-    def _distance_to_reference(self, now_s: float) -> float:
-        ref = self._reference_now(now_s)
-        return math.nan if ref is None else distance_to_reference_m(ref[0], ref[1], self.snapshot().position_m)
-
-    def _vehicle_accepts_setpoints(self) -> bool:
-        """ArduPilot takes targets only in GUIDED / GUIDED_NOGPS; PX4 needs the stream before OFFBOARD."""
-        if self.config.autopilot is Autopilot.PX4:
-            return True
-        return self.snapshot().mode in ("GUIDED", "GUIDED_NOGPS")
-
-    def _check_unreachable(self, now_s: float) -> None:
-        waited = min(now_s - self._opened_s, self.failsafe.link_down_for_s(now_s))
-        if waited > self.config.connect_timeout_s:
-            if not self._warned_unreachable:
-                LOG.error("no HEARTBEAT from system %d on %s for %.1f s: vehicle unreachable, reopening with backoff",
-                          self.config.target_system, self.config.connection_url, waited)
-                self._warned_unreachable = True
-            self.link.reopen(now_s)
-            self._opened_s = math.nan
-
-    def _hold_setpoint(self) -> Setpoint | None:
-        if self._hold is None:
-            snap = self.snapshot()
-            if not snap.have_position:
-                return None
-            self._hold = hold_target(snap.position_m, float(snap.attitude_rad[2]), self.telemetry.frame.offset_enu_m)
-        return self._hold
-
-    def _active_setpoint(self, now_s: float) -> Setpoint | None:
-        cmd = self.failsafe.command
-        if self.config.setpoint_mode is SetpointMode.ATTITUDE:
-            return attitude_target(cmd, self.config) if cmd is not None else None
-        if self._reference is None or (self.autostart is not None and not self.autostart.streaming):
-            return None
-        if self.start_gate is not None and not self.start_gate.streaming:
-            return None
-        start = self._flight_start_s()
-        t = now_s + setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
-        clock = self._fleet_clock
-        return position_target(clock.warp(self._reference.sample(clock.reference_time_s(t, start)), t),
-                               self.telemetry.frame.offset_enu_m)
-
-    def _send_setpoint(self, sp: Setpoint) -> None:
-        self.link.send_setpoint(sp)
-        self.last_setpoint = sp
-        self.counters.setpoints_sent += 1
-        if self.on_setpoint is not None:
-            self.on_setpoint(sp)
-
-    def _update_spray(self, on: bool, now_s: float) -> None:
-        if self._spray_sent is not on or now_s - self._spray_sent_s >= SPRAY_REFRESH_S:
-            self.link.send_command(spray_command(self.config, on))
-            self._spray_sent, self._spray_sent_s = on, now_s
 
     def close(self) -> None:
         """Spray off (best effort) and close the link."""

@@ -1,0 +1,110 @@
+"""The bridge's setpoint stream: the reference's target, the hold, the spray valve, an unreachable vehicle
+(a mixin of :class:`agri_mavlink_bridge.bridge.Bridge`, which decides in ``tick`` which one goes out)."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from typing import Any
+
+from agri_common.fleet_clock import FleetClock
+from agri_common.trajectory import Trajectory
+from agri_mavlink_bridge.autostart import AutoStart
+from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
+from agri_mavlink_bridge.failsafe import Failsafe
+from agri_mavlink_bridge.fleet_start import FleetStartGate
+from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
+from agri_mavlink_bridge.link import MavLink
+from agri_mavlink_bridge.rejoin import distance_to_reference_m
+from agri_mavlink_bridge.setpoints import Setpoint, attitude_target, hold_target, position_target, spray_command
+from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
+
+LOG = logging.getLogger("agri_mavlink_bridge.bridge")
+SPRAY_REFRESH_S = 1.0
+"""The spray valve's state is sent again this often (s), in case a COMMAND_LONG was lost."""
+
+
+class BridgeStream:
+    """Setpoints and spray; the bridge provides the attributes declared here."""
+
+    config: BridgeConfig
+    link: MavLink
+    failsafe: Failsafe
+    telemetry: TelemetryTracker
+    latency: LatencyEstimator
+    counters: Any
+    autostart: AutoStart | None
+    start_gate: FleetStartGate | None
+    last_setpoint: Setpoint | None
+    on_setpoint: Callable[[Setpoint], None] | None
+    _fleet_clock: FleetClock
+    _reference: Trajectory | None
+    _hold: Setpoint | None
+    _spray_sent: bool | None
+    _spray_sent_s: float
+    _opened_s: float
+    _warned_unreachable: bool
+
+    def snapshot(self) -> VehicleSnapshot:
+        raise NotImplementedError
+
+    def _flight_start_s(self) -> float:
+        raise NotImplementedError
+
+    def _reference_now(self, now_s: float) -> tuple[Trajectory, float] | None:
+        raise NotImplementedError
+
+    def _distance_to_reference(self, now_s: float) -> float:
+        ref = self._reference_now(now_s)
+        return math.nan if ref is None else distance_to_reference_m(ref[0], ref[1], self.snapshot().position_m)
+
+    def _vehicle_accepts_setpoints(self) -> bool:
+        """ArduPilot takes targets only in GUIDED / GUIDED_NOGPS; PX4 needs the stream before OFFBOARD."""
+        if self.config.autopilot is Autopilot.PX4:
+            return True
+        return self.snapshot().mode in ("GUIDED", "GUIDED_NOGPS")
+
+    def _check_unreachable(self, now_s: float) -> None:
+        waited = min(now_s - self._opened_s, self.failsafe.link_down_for_s(now_s))
+        if waited > self.config.connect_timeout_s:
+            if not self._warned_unreachable:
+                LOG.error("no HEARTBEAT from system %d on %s for %.1f s: vehicle unreachable, reopening with backoff",
+                          self.config.target_system, self.config.connection_url, waited)
+                self._warned_unreachable = True
+            self.link.reopen(now_s)
+            self._opened_s = math.nan
+
+    def _hold_setpoint(self) -> Setpoint | None:
+        if self._hold is None:
+            snap = self.snapshot()
+            if not snap.have_position:
+                return None
+            self._hold = hold_target(snap.position_m, float(snap.attitude_rad[2]), self.telemetry.frame.offset_enu_m)
+        return self._hold
+
+    def _active_setpoint(self, now_s: float) -> Setpoint | None:
+        cmd = self.failsafe.command
+        if self.config.setpoint_mode is SetpointMode.ATTITUDE:
+            return attitude_target(cmd, self.config) if cmd is not None else None
+        if self._reference is None or (self.autostart is not None and not self.autostart.streaming):
+            return None
+        if self.start_gate is not None and not self.start_gate.streaming:
+            return None
+        start = self._flight_start_s()
+        t = now_s + setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
+        clock = self._fleet_clock
+        return position_target(clock.warp(self._reference.sample(clock.reference_time_s(t, start)), t),
+                               self.telemetry.frame.offset_enu_m)
+
+    def _send_setpoint(self, sp: Setpoint) -> None:
+        self.link.send_setpoint(sp)
+        self.last_setpoint = sp
+        self.counters.setpoints_sent += 1
+        if self.on_setpoint is not None:
+            self.on_setpoint(sp)
+
+    def _update_spray(self, on: bool, now_s: float) -> None:
+        if self._spray_sent is not on or now_s - self._spray_sent_s >= SPRAY_REFRESH_S:
+            self.link.send_command(spray_command(self.config, on))
+            self._spray_sent, self._spray_sent_s = on, now_s
