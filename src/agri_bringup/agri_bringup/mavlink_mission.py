@@ -25,6 +25,7 @@ mission, to stay short) and ``./agri bench mavlink-mission`` (the whole mission)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,7 @@ from agri_sim.disturbance import DisturbanceConfig
 from agri_sim.mavlink_vehicle_config import SPRAYER_TUNE, BootTimeline, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_cosim import CoSim, free_udp_port
 from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
+from agri_sim.mavlink_vehicle_streams import GeoHome
 
 DEFAULT_SEED = 3
 """Disturbance seed of both flights (wind 3 m/s, gusts to 5 m/s: the defaults)."""
@@ -127,22 +129,29 @@ def _require(ok: bool, what: str) -> None:
 
 
 def fly_via_mavlink(refs: list[Trajectory], t_end_s: float, seed: int = DEFAULT_SEED,
-                    tune: CopterParams | None = None) -> Flight:
+                    tune: CopterParams | None = None, ekf_origin_at_home: bool = True) -> Flight:
     """Each bridge core flies its reference through MAVLink against a simulated ArduCopter, to ``t_end_s``.
+
+    ``ekf_origin_at_home`` (default): as real aircraft, each vehicle's local frame starts at its home and its
+    bridge places it on the field from GPS_GLOBAL_ORIGIN (:mod:`agri_mavlink_bridge.vehicle_frame`); False: all
+    share the field's origin.
 
     Raises MissionFlightError when a link, mode change, arming or take-off fails, or a link is lost."""
     tune = tune if tune is not None else CopterParams(**SPRAYER_TUNE)
     n = len(refs)
     ports = _free_udp_ports(n)
     eps = tuple(EndpointConfig(url=f"udpin:127.0.0.1:{p}", system_id=i + 1, boot=BootTimeline.quick(),
-                               params=tune) for i, p in enumerate(ports))
+                               params=tune, ekf_origin_at_home=ekf_origin_at_home) for i, p in enumerate(ports))
+    geo = GeoHome()  # the simulator's field origin
+    origin = (geo.lat_deg, geo.lon_deg) if ekf_origin_at_home else (math.nan, math.nan)
     homes = tuple(tuple(float(v) for v in r.position_m[0]) for r in refs)
     server = VehicleServer(ServerConfig(endpoints=eps, homes_enu_m=homes,  # type: ignore[arg-type]
                                         disturbance=DisturbanceConfig(seed=seed)))
     co = CoSim(server)
     for i, p in enumerate(ports):
         co.add(Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{p}", target_system=i + 1,
-                                   setpoint_mode="position", ack_timeout_s=3.0),  # type: ignore[arg-type]
+                                   setpoint_mode="position", ack_timeout_s=3.0,  # type: ignore[arg-type]
+                                   field_origin_lat_deg=origin[0], field_origin_lon_deg=origin[1]),
                       clock=co.clock, sleep=co.advance))
     start = [0.0] * n
     log_t: list[float] = []
