@@ -31,7 +31,7 @@ from agri_mavlink_bridge.latency import LatencyEstimator
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
 from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S, rejoin_lag_s
-from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE, BridgeServices
+from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE
 from agri_mavlink_bridge.setpoints import (
     CommandLong,
     Setpoint,
@@ -68,7 +68,7 @@ class BridgeCounters:
     holds_sent: int = 0
 
 
-class Bridge(BridgeServices, BridgeFence, BridgeStream):
+class Bridge(BridgeFence, BridgeStream):
     """One drone's bridge over a :class:`MavLink`."""
 
     def __init__(self, config: BridgeConfig, key: SigningKey | None = None,

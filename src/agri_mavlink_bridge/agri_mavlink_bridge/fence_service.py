@@ -9,17 +9,13 @@ a silent upload. :meth:`BridgeFence.upload_fence` does the same and waits, then 
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from agri_mavlink_bridge.config import Autopilot, BridgeConfig
+from agri_mavlink_bridge.config import Autopilot
 from agri_mavlink_bridge.fence import FenceItem
 from agri_mavlink_bridge.fence_upload import FenceUpload, UploadState
+from agri_mavlink_bridge.services import BridgeServices, CommandResult
 from agri_mavlink_bridge.setpoints import CommandLong
-
-if TYPE_CHECKING:
-    from agri_mavlink_bridge.link import MavLink
-    from agri_mavlink_bridge.services import CommandResult
 
 LOG = logging.getLogger("agri_mavlink_bridge.bridge")
 MAV_CMD_DO_FENCE_ENABLE = 207
@@ -27,29 +23,12 @@ FENCE_RETRY_S = 5.0
 """A failed upload of the wanted fence is started again this long after it failed (s)."""
 
 
-class BridgeFence:
-    """Fence upload; the bridge provides the attributes declared here."""
+class BridgeFence(BridgeServices):
+    """Fence upload; the bridge provides the attributes declared here and in :class:`BridgeServices`."""
 
-    config: BridgeConfig
-    link: MavLink
-    clock: Callable[[], float]
-    sleep: Callable[[float], None]
     fence_upload: FenceUpload | None
     _fence_wanted: tuple[FenceItem, ...] | None
     _fence_retry_s: float
-
-    @property
-    def link_ok(self) -> bool:
-        raise NotImplementedError
-
-    def poll(self) -> int:
-        raise NotImplementedError
-
-    def tick(self) -> Any:
-        raise NotImplementedError
-
-    def command(self, cmd: CommandLong, what: str, timeout_s: float | None = None) -> CommandResult:
-        raise NotImplementedError
 
     def set_fence(self, items: tuple[FenceItem, ...] | None) -> None:
         """The fence the vehicle should hold (for the current reference): uploaded by ``tick`` whenever the link
@@ -73,8 +52,6 @@ class BridgeFence:
 
     def upload_fence(self, items: tuple[FenceItem, ...], timeout_s: float = 20.0) -> CommandResult:
         """Upload ``items``, polling and ticking until the vehicle's ACK, then enable the fence (ArduPilot)."""
-        from agri_mavlink_bridge.services import CommandResult
-
         self.start_fence_upload(items)
         up = self.fence_upload
         assert up is not None
