@@ -36,7 +36,7 @@ from agri_sim.mavlink_vehicle_config import COPTER_PARAM_COUNT, CopterParams, En
 from agri_sim.mavlink_vehicle_control import GuidedTarget, TargetKind
 from agri_sim.mavlink_vehicle_fence import VehicleFence
 from agri_sim.mavlink_vehicle_guided import Submode, attitude_target_from_msg, braking_target, position_target_from_msg
-from agri_sim.mavlink_vehicle_streams import GeoHome, StreamScheduler
+from agri_sim.mavlink_vehicle_streams import GeoHome, StreamScheduler, ekf_origin_enu_m
 from agri_sim.mavlink_vehicle_telemetry import AutopilotTelemetry
 
 STABILIZE, ALT_HOLD, GUIDED, LOITER, RTL, LAND, BRAKE, GUIDED_NOGPS = (
@@ -62,7 +62,8 @@ class CopterAutopilot(AutopilotTelemetry):
         self.streams = StreamScheduler()
         self.home_enu_m = np.asarray(home_enu_m, dtype=np.float64).copy()
         self.geo_home = geo_home if geo_home is not None else GeoHome()
-        self.local_origin_enu_m = self.home_enu_m.copy() if config.ekf_origin_at_home else np.zeros(3)
+        self.local_origin_enu_m = ekf_origin_enu_m(self.geo_home, self.home_enu_m) if config.ekf_origin_at_home \
+            else np.zeros(3)
         """Where the EKF origin lies in the field frame (m): its local positions and targets are from here."""
         self.mode = STABILIZE
         self.armed = False

@@ -23,7 +23,9 @@ from typing import Any
 import numpy as np
 from pyproj import Geod
 
-from agri_common.types import DroneStateCore
+from agri_common.field import GeoOrigin
+from agri_common.geojson import lla_to_enu
+from agri_common.types import DroneStateCore, FloatArray
 from agri_mavlink_bridge.frames import enu_to_ned, euler_enu_to_ned, flu_to_frd
 
 MSG_SYS_STATUS = 1
@@ -59,6 +61,15 @@ class GeoHome:
         az = math.degrees(math.atan2(e, n))
         lon, lat, _ = _GEOD.fwd(self.lon_deg, self.lat_deg, az, dist)
         return float(lat), float(lon), self.alt_m + u
+
+
+def ekf_origin_enu_m(geo: GeoHome, home_enu_m: Any) -> FloatArray:
+    """Where an EKF origin set at ``home_enu_m`` lies (field ENU, m): ArduPilot keeps its origin as a Location of
+    degE7 integers, so the origin is the home rounded to 1e-7 deg, and GPS_GLOBAL_ORIGIN tells it exactly."""
+    lat, lon, _alt = geo.to_global(home_enu_m)
+    lat_q, lon_q = round(lat * 1e7) * 1e-7, round(lon * 1e7) * 1e-7
+    east, north = lla_to_enu(np.array([lon_q]), np.array([lat_q]), GeoOrigin(geo.lat_deg, geo.lon_deg, geo.alt_m))[0]
+    return np.array([float(east), float(north), float(home_enu_m[2])])
 
 
 @dataclass

@@ -93,9 +93,10 @@ def test_auto_start_takes_off_flies_the_reference_and_lands() -> None:
     assert t_first > 0.0
 
 
-def _fly(ref: Trajectory, bridge_config: BridgeConfig) -> tuple[float, float, float]:
+def _fly(ref: Trajectory, bridge_config: BridgeConfig) -> tuple[float, float, float, float]:
     """Fly ``ref`` with a vehicle whose EKF origin is its home; (the largest error of the true position from the
-    reference while flying it, of the bridge's reported position from the true one, and the landing's miss), m."""
+    reference while flying it, of the bridge's reported position from the true one (with the telemetry's lag),
+    the landing's miss, and the reported position's error once landed), m."""
     home = tuple(float(v) for v in ref.position_m[0])
     co, bridge = one_vehicle(home, bridge_config, ekf_origin_at_home=True)  # type: ignore[arg-type]
     assert bridge.autostart is not None
@@ -113,10 +114,12 @@ def _fly(ref: Trajectory, bridge_config: BridgeConfig) -> tuple[float, float, fl
                 want = ref.sample(co.t - bridge.autostart.flight_start_s).position_m
                 flown.append(float(np.linalg.norm(truth - want)))
         miss = float(np.linalg.norm(co.server.sim.states()[0].position_m[0:2] - ref.position_m[-1, 0:2]))
+        co.advance(1.0)  # landed and still: the telemetry's lag no longer moves it
+        still = float(np.linalg.norm(bridge.snapshot().position_m - co.server.sim.states()[0].position_m))
     finally:
         co.close()
     assert bridge.autostart.stage is Stage.DONE
-    return max(flown), max(reported), miss
+    return max(flown), max(reported), miss, still
 
 
 def test_field_origin_moves_positions_by_the_vehicles_own_ekf_origin() -> None:
@@ -126,10 +129,11 @@ def test_field_origin_moves_positions_by_the_vehicles_own_ekf_origin() -> None:
     ref = _short_mission(home=(40.0, -25.0, 0.0))
     origin = GeoHome()  # the simulated vehicles' field origin
     placed = BridgeConfig(auto_start=True, field_origin_lat_deg=origin.lat_deg, field_origin_lon_deg=origin.lon_deg)
-    flown, reported, miss = _fly(ref, placed)
+    flown, reported, miss, still = _fly(ref, placed)
     assert flown < 0.3
-    assert reported < 0.05, "the reported position is the true one in the field frame (degE7 origin: ~1 cm)"
+    assert reported < 0.1, "the reported position is the true one in the field frame, up to the telemetry's lag"
+    assert still < 0.002, "and exactly so at rest (ArduPilot's origin is degE7, and GPS_GLOBAL_ORIGIN says it)"
     assert miss < 0.3
-    _flown, reported_naive, miss_naive = _fly(ref, BridgeConfig(auto_start=True))
+    _flown, reported_naive, miss_naive, _still = _fly(ref, BridgeConfig(auto_start=True))
     assert reported_naive > 40.0, "without the field origin the bridge reports the vehicle's local frame"
     assert miss_naive > 40.0, "and flies the reference from the vehicle's home: the whole mission misplaced"
