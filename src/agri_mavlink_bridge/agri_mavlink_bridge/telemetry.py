@@ -28,6 +28,9 @@ LANDED_ALT_M = 0.3
 """Relative altitude below which a slow vehicle counts as landed (m)."""
 LANDED_SPEED_MPS = 0.3
 LOW_BATTERY_PERCENT = 15
+PAIR_TOLERANCE_S = 0.1
+"""The frame's vertical offset pairs a GLOBAL_POSITION_INT with a LOCAL_POSITION_NED at most this far apart in
+``time_boot_ms`` (s), the local up carried to the other's instant by its vertical velocity."""
 
 
 @dataclass
@@ -97,6 +100,7 @@ class TelemetryTracker:
     _position_time_s: float = -math.inf
     _position_boot_ms: int = -1
     _have_relative_alt: bool = False
+    _relative_alt_boot_ms: int = -1
     frame: VehicleFrame = field(default_factory=VehicleFrame)
     frame_events: list[str] = field(default_factory=list)
     """Messages of the frame tracker (origin set, moved or refused) for the bridge to log; it clears them."""
@@ -131,6 +135,7 @@ class TelemetryTracker:
         elif kind == "GLOBAL_POSITION_INT":
             self._relative_alt_m = float(msg.relative_alt) / 1000.0
             self._have_relative_alt = True
+            self._relative_alt_boot_ms = int(msg.time_boot_ms)
             self._ground_height()
         elif kind == "GPS_GLOBAL_ORIGIN":
             event = self.frame.on_origin(int(msg.latitude), int(msg.longitude))
@@ -147,9 +152,16 @@ class TelemetryTracker:
         return True
 
     def _ground_height(self) -> None:
-        if self._have_position and self._have_relative_alt:
-            self.frame.on_ground_height(-float(self._pos_ned[2]), self._relative_alt_m,
-                                        bool(self._base_mode & MAV_MODE_FLAG_SAFETY_ARMED))
+        # the local up at the instant of the height above home: ArduPilot sends the two messages from different
+        # loop iterations (7-50 ms apart in the reference session), and pairing them as they come would put
+        # climb speed x that skew into the offset; the local up is carried to that instant by its velocity
+        if not (self._have_position and self._have_relative_alt):
+            return
+        skew_s = (self._relative_alt_boot_ms - self._position_boot_ms) / 1000.0
+        if abs(skew_s) > PAIR_TOLERANCE_S:
+            return
+        local_up = -float(self._pos_ned[2]) - float(self._vel_ned[2]) * skew_s
+        self.frame.on_ground_height(local_up, self._relative_alt_m, bool(self._base_mode & MAV_MODE_FLAG_SAFETY_ARMED))
 
     def forget_position(self) -> None:
         """Mark the position as unknown (after a link loss: it is stale)."""

@@ -68,7 +68,7 @@ def ekf_origin_enu_m(geo: GeoHome, home_enu_m: Any) -> FloatArray:
     degE7 integers, so the origin is the home rounded to 1e-7 deg, and GPS_GLOBAL_ORIGIN tells it exactly."""
     lat, lon, _alt = geo.to_global(home_enu_m)
     lat_q, lon_q = round(lat * 1e7) * 1e-7, round(lon * 1e7) * 1e-7
-    east, north = lla_to_enu(np.array([lon_q]), np.array([lat_q]), GeoOrigin(geo.lat_deg, geo.lon_deg, geo.alt_m))[0]
+    east, north = lla_to_enu(np.array([lon_q]), np.array([lat_q]), GeoOrigin(geo.lat_deg, geo.lon_deg))[0]
     return np.array([float(east), float(north), float(home_enu_m[2])])
 
 
