@@ -108,3 +108,39 @@ def test_field_origin_property() -> None:
     o = BridgeConfig(field_origin_lat_deg=34.75, field_origin_lon_deg=113.62).field_origin
     assert o is not None
     assert (o.lat_deg, o.lon_deg) == (34.75, 113.62)
+
+
+class _Msg:
+    def __init__(self, kind: str, **fields: float) -> None:
+        self._kind = kind
+        self.__dict__.update(fields)
+
+    def get_type(self) -> str:
+        return self._kind
+
+    def get_srcSystem(self) -> int:
+        return 1
+
+
+def test_vertical_offset_pairs_the_two_messages_at_one_instant() -> None:
+    """Climbing at 1 m/s, a height above home 20 ms after the local position: the local up is carried to that
+    instant, so the offset is the true 0, not the 2 cm of climb between the two messages."""
+    from agri_mavlink_bridge.config import Autopilot
+    from agri_mavlink_bridge.telemetry import TelemetryTracker
+
+    t = TelemetryTracker(Autopilot.ARDUPILOT, target_system=1, frame=VehicleFrame(FIELD))
+    lat, lon = _origin_e7(0.0, 0.0)
+    t.update(_Msg("GPS_GLOBAL_ORIGIN", latitude=lat, longitude=lon, altitude=0), 0.0)
+    t.update(_Msg("LOCAL_POSITION_NED", time_boot_ms=1000, x=0.0, y=0.0, z=-1.0, vx=0.0, vy=0.0, vz=-1.0), 1.0)
+    assert not t.frame.known
+    t.update(_Msg("GLOBAL_POSITION_INT", time_boot_ms=1020, relative_alt=1020, lat=0, lon=0, alt=0, vx=0, vy=0,
+                  vz=0, hdg=0), 1.02)
+    assert t.frame.known
+    assert t.frame.offset_enu_m[2] == pytest.approx(0.0, abs=1e-9)
+    u = TelemetryTracker(Autopilot.ARDUPILOT, target_system=1, frame=VehicleFrame(FIELD))
+    u.update(_Msg("GPS_GLOBAL_ORIGIN", latitude=lat, longitude=lon, altitude=0), 0.0)
+    u.update(_Msg("LOCAL_POSITION_NED", time_boot_ms=1000, x=0.0, y=0.0, z=-1.0, vx=0.0, vy=0.0, vz=0.0), 1.0)
+    u.update(_Msg("GLOBAL_POSITION_INT", time_boot_ms=1500, relative_alt=1500, lat=0, lon=0, alt=0, vx=0, vy=0,
+                  vz=0, hdg=0), 1.5)
+    assert not u.frame.known, "half a second apart: not one state, not paired"
+    assert not u.snapshot().have_position
