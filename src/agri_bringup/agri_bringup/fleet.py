@@ -188,6 +188,31 @@ def check_field(path: Path) -> Field:
         raise FleetConfigError(f"refusing to take off: field file {path}: {exc}") from exc
 
 
+def field_origin_params(fld: Field, path: Path) -> dict[str, object]:
+    """The bridges' ``field_origin_*`` parameters for real aircraft, from the field's WGS84 origin.
+
+    Each real vehicle reports its position from its own EKF origin (where it first had GPS); the bridge
+    places it in the field frame from that origin and the field's (:mod:`agri_mavlink_bridge.vehicle_frame`).
+    A field without an origin cannot place them: refused, nothing is started."""
+    if fld.origin is None:
+        raise FleetConfigError(
+            f"refusing to take off: field file {path} has no WGS84 origin, so real vehicles, each in the local "
+            "frame of its own EKF origin, cannot be placed on the field: use a GeoJSON field or add "
+            "'origin: {lat_deg: ..., lon_deg: ...}' (the field frame's (0, 0)) to the YAML field")
+    return {"field_origin_lat_deg": float(fld.origin.lat_deg), "field_origin_lon_deg": float(fld.origin.lon_deg)}
+
+
+def sim_field_origin_params(fld: Field) -> dict[str, object]:
+    """``field_origin_*`` for the simulated vehicles and their bridges: the field's WGS84 origin, or the
+    simulator's default (:class:`agri_sim.mavlink_vehicle_streams.GeoHome`) for a field without one."""
+    if fld.origin is not None:
+        return {"field_origin_lat_deg": float(fld.origin.lat_deg), "field_origin_lon_deg": float(fld.origin.lon_deg)}
+    from agri_sim.mavlink_vehicle_streams import GeoHome
+
+    home = GeoHome()
+    return {"field_origin_lat_deg": home.lat_deg, "field_origin_lon_deg": home.lon_deg}
+
+
 def load_fleet_urls(path: Path, n_drones: int) -> list[str]:
     """Per-drone MAVLink URLs from a fleet file (``drones: [{id, url}, ...]``)."""
     try:
@@ -253,20 +278,28 @@ def build_processes(opts: FleetOptions) -> list[ProcessSpec]:
         out.append(_spec("sim", "agri_sim", "sim_node", opts, sim_params))
     else:
         if opts.backend is Backend.MAVLINK_SIM:
+            # as real aircraft: each simulated vehicle's EKF origin is its home, and the bridges place them on the
+            # field from the field's origin (the simulator's default one for a field without)
+            placement = sim_field_origin_params(check_field(opts.field_file))
             out.append(_spec("mavlink_vehicle", "agri_sim", "mavlink_vehicle", opts, {
                 "n_drones": n, "seed": opts.seed, "homes_m": [float(v) for v in homes.reshape(-1)],
                 "base_port": MAVLINK_SIM_BASE_PORT, "port_step": MAVLINK_SIM_PORT_STEP, "boot": "quick",
+                "ekf_origin_at_home": True, **placement,
                 **({"link_outages": ",".join(opts.link_outages)} if opts.link_outages else {}),
             }))
             urls = [f"udpout:127.0.0.1:{MAVLINK_SIM_BASE_PORT + i * MAVLINK_SIM_PORT_STEP}" for i in ids]
         else:
             urls = load_fleet_urls(opts.fleet_file, n)
+            placement = field_origin_params(check_field(opts.field_file), opts.field_file)
         for i, url in enumerate(urls):
             out.append(_spec(f"bridge_{i}", "agri_mavlink_bridge", "bridge_node", opts, {
                 "drone_id": i, "connection_url": url, "target_system": i + 1,
                 # simulated vehicles only: the bridge arms, takes off and lands by itself
                 "auto_start": opts.backend is Backend.MAVLINK_SIM,
                 "wait_for_fleet_start": True,  # real ones too: the operator's take-off, then one start
+                # the autopilot's own geofence from the field and each drone's plan; no flight without it
+                "fence_field_file": str(opts.field_file),
+                **placement,
             }, namespace=f"/drone_{i}"))
     if shared and not composed:
         out.append(_spec("controller_container", "agri_smc_controller", "controller_container", opts,

@@ -20,30 +20,36 @@ from agri_common.fleet_clock import FleetClock
 from agri_common.trajectory import Trajectory
 from agri_common.types import ControlCommand, DroneStateCore
 from agri_mavlink_bridge.autostart import AutoStart, Stage
-from agri_mavlink_bridge.config import Autopilot, BridgeConfig, SetpointMode
+from agri_mavlink_bridge.bridge_stream import BridgeStream
+from agri_mavlink_bridge.config import BridgeConfig, SetpointMode
 from agri_mavlink_bridge.failsafe import Failsafe, FailsafeDecision, HoldReason, LinkState
+from agri_mavlink_bridge.fence import FenceItem
+from agri_mavlink_bridge.fence_service import BridgeFence
+from agri_mavlink_bridge.fence_upload import FenceUpload
 from agri_mavlink_bridge.fleet_start import FleetStartGate
-from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
+from agri_mavlink_bridge.latency import LatencyEstimator
 from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
-from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S, distance_to_reference_m, rejoin_lag_s
-from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE, BridgeServices
+from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S, rejoin_lag_s
+from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE
 from agri_mavlink_bridge.setpoints import (
     CommandLong,
     Setpoint,
-    attitude_target,
-    hold_target,
-    position_target,
     spray_command,
 )
 from agri_mavlink_bridge.signing import SigningKey
 from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
+from agri_mavlink_bridge.vehicle_frame import VehicleFrame
 
 LOG = logging.getLogger("agri_mavlink_bridge.bridge")
 STREAMS_HZ = (("LOCAL_POSITION_NED", 32, 1.0), ("ATTITUDE", 30, 1.0), ("GLOBAL_POSITION_INT", 33, 0.5),
               ("SYS_STATUS", 1, 0.04), ("BATTERY_STATUS", 147, 0.04))
 """(name, id, fraction of telemetry_rate_hz) requested after the first HEARTBEAT (50/50/25/2/2 Hz)."""
-SPRAY_REFRESH_S = 1.0
+MAV_CMD_REQUEST_MESSAGE = 512
+MSG_GPS_GLOBAL_ORIGIN = 49
+ORIGIN_REQUEST_PERIOD_S = 1.0
+"""With a field origin configured, GPS_GLOBAL_ORIGIN is requested this often (s) until it comes
+(:mod:`agri_mavlink_bridge.vehicle_frame`); positions count as unknown till then."""
 FLIGHT_OK_TELEMETRY_AGE_S = 0.5
 """``flight_health.flying`` needs a position this fresh: 25 missed LOCAL_POSITION_NED at 50 Hz tell a dropped link
 1 s before the HEARTBEAT timeout does (4 m less of the fleet flying on at the 4 m/s cruise). 0.3 s held
@@ -62,7 +68,7 @@ class BridgeCounters:
     holds_sent: int = 0
 
 
-class Bridge(BridgeServices):
+class Bridge(BridgeFence, BridgeStream):
     """One drone's bridge over a :class:`MavLink`."""
 
     def __init__(self, config: BridgeConfig, key: SigningKey | None = None,
@@ -74,7 +80,9 @@ class Bridge(BridgeServices):
         self.sleep = sleep
         self.link = MavLink(config, key)
         self.failsafe = Failsafe(config.command_timeout_s, config.heartbeat_timeout_s)
-        self.telemetry = TelemetryTracker(config.autopilot, config.target_system)
+        self.telemetry = TelemetryTracker(config.autopilot, config.target_system,
+                                          frame=VehicleFrame(config.field_origin))
+        self._next_origin_request_s = -math.inf
         self.counters = BridgeCounters()
         self.decision = FailsafeDecision(LinkState.NO_LINK, HoldReason.NONE, spray_on=False)
         self._reference: Trajectory | None = None
@@ -98,6 +106,10 @@ class Bridge(BridgeServices):
                                        wait_for_fleet_start=config.wait_for_fleet_start)
         self.start_gate = FleetStartGate() if config.wait_for_fleet_start and not config.auto_start else None
         self._next_timesync_s = -math.inf
+        self.fence_upload: FenceUpload | None = None
+        self._fence_wanted: tuple[FenceItem, ...] | None = None
+        self._fence_retry_s = -math.inf
+        """The latest fence upload (:meth:`BridgeFence.start_fence_upload`), driven by poll and tick."""
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
         self.on_telemetry: Callable[[str], None] | None = None
@@ -232,6 +244,10 @@ class Bridge(BridgeServices):
         used = 0
         for msg in self.link.messages():
             used += int(self._handle(msg, now))
+        events = self.telemetry.frame_events
+        while events:
+            event = events.pop(0)
+            (LOG.info if self.telemetry.frame.known or "set" in event else LOG.error)("%s", event)
         return used
 
     def _handle(self, msg: Any, now_s: float) -> bool:
@@ -254,6 +270,9 @@ class Bridge(BridgeServices):
             if first:
                 self._request_streams()
             return True
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"):
+            self._on_mission(msg, kind, now_s)
+            return False
         if kind == "TIMESYNC":
             if int(msg.tc1) != 0:  # a reply to ours (a request from the vehicle has tc1 = 0: not answered)
                 self.latency.on_reply(int(msg.ts1), now_s, int(msg.tc1))
@@ -286,6 +305,12 @@ class Bridge(BridgeServices):
         if now >= self._next_timesync_s and self.failsafe.heartbeat_fresh(now):
             self._next_timesync_s = now + self.config.timesync_period_s
             self.link.send_timesync(self.latency.request(now))
+        if (self.telemetry.frame.needs_origin and now >= self._next_origin_request_s
+                and self.failsafe.heartbeat_fresh(now)):
+            self._next_origin_request_s = now + ORIGIN_REQUEST_PERIOD_S
+            request = (float(MSG_GPS_GLOBAL_ORIGIN), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            self.link.send_command(CommandLong(MAV_CMD_REQUEST_MESSAGE, request))
+        self._tick_fence(now)
         have_ref = self._reference is not None or self.config.setpoint_mode is SetpointMode.ATTITUDE
         d = self.failsafe.tick(now, have_reference=have_ref)
         self.decision = d
@@ -315,13 +340,14 @@ class Bridge(BridgeServices):
             LOG.info("link up on %s: vehicle mode %s, %s", self.config.connection_url, snap.mode,
                      "armed" if snap.armed else "disarmed")
             self._warned_unreachable = False
-        if self.autostart is not None:
+        fence_ok = not self.config.require_fence or self.fence_ready
+        if self.autostart is not None and fence_ok:  # no take-off before the vehicle holds its fence
             start_cmd = self.autostart.step(now, self.snapshot(), self.config.guided_mode, self._reference, self._acks)
             if start_cmd is not None:
                 self.link.send_command(start_cmd)
         if self.start_gate is not None:
             self.start_gate.step(now, self.snapshot(), self.config.guided_mode, self._reference)
-        streaming = self._vehicle_accepts_setpoints()
+        streaming = self._vehicle_accepts_setpoints() and fence_ok
         if self.autostart is not None and not self.autostart.streaming:
             streaming = False  # the autopilot is taking off on its own: no target may cut that short
         if self.start_gate is not None and not self.start_gate.streaming:
@@ -349,59 +375,6 @@ class Bridge(BridgeServices):
                 self.flying_reference = True
         self._update_spray(d.spray_on, now)
         return d
-
-    def _distance_to_reference(self, now_s: float) -> float:
-        ref = self._reference_now(now_s)
-        return math.nan if ref is None else distance_to_reference_m(ref[0], ref[1], self.snapshot().position_m)
-
-    def _vehicle_accepts_setpoints(self) -> bool:
-        """ArduPilot takes targets only in GUIDED / GUIDED_NOGPS; PX4 needs the stream before OFFBOARD."""
-        if self.config.autopilot is Autopilot.PX4:
-            return True
-        return self.snapshot().mode in ("GUIDED", "GUIDED_NOGPS")
-
-    def _check_unreachable(self, now_s: float) -> None:
-        waited = min(now_s - self._opened_s, self.failsafe.link_down_for_s(now_s))
-        if waited > self.config.connect_timeout_s:
-            if not self._warned_unreachable:
-                LOG.error("no HEARTBEAT from system %d on %s for %.1f s: vehicle unreachable, reopening with backoff",
-                          self.config.target_system, self.config.connection_url, waited)
-                self._warned_unreachable = True
-            self.link.reopen(now_s)
-            self._opened_s = math.nan
-
-    def _hold_setpoint(self) -> Setpoint | None:
-        if self._hold is None:
-            snap = self.snapshot()
-            if not snap.have_position:
-                return None
-            self._hold = hold_target(snap.position_m, float(snap.attitude_rad[2]))
-        return self._hold
-
-    def _active_setpoint(self, now_s: float) -> Setpoint | None:
-        cmd = self.failsafe.command
-        if self.config.setpoint_mode is SetpointMode.ATTITUDE:
-            return attitude_target(cmd, self.config) if cmd is not None else None
-        if self._reference is None or (self.autostart is not None and not self.autostart.streaming):
-            return None
-        if self.start_gate is not None and not self.start_gate.streaming:
-            return None
-        start = self._flight_start_s()
-        t = now_s + setpoint_lead_s(self.config.setpoint_lead_s, self.latency)
-        clock = self._fleet_clock
-        return position_target(clock.warp(self._reference.sample(clock.reference_time_s(t, start)), t))
-
-    def _send_setpoint(self, sp: Setpoint) -> None:
-        self.link.send_setpoint(sp)
-        self.last_setpoint = sp
-        self.counters.setpoints_sent += 1
-        if self.on_setpoint is not None:
-            self.on_setpoint(sp)
-
-    def _update_spray(self, on: bool, now_s: float) -> None:
-        if self._spray_sent is not on or now_s - self._spray_sent_s >= SPRAY_REFRESH_S:
-            self.link.send_command(spray_command(self.config, on))
-            self._spray_sent, self._spray_sent_s = on, now_s
 
     def close(self) -> None:
         """Spray off (best effort) and close the link."""

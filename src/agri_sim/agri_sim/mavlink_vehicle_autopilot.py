@@ -34,23 +34,10 @@ from agri_mavlink_bridge.modes import COPTER_MODES
 from agri_sim.mavlink_vehicle_command import CommandHandler
 from agri_sim.mavlink_vehicle_config import COPTER_PARAM_COUNT, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_control import GuidedTarget, TargetKind
+from agri_sim.mavlink_vehicle_fence import VehicleFence
 from agri_sim.mavlink_vehicle_guided import Submode, attitude_target_from_msg, braking_target, position_target_from_msg
-from agri_sim.mavlink_vehicle_streams import (
-    MSG_ATTITUDE,
-    MSG_BATTERY_STATUS,
-    MSG_GLOBAL_POSITION_INT,
-    MSG_LOCAL_POSITION_NED,
-    MSG_POSITION_TARGET_LOCAL_NED,
-    MSG_SYS_STATUS,
-    GeoHome,
-    StreamScheduler,
-    encode_attitude,
-    encode_battery_status,
-    encode_global_position,
-    encode_local_position,
-    encode_sys_status,
-    time_boot_ms,
-)
+from agri_sim.mavlink_vehicle_streams import GeoHome, StreamScheduler, ekf_origin_enu_m
+from agri_sim.mavlink_vehicle_telemetry import AutopilotTelemetry
 
 STABILIZE, ALT_HOLD, GUIDED, LOITER, RTL, LAND, BRAKE, GUIDED_NOGPS = (
     COPTER_MODES[n] for n in ("STABILIZE", "ALT_HOLD", "GUIDED", "LOITER", "RTL", "LAND", "BRAKE", "GUIDED_NOGPS"))
@@ -64,7 +51,7 @@ AIRBORNE_ALT_M = 1.0
 TOUCHDOWN_DISARM_S = 2.0
 
 
-class CopterAutopilot:
+class CopterAutopilot(AutopilotTelemetry):
     """One simulated ArduCopter (see the module doc). ``home_enu_m`` is where it boots."""
 
     def __init__(self, config: EndpointConfig, home_enu_m: FloatArray, geo_home: GeoHome | None = None) -> None:
@@ -75,6 +62,9 @@ class CopterAutopilot:
         self.streams = StreamScheduler()
         self.home_enu_m = np.asarray(home_enu_m, dtype=np.float64).copy()
         self.geo_home = geo_home if geo_home is not None else GeoHome()
+        self.local_origin_enu_m = ekf_origin_enu_m(self.geo_home, self.home_enu_m) if config.ekf_origin_at_home \
+            else np.zeros(3)
+        """Where the EKF origin lies in the field frame (m): its local positions and targets are from here."""
         self.mode = STABILIZE
         self.armed = False
         self.land_complete = True
@@ -93,6 +83,7 @@ class CopterAutopilot:
         self._ready_flag = False
         self._brake: tuple[float, FloatArray, FloatArray] | None = None
         self.commands = CommandHandler(self)
+        self.fence = VehicleFence(self)
         self.param_generation = 0
         """Incremented by every accepted PARAM_SET (the server then rebuilds the inner-loop gains)."""
 
@@ -227,7 +218,8 @@ class CopterAutopilot:
         if self.mode != GUIDED or not self.armed or self.land_complete or int(msg.coordinate_frame) != 1:
             return  # on the ground ArduCopter only runs ground handling; a takeoff is not interrupted
         self.submode, self._target = position_target_from_msg(
-            msg, self.position_enu(), self.params["PILOT_SPEED_UP"] / 100.0, self.params["PILOT_SPEED_DN"] / 100.0)
+            msg, self.position_enu(), self.params["PILOT_SPEED_UP"] / 100.0, self.params["PILOT_SPEED_DN"] / 100.0,
+            self.local_origin_enu_m)
         self._target_s = now_s
         self._brake = None
 
@@ -310,6 +302,10 @@ class CopterAutopilot:
                     self.text(SEV_WARNING, why)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self.on_position_target(msg, now_s)
+        elif kind == "MISSION_COUNT":
+            self.fence.on_count(msg)
+        elif kind == "MISSION_ITEM_INT":
+            self.fence.on_item(msg)
         elif kind == "SET_ATTITUDE_TARGET":
             self.on_attitude_target(msg, now_s)
         elif kind == "REQUEST_DATA_STREAM":
@@ -340,14 +336,6 @@ class CopterAutopilot:
         del now_s
         return self.enc.heartbeat_encode(2, 3, self.base_mode(), self.mode, self.system_status())
 
-    def _send_home(self, now_s: float) -> None:
-        h = self.geo_home
-        lat, lon, alt = int(h.lat_deg * 1e7), int(h.lon_deg * 1e7), int(h.alt_m * 1000)
-        q = [1.0, 0.0, 0.0, 0.0]
-        self.send(self.enc.home_position_encode(lat, lon, alt, 0.0, 0.0, 0.0, q, 0.0, 0.0, 0.0,
-                                                time_boot_ms(now_s) * 1000))
-        self.send(self.enc.gps_global_origin_encode(lat, lon, alt, time_boot_ms(now_s) * 1000))
-
     def _boot_events(self, now_s: float) -> None:
         b = self.config.boot
         events = ((b.ready_s, "ready", "ArduPilot Ready"), (b.home_s, "home", "EKF3 IMU0 origin set"),
@@ -365,6 +353,10 @@ class CopterAutopilot:
             self.text(SEV_CRITICAL, "PreArm: Need Position Estimate")
 
     def _flight_logic(self, now_s: float) -> None:
+        if self._state is not None and self.fence.check(self._state.position_m, self.armed and not self.land_complete):
+            self.text(SEV_CRITICAL, "Fence Breach")
+            if self.mode != RTL:
+                self.set_mode(RTL, now_s)  # FENCE_ACTION 1
         if not self.armed or self._state is None:
             return
         s = self._state
@@ -406,24 +398,3 @@ class CopterAutopilot:
             msg = self._stream_message(msg_id, now_s, state)
             if msg is not None:
                 self.send(msg)
-
-    def _stream_message(self, msg_id: int, now_s: float, s: DroneStateCore) -> Any:
-        if msg_id == MSG_ATTITUDE:
-            return encode_attitude(self.enc, now_s, s)
-        if msg_id == MSG_LOCAL_POSITION_NED:
-            return encode_local_position(self.enc, now_s, s) if self.have_position(now_s) else None
-        if msg_id == MSG_GLOBAL_POSITION_INT:
-            home = self.geo_home if now_s >= self.config.boot.home_s else None
-            return encode_global_position(self.enc, now_s, s, home, self.home_enu_m)
-        if msg_id == MSG_SYS_STATUS:
-            return encode_sys_status(self.enc, self._battery_percent(s))
-        if msg_id == MSG_BATTERY_STATUS:
-            return encode_battery_status(self.enc, self._battery_percent(s))
-        if msg_id == MSG_POSITION_TARGET_LOCAL_NED:
-            return self.commands.position_target_echo(now_s)
-        return None
-
-    @staticmethod
-    def _battery_percent(s: DroneStateCore) -> int:
-        del s
-        return 90

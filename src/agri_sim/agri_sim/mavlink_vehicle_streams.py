@@ -23,7 +23,9 @@ from typing import Any
 import numpy as np
 from pyproj import Geod
 
-from agri_common.types import DroneStateCore
+from agri_common.field import GeoOrigin
+from agri_common.geojson import lla_to_enu
+from agri_common.types import DroneStateCore, FloatArray
 from agri_mavlink_bridge.frames import enu_to_ned, euler_enu_to_ned, flu_to_frd
 
 MSG_SYS_STATUS = 1
@@ -59,6 +61,15 @@ class GeoHome:
         az = math.degrees(math.atan2(e, n))
         lon, lat, _ = _GEOD.fwd(self.lon_deg, self.lat_deg, az, dist)
         return float(lat), float(lon), self.alt_m + u
+
+
+def ekf_origin_enu_m(geo: GeoHome, home_enu_m: Any) -> FloatArray:
+    """Where an EKF origin set at ``home_enu_m`` lies (field ENU, m): ArduPilot keeps its origin as a Location of
+    degE7 integers, so the origin is the home rounded to 1e-7 deg, and GPS_GLOBAL_ORIGIN tells it exactly."""
+    lat, lon, _alt = geo.to_global(home_enu_m)
+    lat_q, lon_q = round(lat * 1e7) * 1e-7, round(lon * 1e7) * 1e-7
+    east, north = lla_to_enu(np.array([lon_q]), np.array([lat_q]), GeoOrigin(geo.lat_deg, geo.lon_deg))[0]
+    return np.array([float(east), float(north), float(home_enu_m[2])])
 
 
 @dataclass
@@ -100,9 +111,10 @@ def time_boot_ms(now_s: float) -> int:
     return int(now_s * 1000.0) & 0xFFFFFFFF
 
 
-def encode_local_position(enc: Any, now_s: float, s: DroneStateCore) -> Any:
-    """LOCAL_POSITION_NED of the sim state."""
-    p, v = enu_to_ned(s.position_m), enu_to_ned(s.velocity_mps)
+def encode_local_position(enc: Any, now_s: float, s: DroneStateCore, origin_enu_m: Any = None) -> Any:
+    """LOCAL_POSITION_NED of the sim state, from the EKF origin at ``origin_enu_m`` (field ENU; None: the field's)."""
+    pos = s.position_m if origin_enu_m is None else s.position_m - origin_enu_m
+    p, v = enu_to_ned(pos), enu_to_ned(s.velocity_mps)
     return enc.local_position_ned_encode(time_boot_ms(now_s), *(float(x) for x in p), *(float(x) for x in v))
 
 
