@@ -107,9 +107,9 @@ class Bridge(BridgeFence, BridgeStream):
         self.start_gate = FleetStartGate() if config.wait_for_fleet_start and not config.auto_start else None
         self._next_timesync_s = -math.inf
         self.fence_upload: FenceUpload | None = None
+        """The latest fence upload (:meth:`BridgeFence.start_fence_upload`), driven by poll and tick."""
         self._fence_wanted: tuple[FenceItem, ...] | None = None
         self._fence_retry_s = -math.inf
-        """The latest fence upload (:meth:`BridgeFence.start_fence_upload`), driven by poll and tick."""
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
         self.on_telemetry: Callable[[str], None] | None = None
@@ -247,7 +247,7 @@ class Bridge(BridgeFence, BridgeStream):
         events = self.telemetry.frame_events
         while events:
             event = events.pop(0)
-            (LOG.info if self.telemetry.frame.known or "set" in event else LOG.error)("%s", event)
+            LOG.log(event.level, "%s", event.text)
         return used
 
     def _handle(self, msg: Any, now_s: float) -> bool:

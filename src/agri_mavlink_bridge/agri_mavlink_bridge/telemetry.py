@@ -18,7 +18,7 @@ from agri_common.types import DroneStateCore, FloatArray
 from agri_mavlink_bridge.config import Autopilot
 from agri_mavlink_bridge.frames import euler_ned_to_enu, frd_to_flu, ned_to_enu
 from agri_mavlink_bridge.modes import MAV_MODE_FLAG_SAFETY_ARMED, mode_name
-from agri_mavlink_bridge.vehicle_frame import VehicleFrame
+from agri_mavlink_bridge.vehicle_frame import FrameEvent, VehicleFrame
 
 TELEMETRY_TYPES = frozenset(
     {"HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT", "SYS_STATUS", "BATTERY_STATUS",
@@ -102,7 +102,7 @@ class TelemetryTracker:
     _have_relative_alt: bool = False
     _relative_alt_boot_ms: int = -1
     frame: VehicleFrame = field(default_factory=VehicleFrame)
-    frame_events: list[str] = field(default_factory=list)
+    frame_events: list[FrameEvent] = field(default_factory=list)
     """Messages of the frame tracker (origin set, moved or refused) for the bridge to log; it clears them."""
 
     def update(self, msg: Any, now_s: float) -> bool:

@@ -23,6 +23,7 @@ fly (no state, no setpoints from the reference).
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -35,6 +36,17 @@ from agri_common.types import FloatArray
 MAX_ORIGIN_DISTANCE_M = 5000.0
 """An EKF origin farther than this from the field's origin (m) is refused as a misconfigured field origin
 (a wrong field file, or lat/lon swapped): a fleet's vehicles boot beside their field."""
+
+
+@dataclass(frozen=True)
+class FrameEvent:
+    """What the frame tracker has to say: a ``logging`` level and the text."""
+
+    level: int
+    text: str
+
+    def __contains__(self, part: str) -> bool:
+        return part in self.text
 
 
 @dataclass
@@ -63,28 +75,31 @@ class VehicleFrame:
         """The vehicle's EKF origin is still to be had (request GPS_GLOBAL_ORIGIN)."""
         return not self._horizontal
 
-    def on_origin(self, lat_e7: int, lon_e7: int) -> str | None:
-        """GPS_GLOBAL_ORIGIN (degE7). Returns a message to log when the offset is set, moves or is refused."""
+    def on_origin(self, lat_e7: int, lon_e7: int) -> FrameEvent | None:
+        """GPS_GLOBAL_ORIGIN (degE7). Returns what to log when the offset is set (info), moves (warning) or the
+        origin is refused (error)."""
         if self.field_origin is None:
             return None
         lat, lon = lat_e7 * 1e-7, lon_e7 * 1e-7
         if self.ekf_origin_deg == (lat, lon):
             return None
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0) or (lat_e7 == 0 and lon_e7 == 0):
-            return f"vehicle EKF origin {lat:.7f}, {lon:.7f} is not a position: ignored"
+            return FrameEvent(logging.ERROR, f"vehicle EKF origin {lat:.7f}, {lon:.7f} is not a position: ignored")
         east, north = (float(v) for v in lla_to_enu(np.array([lon]), np.array([lat]), self.field_origin)[0])
         distance = math.hypot(east, north)
         if not distance <= self.max_origin_distance_m:
             self._horizontal = False
-            return (f"vehicle EKF origin {lat:.7f}, {lon:.7f} is {distance:.0f} m from the field origin "
-                    f"{self.field_origin.lat_deg:.7f}, {self.field_origin.lon_deg:.7f} (more than "
-                    f"{self.max_origin_distance_m:.0f} m): wrong field origin? The bridge will not fly")
+            return FrameEvent(logging.ERROR, (
+                f"vehicle EKF origin {lat:.7f}, {lon:.7f} is {distance:.0f} m from the field origin "
+                f"{self.field_origin.lat_deg:.7f}, {self.field_origin.lon_deg:.7f} (more than "
+                f"{self.max_origin_distance_m:.0f} m): wrong field origin? The bridge will not fly"))
         moved = self._horizontal
         self.ekf_origin_deg = (lat, lon)
         self.offset_enu_m = np.array([east, north, self.offset_enu_m[2]])
         self._horizontal = True
         what = "moved" if moved else "set"
-        return f"vehicle EKF origin {what}: {east:+.2f} m east, {north:+.2f} m north of the field origin"
+        return FrameEvent(logging.WARNING if moved else logging.INFO,
+                          f"vehicle EKF origin {what}: {east:+.2f} m east, {north:+.2f} m north of the field origin")
 
     def on_ground_height(self, local_up_m: float, relative_alt_m: float, armed: bool) -> None:
         """A local up (m) and the matching height above home (m): the vertical offset, taken while disarmed

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -73,12 +74,14 @@ def test_far_or_null_origins_are_refused_and_a_moved_origin_is_followed() -> Non
     far = f.on_origin(*_origin_e7(8000.0, 0.0))
     assert far is not None
     assert "will not fly" in far
+    assert far.level == logging.ERROR
     assert f.needs_origin
     f.on_origin(*_origin_e7(20.0, 0.0))
     assert f.on_origin(*_origin_e7(20.0, 0.0)) is None, "the same origin again says nothing"
     moved = f.on_origin(*_origin_e7(25.0, 0.0))
     assert moved is not None
     assert "moved" in moved
+    assert moved.level == logging.WARNING, "an origin that moves under a flying fleet is worth a warning"
     assert f.offset_enu_m[0] == pytest.approx(25.0, abs=0.015)
 
 
