@@ -192,23 +192,44 @@ def _new_share(
 ) -> None:
     """Per probe, the share of its disc's sprayable cells that are not covered: row prefix
     sums of both counts, so a disc costs one lookup per row."""
-    p_sp = np.zeros((ny, nx + 1), dtype=np.int64)
-    p_new = np.zeros((ny, nx + 1), dtype=np.int64)
-    for i in range(ny):
+    _new_share_rows(x0, y0, res, ny, nx, probes, r, sprayable, covered, out, 0, ny - 1)
+
+
+@njit
+def _probe_rows(y0: float, res: float, ny: int, probes: FloatArray, r: float) -> tuple[int, int]:
+    """The raster rows ``i_lo .. i_hi`` that the discs of radius ``r`` at ``probes`` reach."""
+    i_lo, i_hi = ny, -1
+    for k in range(probes.shape[0]):
+        a, b = _disc_rows(y0, res, ny, probes[k, 1], r)
+        i_lo, i_hi = min(i_lo, a), max(i_hi, b)
+    return max(i_lo, 0), i_hi
+
+
+@njit
+def _new_share_rows(
+    x0: float, y0: float, res: float, ny: int, nx: int, probes: FloatArray, r: float, sprayable: BoolArray,
+    covered: BoolArray, out: FloatArray, i_lo: int, i_hi: int,
+) -> None:
+    """:func:`_new_share`, whose discs reach only rows ``i_lo .. i_hi`` (:func:`_probe_rows`):
+    the prefix sums of those rows only (``covered`` is read there only)."""
+    nr = max(i_hi - i_lo + 1, 0)
+    p_sp = np.zeros((nr, nx + 1), dtype=np.int64)
+    p_new = np.zeros((nr, nx + 1), dtype=np.int64)
+    for u in range(nr):
         for j in range(nx):
-            c = i * nx + j
-            p_sp[i, j + 1] = p_sp[i, j] + (1 if sprayable[c] else 0)
-            p_new[i, j + 1] = p_new[i, j] + (1 if sprayable[c] and not covered[c] else 0)
+            c = (i_lo + u) * nx + j
+            p_sp[u, j + 1] = p_sp[u, j] + (1 if sprayable[c] else 0)
+            p_new[u, j + 1] = p_new[u, j] + (1 if sprayable[c] and not covered[c] else 0)
     for k in range(probes.shape[0]):
         px, py = probes[k, 0], probes[k, 1]
         n_sp = 0
         n_new = 0
-        i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
-        for i in range(i_lo, i_hi + 1):
+        d_lo, d_hi = _disc_rows(y0, res, ny, py, r)
+        for i in range(d_lo, d_hi + 1):
             j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
             if j_lo <= j_hi:
-                n_sp += p_sp[i, j_hi + 1] - p_sp[i, j_lo]
-                n_new += p_new[i, j_hi + 1] - p_new[i, j_lo]
+                n_sp += p_sp[i - i_lo, j_hi + 1] - p_sp[i - i_lo, j_lo]
+                n_new += p_new[i - i_lo, j_hi + 1] - p_new[i - i_lo, j_lo]
         out[k] = n_new / n_sp if n_sp > 0 else 0.0
 
 

@@ -22,7 +22,15 @@ import numpy as np
 
 from agri_common.jit import jit
 from agri_common.types import BoolArray, FloatArray, IntArray
-from agri_formation.raster_kernels import _best_stretch, _first_last, _new_share, _stamp_passes, _tallies, _tally
+from agri_formation.raster_kernels import (
+    _best_stretch,
+    _first_last,
+    _new_share_rows,
+    _probe_rows,
+    _stamp_passes,
+    _tallies,
+    _tally,
+)
 
 
 @jit
@@ -70,30 +78,15 @@ def _run_around(spray_row: BoolArray, d0: int, d1: int) -> tuple[int, int]:
 
 
 @jit
-def _stamp(
-    x0: float, y0: float, res: float, ny: int, nx: int, xy_i: FloatArray, flags_i: BoolArray, near_i: BoolArray,
-    lo: int, hi: int, cut_lo: int, cut_hi: int, r: float, on: BoolArray, counts: IntArray, mark: IntArray, pid: int,
-    index: IntArray,
-) -> int:
-    """``counts`` (zeroed here) of the passes of ``flags_i & near_i`` on the samples
-    ``lo <= k < hi`` outside ``cut_lo <= k < cut_hi``; returns the last pass id."""
-    for k in range(on.shape[0]):
-        on[k] = flags_i[k] and near_i[k] and k >= lo and k < hi and (k < cut_lo or k >= cut_hi)
-    for c in range(counts.shape[0]):
-        counts[c] = 0
-    return _stamp_passes(x0, y0, res, ny, nx, xy_i, on, r, res, counts, mark, pid, index)
-
-
-@jit
 def _stamp_run(
     x0: float, y0: float, res: float, ny: int, nx: int, xy_i: FloatArray, flags_i: BoolArray, near_i: BoolArray,
     lo: int, hi: int, r: float, on: BoolArray, counts: IntArray, cells: IntArray, mark: IntArray, pid: int,
     index: IntArray,
 ) -> int:
-    """:func:`_stamp` of the samples ``lo <= k < hi`` into ``counts``, zeroing only ``cells``
+    """The passes of ``flags_i & near_i`` on the samples ``lo <= k < hi`` into ``counts``, zeroing only ``cells``
     (the cells a detour's run can reach, which hold every cell these discs cover; no other
     entry of ``counts`` is read). Only the samples of the range are visited: a pass is the
-    same run of samples, so the counts are :func:`_stamp`'s on ``cells``."""
+    same run of samples, so the counts are those of a stamp of all the samples on ``cells``."""
     for q in range(cells.shape[0]):
         counts[cells[q]] = 0
     for k in range(lo, hi):
@@ -102,12 +95,63 @@ def _stamp_run(
 
 
 @jit
+def _row_starts(cells: IntArray, ny: int, nx: int) -> IntArray:
+    """``out[i]``: the first sprayable cell of raster row ``i`` or after (``cells`` is row-major
+    and sorted, so the sprayable cells of rows ``i0 .. i1`` are ``out[i0] .. out[i1 + 1] - 1``)."""
+    out = np.zeros(ny + 1, dtype=np.int64)
+    for q in range(cells.shape[0]):
+        out[cells[q] // nx + 1] += 1
+    for i in range(ny):
+        out[i + 1] += out[i]
+    return out
+
+
+@jit
+def _band(y0: float, res: float, ny: int, xy_i: FloatArray, on: BoolArray, m: int, r: float,
+          row_starts: IntArray) -> tuple[int, int]:
+    """The sprayable cells ``q0 <= q < q1`` of the raster rows that discs of radius ``r`` at the
+    samples ``k < m`` with ``on[k]`` can reach (every cell a stamp of them covers); (0, 0): none."""
+    y_lo, y_hi = math.inf, -math.inf
+    for k in range(m):
+        if on[k]:
+            y_lo, y_hi = min(y_lo, xy_i[k, 1]), max(y_hi, xy_i[k, 1])
+    if y_lo > y_hi:
+        return 0, 0
+    # one row more each side: the stamps' kernels round with fast-math
+    i_lo = max(math.ceil((y_lo - r - y0) / res - 0.5) - 1, 0)
+    i_hi = min(math.floor((y_hi + r - y0) / res - 0.5) + 1, ny - 1)
+    if i_lo > i_hi:
+        return 0, 0
+    return row_starts[i_lo], row_starts[i_hi + 1]
+
+
+@jit
+def _stamp_band(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy_i: FloatArray, flags_i: BoolArray, near_i: BoolArray,
+    lo: int, hi: int, r: float, on: BoolArray, counts: IntArray, mark: IntArray, pid: int, index: IntArray,
+    row_starts: IntArray,
+) -> tuple[int, int, int]:
+    """The passes of ``flags_i & near_i`` on the samples ``lo <= k < hi`` into ``counts``, zeroing
+    and returning only the band of sprayable cells ``q0 .. q1 - 1`` (:func:`_band`) that its
+    discs can reach (no count is written outside it). Returns (pid, q0, q1)."""
+    for k in range(lo, hi):
+        on[k - lo] = flags_i[k] and near_i[k]
+    q0, q1 = _band(y0, res, ny, xy_i[lo:hi], on, hi - lo, r, row_starts)
+    for q in range(q0, q1):
+        counts[q] = 0
+    pid = _stamp_passes(x0, y0, res, ny, nx, xy_i[lo:hi], on[:hi - lo], r, res, counts, mark, pid, index)
+    return pid, q0, q1
+
+
+@jit
 def _rule(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, cand: BoolArray,
     near: BoolArray, index: IntArray, cells: IntArray, r: float, min_new_fraction: float, mark: IntArray,
+    row_starts: IntArray,
 ) -> int:
     """The per-sample rule (:func:`agri_formation.section.fraction_rule`) on ``flags``; returns
-    the last pass id."""
+    the last pass id. Each stamp is zeroed and read on its band of rows only
+    (:func:`_stamp_band`), and the shares are summed over the rows the probes' discs reach."""
     n, w = flags.shape
     n_cells, n_sp = index.shape[0], cells.shape[0]
     pid = 0
@@ -119,8 +163,9 @@ def _rule(
     for i in range(n):
         for k in range(w):
             row[k] = flags[i, k] and not cand[i, k]
-        pid = _stamp(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, 0, 0, r, on, counts, mark, pid, index)
-        for c in range(n_sp):
+        pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, r, on, counts, mark, pid, index,
+                                  row_starts)
+        for c in range(q0, q1):
             if counts[c] > 0:
                 lane_cov[i, cells[c]] = True
                 lanes[cells[c]] += 1
@@ -140,17 +185,19 @@ def _rule(
                 m += 1
         if m == 0:
             continue
-        for c in range(n_cells):
-            covered[c] = committed[c] or lanes[c] - lane_cov[i, c] > 0
         probes, probe_of = probes_kernel(pts[:m], res)
+        i_lo, i_hi = _probe_rows(y0, res, ny, probes, r)
+        for c in range(i_lo * nx, (i_hi + 1) * nx):  # _new_share reads these rows only
+            covered[c] = committed[c] or lanes[c] - lane_cov[i, c] > 0
         share = np.zeros(probes.shape[0])
-        _new_share(x0, y0, res, ny, nx, probes, r, sprayable, covered, share)
+        _new_share_rows(x0, y0, res, ny, nx, probes, r, sprayable, covered, share, i_lo, i_hi)
         for t in range(m):
             flags[i, idx[t]] = share[probe_of[t]] >= min_new_fraction
         for k in range(w):
             row[k] = flags[i, k] and cand[i, k]
-        pid = _stamp(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, 0, 0, r, on, counts, mark, pid, index)
-        for c in range(n_sp):
+        pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, r, on, counts, mark, pid, index,
+                                  row_starts)
+        for c in range(q0, q1):
             if counts[c] > 0:
                 committed[cells[c]] = True
     return pid
@@ -197,7 +244,7 @@ def _gap_on_cells(
 def _descend(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, spray: BoolArray,
     cand: BoolArray, near: BoolArray, index: IntArray, n_sp: int, r: float, n_min: int, rounds: int, mark: IntArray,
-    pid: int,
+    pid: int, row_starts: IntArray,
 ) -> None:
     """The stretch descent (``descend`` of :func:`agri_formation.section.window_reference`) on ``flags``.
 
@@ -210,8 +257,9 @@ def _descend(
     own = np.zeros((n, n_sp), dtype=np.int64)
     total = np.zeros(n_sp, dtype=np.int64)
     for i in range(n):
-        pid = _stamp(x0, y0, res, ny, nx, xy[i], flags[i], near[i], 0, w, 0, 0, r, on, own[i], mark, pid, index)
-        for c in range(n_sp):
+        pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], flags[i], near[i], 0, w, r, on, own[i], mark, pid,
+                                  index, row_starts)
+        for c in range(q0, q1):
             total[c] += own[i, c]
     det = _detours(cand)
     n_det = det.shape[0]
@@ -244,11 +292,11 @@ def _descend(
             if m_of[t] < 0:
                 r0, r1 = _run_around(spray[i], d0, d1)
                 run[t, 0], run[t, 1] = r0, r1
-                pid = _stamp(x0, y0, res, ny, nx, xy[i], spray[i], near[i], r0, r1, 0, 0, r + 2.0 * res, on, new_c,
-                             mark, pid, index)
+                pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], spray[i], near[i], r0, r1, r + 2.0 * res, on,
+                                          new_c, mark, pid, index, row_starts)
                 probes, probe_of = probes_kernel(xy[i, d0:d1], res)
                 m_of[t] = probes.shape[0]
-                for c in range(n_sp):  # first/last are read on the reach only (a superset of the probes' discs)
+                for c in range(q0, q1):  # first/last are read on the reach only (a superset of the probes' discs)
                     if new_c[c] > 0:
                         reach[t, reach_n[t]] = c
                         reach_n[t] += 1
@@ -317,5 +365,7 @@ def window_kernel(
     none) and ``cells`` a sprayable cell back to its flat cell. Two kernels called from
     Python (a kernel calling both would compile both again, ~2 s more at build time)."""
     mark = np.zeros(index.shape[0], dtype=np.int64)
-    pid = _rule(x0, y0, res, ny, nx, xy, flags, cand, near, index, cells, r, min_new_fraction, mark)
-    _descend(x0, y0, res, ny, nx, xy, flags, spray, cand, near, index, cells.shape[0], r, n_min, rounds, mark, pid)
+    row_starts = _row_starts(cells, ny, nx)
+    pid = _rule(x0, y0, res, ny, nx, xy, flags, cand, near, index, cells, r, min_new_fraction, mark, row_starts)
+    _descend(x0, y0, res, ny, nx, xy, flags, spray, cand, near, index, cells.shape[0], r, n_min, rounds, mark, pid,
+             row_starts)
