@@ -156,16 +156,26 @@ def _first_last(
     m = probes.shape[0]
     run_lo = np.zeros(ny, dtype=np.int64)
     run_hi = np.full(ny, -1, dtype=np.int64)
+    # each disc's row spans, computed once for both directions
+    rows = np.empty((m, 2), dtype=np.int64)
+    n_rows = 0
+    for k in range(m):
+        rows[k, 0], rows[k, 1] = _disc_rows(y0, res, ny, probes[k, 1], r)
+        n_rows = max(n_rows, rows[k, 1] - rows[k, 0] + 1)
+    spans = np.empty((m, max(n_rows, 0), 2), dtype=np.int64)
+    for k in range(m):
+        for i in range(rows[k, 0], rows[k, 1] + 1):
+            spans[k, i - rows[k, 0], 0], spans[k, i - rows[k, 0], 1] = _row_span(
+                x0, y0, res, nx, probes[k, 0], probes[k, 1], r, i)
     for direction in range(2):
         out = first if direction == 0 else last
         run_lo[:] = 0
         run_hi[:] = -1
         for step in range(m):
             k = step if direction == 0 else m - 1 - step
-            px, py = probes[k, 0], probes[k, 1]
-            i_lo, i_hi = _disc_rows(y0, res, ny, py, r)
+            i_lo, i_hi = rows[k, 0], rows[k, 1]
             for i in range(i_lo, i_hi + 1):
-                j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
+                j_lo, j_hi = spans[k, i - i_lo, 0], spans[k, i - i_lo, 1]
                 if j_lo > j_hi:
                     continue
                 if run_hi[i] >= run_lo[i] and j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:

@@ -32,6 +32,12 @@ from agri_formation.raster_kernels import (
     _tally,
 )
 
+REACH_STEP_M = 0.6
+"""Disc step of a detour run's reach (m): discs of radius ``r + res + REACH_STEP_M`` every
+``REACH_STEP_M`` of path hold every disc of radius ``r`` at a sample of the run (a sample is
+less than a step from the disc before it) with ``res`` to spare; the reach only has to be a
+superset (:func:`_descend`), and fewer discs cost less than the wider band's cells."""
+
 
 @jit
 def probes_kernel(xy: FloatArray, step: float) -> tuple[FloatArray, IntArray]:
@@ -129,7 +135,7 @@ def _band(y0: float, res: float, ny: int, xy_i: FloatArray, on: BoolArray, m: in
 def _stamp_band(
     x0: float, y0: float, res: float, ny: int, nx: int, xy_i: FloatArray, flags_i: BoolArray, near_i: BoolArray,
     lo: int, hi: int, r: float, on: BoolArray, counts: IntArray, mark: IntArray, pid: int, index: IntArray,
-    row_starts: IntArray,
+    row_starts: IntArray, step: float,
 ) -> tuple[int, int, int]:
     """The passes of ``flags_i & near_i`` on the samples ``lo <= k < hi`` into ``counts``, zeroing
     and returning only the band of sprayable cells ``q0 .. q1 - 1`` (:func:`_band`) that its
@@ -139,7 +145,7 @@ def _stamp_band(
     q0, q1 = _band(y0, res, ny, xy_i[lo:hi], on, hi - lo, r, row_starts)
     for q in range(q0, q1):
         counts[q] = 0
-    pid = _stamp_passes(x0, y0, res, ny, nx, xy_i[lo:hi], on[:hi - lo], r, res, counts, mark, pid, index)
+    pid = _stamp_passes(x0, y0, res, ny, nx, xy_i[lo:hi], on[:hi - lo], r, step, counts, mark, pid, index)
     return pid, q0, q1
 
 
@@ -164,7 +170,7 @@ def _rule(
         for k in range(w):
             row[k] = flags[i, k] and not cand[i, k]
         pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, r, on, counts, mark, pid, index,
-                                  row_starts)
+                                  row_starts, res)
         for c in range(q0, q1):
             if counts[c] > 0:
                 lane_cov[i, cells[c]] = True
@@ -196,7 +202,7 @@ def _rule(
         for k in range(w):
             row[k] = flags[i, k] and cand[i, k]
         pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, r, on, counts, mark, pid, index,
-                                  row_starts)
+                                  row_starts, res)
         for c in range(q0, q1):
             if counts[c] > 0:
                 committed[cells[c]] = True
@@ -249,18 +255,19 @@ def _descend(
     """The stretch descent (``descend`` of :func:`agri_formation.section.window_reference`) on ``flags``.
 
     A detour's run (the drone's spray-on run around it) is a set of whole passes: a trial
-    stretch changes only that run's passes, so only the cells the run can reach (discs of
-    radius ``r + 2 res`` at its samples, a superset) are counted, and the drone's other
-    passes are ``own - own_run``; the searches and acceptance tests are the whole window's."""
+    stretch changes only that run's passes, so only the cells the run can reach (a superset:
+    :data:`REACH_STEP_M`) are counted, and the other passes are ``total - own_run``; the
+    searches and acceptance tests are the whole window's. An accepted stretch's trial stamp
+    is its run's stamp from then on (its lead-in and lead-out are unchanged)."""
     n, w = flags.shape
     on = np.empty(w, dtype=np.bool_)
-    own = np.zeros((n, n_sp), dtype=np.int64)
+    new_c = np.empty(n_sp, dtype=np.int64)
     total = np.zeros(n_sp, dtype=np.int64)
     for i in range(n):
-        pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], flags[i], near[i], 0, w, r, on, own[i], mark, pid,
-                                  index, row_starts)
+        pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], flags[i], near[i], 0, w, r, on, new_c, mark, pid,
+                                  index, row_starts, res)
         for c in range(q0, q1):
-            total[c] += own[i, c]
+            total[c] += new_c[c]
     det = _detours(cand)
     n_det = det.shape[0]
     # Per detour (once): its run, the cells that run can reach, its probes and the first/last
@@ -279,7 +286,6 @@ def _descend(
     stamped_at = np.full(n_det, -1, dtype=np.int64)
     version = np.zeros(n, dtype=np.int64)
     searched = np.full(n_det, -1, dtype=np.int64)
-    new_c = np.empty(n_sp, dtype=np.int64)
     trial = np.empty(w, dtype=np.bool_)
     accepted = 0
     for _ in range(rounds):
@@ -292,8 +298,9 @@ def _descend(
             if m_of[t] < 0:
                 r0, r1 = _run_around(spray[i], d0, d1)
                 run[t, 0], run[t, 1] = r0, r1
-                pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], spray[i], near[i], r0, r1, r + 2.0 * res, on,
-                                          new_c, mark, pid, index, row_starts)
+                pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], spray[i], near[i], r0, r1,
+                                          r + res + REACH_STEP_M, on, new_c, mark, pid, index, row_starts,
+                                          REACH_STEP_M)
                 probes, probe_of = probes_kernel(xy[i, d0:d1], res)
                 m_of[t] = probes.shape[0]
                 for c in range(q0, q1):  # first/last are read on the reach only (a superset of the probes' discs)
@@ -341,11 +348,11 @@ def _descend(
                     flags[i, k] = trial[k]
                 for q in range(cells.shape[0]):
                     c = cells[q]
-                    delta = new_c[c] - own_run[t, c]
-                    total[c] += delta
-                    own[i, c] += delta
+                    total[c] += new_c[c] - own_run[t, c]
+                    own_run[t, c] = new_c[c]  # the run's stamp now; its pre and post are unchanged
                 changed = True
                 version[i] += 1
+                stamped_at[t] = version[i]
                 accepted += 1
                 searched[t] = accepted
         if not changed:
