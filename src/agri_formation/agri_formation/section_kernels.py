@@ -182,6 +182,12 @@ def _rule(
     covered = np.empty(n_cells, dtype=np.bool_)
     pts = np.empty((w, 2))
     idx = np.empty(w, dtype=np.int64)
+    last_cand = -1
+    for i in range(n):
+        for k in range(w):
+            if cand[i, k]:
+                last_cand = i
+                break
     for i in range(n):
         m = 0
         for k in range(w):
@@ -199,6 +205,8 @@ def _rule(
         _new_share_rows(x0, y0, res, ny, nx, probes, r, sprayable, covered, share, i_lo, i_hi)
         for t in range(m):
             flags[i, idx[t]] = share[probe_of[t]] >= min_new_fraction
+        if i == last_cand:  # no later drone reads the committed cells
+            break
         for k in range(w):
             row[k] = flags[i, k] and cand[i, k]
         pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], row, near[i], 0, w, r, on, counts, mark, pid, index,
