@@ -28,12 +28,12 @@ def _ring_mask(ring: FloatArray, xs: FloatArray, ys: FloatArray, mask: BoolArray
                 m += 1
         if m == 0:
             continue
-        row = np.sort(xc[:m])
-        t = 0
-        for j in range(xs.shape[0]):
-            while t < m and row[t] <= xs[j]:
-                t += 1
-            if t % 2 == 1:
+        xc[:m].sort()
+        # cell j toggles iff an odd number of crossings is <= xs[j]: those of [row[p], row[p+1])
+        for p in range(0, m, 2):
+            j_a = np.searchsorted(xs, xc[p], side="left")
+            j_b = np.searchsorted(xs, xc[p + 1], side="left") if p + 1 < m else xs.shape[0]
+            for j in range(j_a, j_b):
                 mask[i, j] = not mask[i, j]
 
 
