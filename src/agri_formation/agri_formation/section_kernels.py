@@ -266,7 +266,9 @@ def _descend(
     stretch changes only that run's passes, so only the cells the run can reach (a superset:
     :data:`REACH_STEP_M`) are counted, and the other passes are ``total - own_run``; the
     searches and acceptance tests are the whole window's. An accepted stretch's trial stamp
-    is its run's stamp from then on (its lead-in and lead-out are unchanged)."""
+    is its run's stamp from then on (its lead-in and lead-out are unchanged); a detour whose
+    drone took no stretch and whose reach's totals did not change since its last search is not
+    searched again (it would find and decide the same)."""
     n, w = flags.shape
     on = np.empty(w, dtype=np.bool_)
     new_c = np.empty(n_sp, dtype=np.int64)
@@ -294,6 +296,8 @@ def _descend(
     stamped_at = np.full(n_det, -1, dtype=np.int64)
     version = np.zeros(n, dtype=np.int64)
     searched = np.full(n_det, -1, dtype=np.int64)
+    searched_version = np.full(n_det, -1, dtype=np.int64)  # its drone's version at its last search
+    changed_at = np.full(n_sp, -1, dtype=np.int64)  # the last accepted stretch that changed a cell's total
     trial = np.empty(w, dtype=np.bool_)
     accepted = 0
     for _ in range(rounds):
@@ -302,7 +306,17 @@ def _descend(
             i, d0, d1 = det[t, 0], det[t, 1], det[t, 2]
             if searched[t] == accepted:
                 continue
+            if searched_version[t] == version[i]:
+                # The search reads only its drone's run and the totals on its reach: if neither has
+                # changed since its last search, it would find the same stretch and decide the same.
+                stale = False
+                for q in range(reach_n[t]):
+                    stale = stale or changed_at[reach[t, q]] > searched[t]
+                if not stale:
+                    searched[t] = accepted
+                    continue
             searched[t] = accepted
+            searched_version[t] = version[i]
             if m_of[t] < 0:
                 r0, r1 = _run_around(spray[i], d0, d1)
                 run[t, 0], run[t, 1] = r0, r1
@@ -354,14 +368,16 @@ def _descend(
             if bad_new < bad_now:
                 for k in range(d0, d1):
                     flags[i, k] = trial[k]
+                accepted += 1
                 for q in range(cells.shape[0]):
                     c = cells[q]
-                    total[c] += new_c[c] - own_run[t, c]
-                    own_run[t, c] = new_c[c]  # the run's stamp now; its pre and post are unchanged
+                    if new_c[c] != own_run[t, c]:
+                        total[c] += new_c[c] - own_run[t, c]
+                        own_run[t, c] = new_c[c]  # the run's stamp now; its pre and post are unchanged
+                        changed_at[c] = accepted
                 changed = True
                 version[i] += 1
                 stamped_at[t] = version[i]
-                accepted += 1
                 searched[t] = accepted
         if not changed:
             break
