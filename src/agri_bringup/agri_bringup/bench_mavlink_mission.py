@@ -50,6 +50,7 @@ def run(t_end_s: float | None, seed: int) -> dict[str, Any]:
     ratio = max(mavlink.max_m()) / max(direct.max_m())
     return {
         "field": "paper simulation field", "n_drones": len(refs), "seed": seed, "mission_time_s": round(t_end, 2),
+        "vehicle_frames": "each vehicle's EKF origin at its home, placed by its bridge from GPS_GLOBAL_ORIGIN",
         "direct": _summary(direct), "mavlink": _summary(mavlink), "max_error_ratio": round(ratio, 3),
         "target_ratio": TARGET_RATIO, "ratio_met": ratio <= TARGET_RATIO,
         "wall_s": {"direct": round(t1 - t0, 1), "mavlink": round(t2 - t1, 1)},
