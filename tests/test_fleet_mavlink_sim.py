@@ -78,6 +78,10 @@ def test_mavlink_sim_fleet_flies_the_mission_on_one_reference_clock(tmp_path: Pa
     assert 30.0 < summary["sim_time_s"] < 300.0  # mission time, not seconds since 1970
     assert summary["fleet_holds"] >= 1, summary  # a stalled vehicle process on a loaded machine may add one
     assert 3.0 < summary["fleet_hold_lost_s"] < 40.0, summary
+    for i in range(N_DRONES):  # as real aircraft: each in its own EKF frame, each holding its own fence
+        log = run.log(f"bridge_{i}")
+        assert "vehicle EKF origin set" in log, log[-2000:]
+        assert "fence uploaded" in log, log[-2000:]
 
     starts: dict[int, list[float]] = {}
     statuses: dict[int, list[tuple[float, float]]] = {}
