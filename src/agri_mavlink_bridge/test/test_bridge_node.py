@@ -20,6 +20,8 @@ from agri_msgs.msg import DroneState
 from agri_msgs.srv import SetMode, Takeoff, Trigger
 
 pytestmark = pytest.mark.graph
+SIM_FIELD = Path(__file__).resolve().parents[2] / "agri_planner" / "config" / "paper_sim_field.yaml"
+"""A field without a WGS84 origin."""
 SECRET = bytes(range(7, 39))
 
 
@@ -130,6 +132,8 @@ def test_services_state_and_parameters_over_a_signed_link(graph: tuple[Probe, No
     ({"field_origin_lat_deg": 34.75}, "must be set together"),
     ({"field_origin_lat_deg": 95.0, "field_origin_lon_deg": 113.6}, "not a WGS84"),
     ({"setpoint_rate_hz": 1.0}, "setpoint_rate_hz"),
+    ({"fence_field_file": "/nonexistent/field.yaml"}, "fence_field_file /nonexistent/field.yaml"),
+    ({"fence_field_file": str(SIM_FIELD)}, "no WGS84 origin"),
 ])
 def test_bad_parameters_exit_2_with_one_line(params: dict[str, object], needle: str) -> None:
     import subprocess
