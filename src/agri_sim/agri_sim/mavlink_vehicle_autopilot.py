@@ -18,7 +18,11 @@ loops what to track (:meth:`target`). Outgoing messages are queued on
 - GUIDED targets: position (never times out), velocity and acceleration
   (GUID_TIMEOUT, then zero velocity: brake and hold), attitude (GUID_TIMEOUT,
   then level with zero climb); thrust is a climb rate unless GUID_OPTIONS bit 3;
-- TIMESYNC with tc1 = 0 answered with tc1 = vehicle time (ns) and ts1 echoed.
+- TIMESYNC with tc1 = 0 answered with tc1 = vehicle time (ns) and ts1 echoed;
+- HOME_POSITION and GPS_GLOBAL_ORIGIN at origin set and at arming, GPS_GLOBAL_ORIGIN also on
+  MAV_CMD_REQUEST_MESSAGE 49; the EKF origin is the field's, or (``ekf_origin_at_home``) the home
+  rounded to degE7, and LOCAL_POSITION_NED and the targets it takes are from it;
+- fence upload, DO_FENCE_ENABLE and the breach (RTL): :mod:`agri_sim.mavlink_vehicle_fence`.
 """
 
 from __future__ import annotations
