@@ -14,6 +14,8 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
+  <exec_depend>python3-pyproj</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
