@@ -199,18 +199,22 @@ def field_origin_params(fld: Field, path: Path) -> dict[str, object]:
             f"refusing to take off: field file {path} has no WGS84 origin, so real vehicles, each in the local "
             "frame of its own EKF origin, cannot be placed on the field: use a GeoJSON field or add "
             "'origin: {lat_deg: ..., lon_deg: ...}' (the field frame's (0, 0)) to the YAML field")
-    return {"field_origin_lat_deg": float(fld.origin.lat_deg), "field_origin_lon_deg": float(fld.origin.lon_deg)}
+    return _origin_params(fld.origin.lat_deg, fld.origin.lon_deg)
+
+
+def _origin_params(lat_deg: float, lon_deg: float) -> dict[str, object]:
+    return {"field_origin_lat_deg": float(lat_deg), "field_origin_lon_deg": float(lon_deg)}
 
 
 def sim_field_origin_params(fld: Field) -> dict[str, object]:
     """``field_origin_*`` for the simulated vehicles and their bridges: the field's WGS84 origin, or the
     simulator's default (:class:`agri_sim.mavlink_vehicle_streams.GeoHome`) for a field without one."""
     if fld.origin is not None:
-        return {"field_origin_lat_deg": float(fld.origin.lat_deg), "field_origin_lon_deg": float(fld.origin.lon_deg)}
+        return _origin_params(fld.origin.lat_deg, fld.origin.lon_deg)
     from agri_sim.mavlink_vehicle_streams import GeoHome
 
     home = GeoHome()
-    return {"field_origin_lat_deg": home.lat_deg, "field_origin_lon_deg": home.lon_deg}
+    return _origin_params(home.lat_deg, home.lon_deg)
 
 
 def load_fleet_urls(path: Path, n_drones: int) -> list[str]:

@@ -85,6 +85,20 @@ class GeoOrigin:
     alt_m: float = 0.0
 
 
+def optional_geo_origin(lat_deg: float, lon_deg: float, what: str = "field origin") -> GeoOrigin | None:
+    """A WGS84 origin from a latitude and longitude parameter pair (deg), None when both are NaN (unset).
+
+    Raises :class:`FieldError` when only one is set or either is outside WGS84's ranges."""
+    lat, lon = float(lat_deg), float(lon_deg)
+    if math.isnan(lat) and math.isnan(lon):
+        return None
+    if math.isnan(lat) or math.isnan(lon):
+        raise FieldError(f"{what}: latitude and longitude must be set together")
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+        raise FieldError(f"{what} {lat}, {lon} is not a WGS84 latitude, longitude in degrees")
+    return GeoOrigin(lat, lon)
+
+
 @dataclass(frozen=True)
 class Field:
     """A field to spray, in a local ENU frame (m)."""

@@ -17,7 +17,6 @@ The signing key is read from ``key_file``; only the path is a parameter.
 from __future__ import annotations
 
 import logging
-import math
 import sys
 import time
 from pathlib import Path
@@ -128,9 +127,9 @@ class BridgeNode(Node):
             self.declare_parameter(name, value, ParameterDescriptor(
                 description=_DESCRIPTIONS[name], type=_param_type(value), read_only=False))
         self.drone_id = int(self.get_parameter("drone_id").value)
-        self.fence_field, self.fence_origin = _fence_field(str(self.get_parameter("fence_field_file").value),
-                                                           self.get_parameter)
         self.config = self._config_from({n: self.get_parameter(n).value for n in values})
+        self.fence_field, self.fence_origin = _fence_field(str(self.get_parameter("fence_field_file").value),
+                                                           self.config.field_origin)
         key = load_key(self.config.key_file) if self.config.key_file else None
         if key is not None and not key_file_is_private(key.path):
             self.get_logger().warning(f"signing key file {key.path} is readable by group/others")
@@ -326,16 +325,15 @@ class BridgeNode(Node):
         super().destroy_node()
 
 
-def _fence_field(path: str, get: Any) -> tuple[Field | None, GeoOrigin | None]:
-    """The fence's field and its WGS84 origin (the field's own, else ``field_origin_*``); (None, None) without one."""
+def _fence_field(path: str, field_origin: GeoOrigin | None) -> tuple[Field | None, GeoOrigin | None]:
+    """The fence's field and its WGS84 origin (the field's own, else ``field_origin``); (None, None) without one."""
     if not path:
         return None, None
     try:
         fld = load_field(Path(path))
     except (OSError, ValueError) as exc:
         raise BridgeConfigError(f"fence_field_file {path}: {exc}") from exc
-    lat, lon = float(get("field_origin_lat_deg").value), float(get("field_origin_lon_deg").value)
-    origin = fld.origin if fld.origin is not None else (None if math.isnan(lat) else GeoOrigin(lat, lon))
+    origin = fld.origin if fld.origin is not None else field_origin
     if origin is None:
         raise BridgeConfigError(f"fence_field_file {path} has no WGS84 origin and field_origin_* are not set: "
                                 "a fence is in WGS84")

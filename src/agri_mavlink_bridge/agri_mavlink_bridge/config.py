@@ -15,7 +15,8 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from agri_common.field import GeoOrigin
+from agri_common.errors import FieldError
+from agri_common.field import GeoOrigin, optional_geo_origin
 from agri_common.vehicle import VehicleParams
 from agri_mavlink_bridge.errors import BridgeConfigError
 
@@ -96,11 +97,10 @@ class BridgeConfig:
     so that every drone flies the formation's plan on the same clock."""
 
     def __post_init__(self) -> None:
-        lat, lon = float(self.field_origin_lat_deg), float(self.field_origin_lon_deg)
-        if math.isnan(lat) != math.isnan(lon):
-            raise BridgeConfigError("field_origin_lat_deg and field_origin_lon_deg must be set together")
-        if not math.isnan(lat) and not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-            raise BridgeConfigError(f"field origin {lat}, {lon} is not a WGS84 latitude, longitude in degrees")
+        try:
+            optional_geo_origin(self.field_origin_lat_deg, self.field_origin_lon_deg, "field_origin_lat/lon_deg")
+        except FieldError as exc:
+            raise BridgeConfigError(str(exc)) from exc
         object.__setattr__(self, "autopilot", _enum(Autopilot, self.autopilot, "autopilot"))
         object.__setattr__(self, "setpoint_mode", _enum(SetpointMode, self.setpoint_mode, "setpoint_mode"))
         object.__setattr__(self, "spray_actuator", _enum(SprayActuator, self.spray_actuator, "spray_actuator"))
@@ -144,9 +144,7 @@ class BridgeConfig:
     @property
     def field_origin(self) -> GeoOrigin | None:
         """The field frame's WGS84 origin, or None (the vehicle's local frame is the field's)."""
-        if math.isnan(self.field_origin_lat_deg):
-            return None
-        return GeoOrigin(float(self.field_origin_lat_deg), float(self.field_origin_lon_deg))
+        return optional_geo_origin(self.field_origin_lat_deg, self.field_origin_lon_deg)
 
     @property
     def setpoint_period_s(self) -> float:

@@ -55,15 +55,7 @@ class BridgeFence(BridgeServices):
         self.start_fence_upload(items)
         up = self.fence_upload
         assert up is not None
-        deadline = self.clock() + timeout_s
-        next_tick = self.clock() + self.config.setpoint_period_s
-        while up.state is UploadState.SENDING and self.clock() < deadline:
-            self.poll()
-            if self.clock() >= next_tick:
-                self.tick()
-                next_tick += self.config.setpoint_period_s
-            self.sleep(0.002)
-        if up.state is UploadState.SENDING:
+        if not self.poll_until(lambda: up.state is not UploadState.SENDING, timeout_s):
             return CommandResult(False, f"fence upload: not done within {timeout_s:.1f} s")
         if up.state is UploadState.FAILED:
             return CommandResult(False, f"fence upload: {up.reason}")

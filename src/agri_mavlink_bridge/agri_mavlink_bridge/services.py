@@ -57,6 +57,20 @@ class BridgeServices:
     def tick(self) -> Any:
         raise NotImplementedError
 
+    def poll_until(self, done: Callable[[], bool], timeout_s: float) -> bool:
+        """Poll (and tick at the setpoint rate) until ``done()`` after a poll, or ``timeout_s``; whether it was."""
+        deadline = self.clock() + timeout_s
+        next_tick = self.clock() + self.config.setpoint_period_s
+        while self.clock() < deadline:
+            self.poll()
+            if done():
+                return True
+            if self.clock() >= next_tick:
+                self.tick()
+                next_tick += self.config.setpoint_period_s
+            self.sleep(0.002)
+        return False
+
     def command(self, cmd: CommandLong, what: str, timeout_s: float | None = None) -> CommandResult:
         """Send a COMMAND_LONG and wait for its COMMAND_ACK (polling and ticking meanwhile)."""
         timeout = self.config.ack_timeout_s if timeout_s is None else timeout_s
@@ -64,22 +78,14 @@ class BridgeServices:
             return CommandResult(False, f"{what}: no link to the vehicle ({self.config.connection_url})")
         self._acks.pop(cmd.command, None)
         self.link.send_command(cmd)
-        deadline = self.clock() + timeout
-        next_tick = self.clock() + self.config.setpoint_period_s
-        while self.clock() < deadline:
-            self.poll()
-            if cmd.command in self._acks:
-                result = self._acks.pop(cmd.command)
-                if result == MAV_RESULT_ACCEPTED:
-                    return CommandResult(True, f"{what}: accepted", result)
-                self.counters.nacks += 1
-                name = MAV_RESULT_NAMES.get(result, str(result))
-                LOG.warning("%s refused by the vehicle: %s", what, name)
-                return CommandResult(False, f"{what}: refused by the vehicle ({name})", result)
-            if self.clock() >= next_tick:
-                self.tick()
-                next_tick += self.config.setpoint_period_s
-            self.sleep(0.002)
+        if self.poll_until(lambda: cmd.command in self._acks, timeout):
+            result = self._acks.pop(cmd.command)
+            if result == MAV_RESULT_ACCEPTED:
+                return CommandResult(True, f"{what}: accepted", result)
+            self.counters.nacks += 1
+            name = MAV_RESULT_NAMES.get(result, str(result))
+            LOG.warning("%s refused by the vehicle: %s", what, name)
+            return CommandResult(False, f"{what}: refused by the vehicle ({name})", result)
         self.counters.ack_timeouts += 1
         LOG.warning("%s: no COMMAND_ACK within %.1f s", what, timeout)
         return CommandResult(False, f"{what}: no COMMAND_ACK within {timeout:.1f} s")

@@ -19,6 +19,8 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from agri_common.errors import FieldError
+from agri_common.field import optional_geo_origin
 from agri_mavlink_bridge.errors import SigningKeyError
 from agri_mavlink_bridge.signing import load_key
 from agri_sim.disturbance import DisturbanceConfig
@@ -91,10 +93,11 @@ class MavlinkVehicleNode(Node):
                            system_id=int(p["first_system_id"]) + i, params=cp, boot=boot,
                            ekf_origin_at_home=bool(p["ekf_origin_at_home"]))
             for i in range(n))
-        lat, lon = float(p["field_origin_lat_deg"]), float(p["field_origin_lon_deg"])
-        if math.isnan(lat) != math.isnan(lon) or not (math.isnan(lat) or (-90 <= lat <= 90 and -180 <= lon <= 180)):
-            raise SimConfigError(f"field origin {lat}, {lon}: give both, in WGS84 degrees, or neither")
-        geo = GeoHome() if math.isnan(lat) else GeoHome(lat, lon, GeoHome().alt_m)
+        try:
+            origin = optional_geo_origin(p["field_origin_lat_deg"], p["field_origin_lon_deg"])
+        except FieldError as exc:
+            raise SimConfigError(str(exc)) from exc
+        geo = GeoHome() if origin is None else GeoHome(origin.lat_deg, origin.lon_deg, GeoHome().alt_m)
         key = load_key(p["key_file"]) if p["key_file"] else None
         outages = tuple(LinkOutage.parse(x.strip()) for x in str(p["link_outages"]).split(",") if x.strip())
         self.server = VehicleServer(ServerConfig(endpoints=endpoints, homes_enu_m=homes_t,
