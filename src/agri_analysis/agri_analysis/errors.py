@@ -21,3 +21,7 @@ class RecorderError(AgriError, RuntimeError):
 
 class MessageDefinitionError(AgriError, LookupError):
     """No message definition was found for a type; the message names the type and where it looked."""
+
+
+class BoundError(AgriError, ValueError):
+    """The coverage bound cannot be computed (bad formation parameters); the message names the field."""
