@@ -20,7 +20,8 @@ read on later ticks, so the setpoint stream and the failsafes keep running):
    take-off height (the autopilot holds the NAV_TAKEOFF target) until :meth:`AutoStart.set_fleet_start`
    gives the one start time of the whole fleet, and then the first post-take-off sample is at that
    time for every drone, so the formation's separation (planned on one clock) holds in the air. A
-   drone ready only after the fleet start joins at once, with an error: its own clock is late;
+   drone ready more than ``LATE_TOLERANCE_S`` after the fleet start has missed it: MISSED, it lands
+   where it is (MAV_CMD_NAV_LAND until ACCEPTED) and never flies the reference, with an error;
 6. FLYING: the bridge streams the reference; when it reaches its LANDING phase (or its end),
    MAV_CMD_NAV_LAND, repeated until ACCEPTED; DONE once the vehicle has disarmed.
 """
@@ -59,6 +60,7 @@ class Stage(Enum):
     FLYING = "flying"
     LANDING = "landing"
     DONE = "done"
+    MISSED = "missed the fleet start: landing here"
 
 
 def takeoff_plan(traj: Trajectory) -> tuple[float, float]:
@@ -73,16 +75,20 @@ LATE_TOLERANCE_S = 0.5
 
 
 def due_start_s(fleet_start_s: float, now_s: float) -> float | None:
-    """For a drone ready at ``now_s``: the instant its first post-take-off sample is due, once it is
-    (the fleet start, or ``now_s`` with an error when it is more than ``LATE_TOLERANCE_S`` late);
-    None while the start is unknown (NaN) or ahead."""
-    if math.isnan(fleet_start_s) or now_s < fleet_start_s:
+    """For a drone ready at ``now_s``: the fleet start once it has come, None while it is unknown
+    (NaN) or ahead, and None for a drone that missed it (:func:`missed_start_s`)."""
+    if math.isnan(fleet_start_s) or now_s < fleet_start_s or now_s - fleet_start_s > LATE_TOLERANCE_S:
         return None
-    if now_s - fleet_start_s > LATE_TOLERANCE_S:
-        LOG.error("ready %.1f s after the fleet start: flying the reference on its own clock, late (the planned "
-                  "separation to the others does not hold)", now_s - fleet_start_s)
-        return now_s
     return fleet_start_s
+
+
+def missed_start_s(fleet_start_s: float, now_s: float) -> float:
+    """How late (s) a drone ready at ``now_s`` is for the fleet start, when more than ``LATE_TOLERANCE_S``
+    (NaN otherwise). Such a drone never flies the reference: on its own, late clock it would fly the
+    others' planned paths up to that lateness behind them (the turns are flown in trail, 6 m apart)."""
+    if math.isnan(fleet_start_s) or now_s - fleet_start_s <= LATE_TOLERANCE_S:
+        return math.nan
+    return now_s - fleet_start_s
 
 
 def landing_time_s(traj: Trajectory) -> float:
@@ -189,6 +195,14 @@ class AutoStart:
         if self.stage is Stage.READY and (start := due_start_s(self.fleet_start_s, now_s)) is not None:
             self.flight_start_s = start - t_first
             self._go(Stage.FLYING)
+        if self.stage is Stage.READY and not math.isnan(late_s := missed_start_s(self.fleet_start_s, now_s)):
+            LOG.error("auto start: ready %.1f s after the fleet start: landing here instead of flying the reference "
+                      "late (its separation to the others would not hold)", late_s)
+            self._go(Stage.MISSED)
+        if (self.stage is Stage.MISSED and acks.get(CMD_NAV_LAND) != MAV_RESULT_ACCEPTED
+                and self._due(now_s, self.retry_s)):
+            acks.pop(CMD_NAV_LAND, None)
+            return CommandLong(CMD_NAV_LAND, (0.0, 0, 0, 0, 0, 0, 0))
         if self.stage is Stage.FLYING and (
                 self.fleet_clock.reference_time_s(now_s, self.flight_start_s) >= landing_time_s(traj)):
             self._go(Stage.LANDING)

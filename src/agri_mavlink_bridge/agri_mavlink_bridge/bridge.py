@@ -28,7 +28,7 @@ from agri_mavlink_bridge.fence_service import BridgeFence
 from agri_mavlink_bridge.fence_upload import FenceUpload
 from agri_mavlink_bridge.fleet_start import FleetStartGate
 from agri_mavlink_bridge.latency import LatencyEstimator
-from agri_mavlink_bridge.link import MAV_TYPE_GCS, MavLink
+from agri_mavlink_bridge.link import MAV_AUTOPILOT_INVALID, MAV_TYPE_GCS, MavLink
 from agri_mavlink_bridge.modes import set_mode_params
 from agri_mavlink_bridge.rejoin import MIN_REJOIN_LAG_S, rejoin_lag_s
 from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE
@@ -252,8 +252,8 @@ class Bridge(BridgeFence, BridgeStream):
 
     def _handle(self, msg: Any, now_s: float) -> bool:
         kind = msg.get_type()
-        if kind == "HEARTBEAT" and msg.type == MAV_TYPE_GCS:
-            return False
+        if kind == "HEARTBEAT" and (msg.type == MAV_TYPE_GCS or msg.autopilot == MAV_AUTOPILOT_INVALID):
+            return False  # a GCS, or a companion computer or router: not the autopilot, whose link counts
         if msg.get_srcSystem() != self.config.target_system:
             self.counters.wrong_system += 1
             if self.counters.wrong_system == 1:
@@ -320,6 +320,8 @@ class Bridge(BridgeFence, BridgeStream):
                       self.failsafe.link_down_for_s(now), self.config.connection_url)
             self._spray_sent = None
             self._hold = None
+            self._hold_setpoint()  # the best-effort hold below: where the vehicle was last seen
+            self.telemetry.forget_position()  # stale from now on: after the link returns, a fresh one is needed
         if not d.link_ok:
             self._check_unreachable(now)
             taking_off = (self.autostart is not None and not self.autostart.streaming) or (
@@ -347,7 +349,8 @@ class Bridge(BridgeFence, BridgeStream):
                 self.link.send_command(start_cmd)
         if self.start_gate is not None:
             self.start_gate.step(now, self.snapshot(), self.config.guided_mode, self._reference)
-        streaming = self._vehicle_accepts_setpoints() and fence_ok
+        # nothing is flown before the vehicle is placed on the field (its frame known) and reports a position
+        streaming = self._vehicle_accepts_setpoints() and fence_ok and self.snapshot().have_position
         if self.autostart is not None and not self.autostart.streaming:
             streaming = False  # the autopilot is taking off on its own: no target may cut that short
         if self.start_gate is not None and not self.start_gate.streaming:

@@ -17,6 +17,7 @@ The signing key is read from ``key_file``; only the path is a parameter.
 from __future__ import annotations
 
 import logging
+import math
 import sys
 import time
 from pathlib import Path
@@ -225,10 +226,13 @@ class BridgeNode(Node):
 
     def _publish(self) -> None:
         b = self.bridge
+        if not b.telemetry.frame.known:
+            return  # not placed on the field yet: its positions are in its own EKF frame, none is reported
         snap = b.snapshot()
         msg = state_to_msg(b.state(), self.drone_id)
         now = self.get_clock().now()
-        age_s = time.monotonic() - b.position_sample_time_s() if snap.have_position else 0.0
+        # the latest position's own time, also while it is stale (link lost: forgotten, not renewed)
+        age_s = time.monotonic() - b.position_sample_time_s() if math.isfinite(snap.position_time_s) else 0.0
         # stamped when the vehicle measured it (TIMESYNC offset), not when this loop got to it; a position
         # repeated while the telemetry is lost keeps its old stamp (it is not a new measurement)
         msg.header.stamp = (now - Duration(nanoseconds=round(age_s * 1e9)) if age_s > 0.0 else now).to_msg()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,9 +106,23 @@ def test_with_a_fleet_start_every_drone_starts_the_reference_at_it() -> None:
     straggler = AutoStart(CommandLong(176, (1.0, 4.0, 0, 0, 0, 0, 0)), wait_for_fleet_start=True)
     _climbing(straggler, ref)
     straggler.set_fleet_start(2.0)  # the fleet left without it
-    straggler.step(30.0, Snap().at(5.0), "GUIDED", ref, {})
-    assert straggler.stage is Stage.FLYING
-    assert straggler.flight_start_s == 30.0 - first_after_takeoff_s  # its own, late clock (logged as an error)
+    cmd = straggler.step(30.0, Snap().at(5.0), "GUIDED", ref, {})
+    # on its own, late clock it would fly the others' paths behind them: it lands where it is instead
+    assert straggler.stage is Stage.MISSED
+    assert not straggler.streaming
+    assert math.isnan(straggler.flight_start_s)
+    assert cmd is not None
+    assert cmd.command == 21  # MAV_CMD_NAV_LAND
+    assert straggler.step(30.5, Snap().at(5.0), "GUIDED", ref, {}) is None  # retried each retry_s only
+    assert straggler.step(31.1, Snap().at(5.0), "GUIDED", ref, {}) is not None
+    assert straggler.step(32.5, Snap().at(4.0), "GUIDED", ref, {21: 0}) is None  # ACCEPTED: the autopilot lands
+    assert straggler.stage is Stage.MISSED
+    on_time = AutoStart(CommandLong(176, (1.0, 4.0, 0, 0, 0, 0, 0)), wait_for_fleet_start=True)
+    _climbing(on_time, ref)
+    on_time.set_fleet_start(29.6)  # within a tick's jitter of the start: on time
+    on_time.step(30.0, Snap().at(5.0), "GUIDED", ref, {})
+    assert on_time.stage is Stage.FLYING
+    assert on_time.flight_start_s == 29.6 - first_after_takeoff_s
 
 
 def test_an_operator_flown_vehicle_waits_for_the_fleet_start() -> None:
@@ -132,3 +147,35 @@ def test_an_operator_flown_vehicle_waits_for_the_fleet_start() -> None:
     gate.step(20.0, Snap().at(4.9), "GUIDED", ref)
     assert gate.streaming
     assert gate.flight_start_s == 20.0 - first_after_takeoff_s
+
+
+def test_an_operator_flown_vehicle_not_placed_on_the_field_is_never_ready() -> None:
+    """Armed, guided and at height, but its EKF origin is not known yet (no position in the field
+    frame): not ready, so the fleet start cannot set it flying a plan shifted by its boot position."""
+    from agri_mavlink_bridge.fleet_start import FleetStartGate
+
+    ref = _ref()
+    gate = FleetStartGate()
+    gate.set_fleet_start(10.0)
+    for t in (1.0, 5.0, 10.0, 10.2):
+        gate.step(t, Snap(have_position=False).at(5.0), "GUIDED", ref)
+    assert not gate.ready
+    assert not gate.streaming
+
+
+def test_an_operator_flown_vehicle_that_missed_the_fleet_start_never_streams() -> None:
+    """Ready 3 s after the fleet start: it keeps hovering (its operator lands it) instead of flying
+    the reference 3 s behind the others on their paths."""
+    from agri_mavlink_bridge.fleet_start import FleetStartGate
+
+    ref = _ref()
+    gate = FleetStartGate()
+    gate.set_fleet_start(10.0)
+    gate.step(9.0, Snap().at(2.0), "GUIDED", ref)  # still climbing at the start
+    gate.step(13.0, Snap().at(5.0), "GUIDED", ref)
+    assert gate.ready
+    assert gate.missed
+    for t in (13.1, 20.0, 60.0):
+        gate.step(t, Snap().at(5.0), "GUIDED", ref)
+        assert not gate.streaming
+    assert math.isnan(gate.flight_start_s)

@@ -137,3 +137,35 @@ def test_field_origin_moves_positions_by_the_vehicles_own_ekf_origin() -> None:
     _flown, reported_naive, miss_naive, _still = _fly(ref, BridgeConfig(auto_start=True))
     assert reported_naive > 40.0, "without the field origin the bridge reports the vehicle's local frame"
     assert miss_naive > 40.0, "and flies the reference from the vehicle's home: the whole mission misplaced"
+
+
+@pytest.mark.parametrize("origin_north_m", [0.0, 6000.0])
+def test_nothing_is_flown_before_the_vehicle_is_placed_on_the_field(origin_north_m: float) -> None:
+    """An operator's bridge (no auto start, no fleet gate) with the vehicle in GUIDED and a reference:
+    while the vehicle's EKF origin is not accepted (here 6 km from the field's: refused), its positions
+    are in its own frame, so the bridge streams no setpoint and reports no position; with the origin
+    accepted it streams at once."""
+    ref = _short_mission()
+    origin = GeoHome()
+    config = BridgeConfig(auto_start=False, field_origin_lat_deg=origin.lat_deg + origin_north_m / 111_320.0,
+                          field_origin_lon_deg=origin.lon_deg)
+    co, bridge = one_vehicle(tuple(float(v) for v in ref.position_m[0]), config,  # type: ignore[arg-type]
+                             ekf_origin_at_home=True)
+    try:
+        z = np.zeros(3)
+        co.feed[0] = lambda: bridge.on_command(ControlCommand(z, 392.0, z, z))  # its controller
+        co.advance(3.0)  # boot, streams, origin request
+        assert bridge.set_mode("GUIDED").success
+        bridge.on_reference(ref)
+        co.advance(3.0)
+        placed = bridge.snapshot().have_position
+        sent = bridge.counters.setpoints_sent
+    finally:
+        co.close()
+    assert bridge.snapshot().mode == "GUIDED"
+    if origin_north_m:
+        assert not placed
+        assert sent == 0
+    else:
+        assert placed
+        assert sent > 20
