@@ -110,6 +110,8 @@ class Bridge(BridgeFence, BridgeStream):
         """The latest fence upload (:meth:`BridgeFence.start_fence_upload`), driven by poll and tick."""
         self._fence_wanted: tuple[FenceItem, ...] | None = None
         self._fence_retry_s = -math.inf
+        self._fence_enabled = False
+        self._fence_enable_due_s = math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
         self.on_telemetry: Callable[[str], None] | None = None

@@ -48,6 +48,9 @@ class VehicleFence:
     """(east m, north m, radius m) in the field frame"""
     breached: bool = False
     breaches: int = 0
+    refuse_enable: bool = False
+    """Fault injection: DO_FENCE_ENABLE is answered FAILED and changes nothing (as ArduPilot refuses it
+    with no fence type it can enforce)."""
     _expected: int = 0
     _received: list[Any] = field(default_factory=list)
 
@@ -109,7 +112,9 @@ class VehicleFence:
         return self.polygon is None or self.polygon.is_valid
 
     def on_enable(self, param1: float) -> bool:
-        """MAV_CMD_DO_FENCE_ENABLE."""
+        """MAV_CMD_DO_FENCE_ENABLE; False when refused (:attr:`refuse_enable`)."""
+        if self.refuse_enable:
+            return False
         self.enabled = param1 >= 0.5
         self.breached = False
         return True

@@ -123,3 +123,35 @@ def test_a_bridge_that_requires_a_fence_takes_off_only_once_the_vehicle_holds_it
         assert bridge.counters.setpoints_sent == sent
     finally:
         co.close()
+
+
+def test_a_fence_whose_enable_the_vehicle_refuses_is_not_held() -> None:
+    """The upload is ACKed but DO_FENCE_ENABLE is refused: the vehicle does not enforce the fence, so a
+    bridge that requires one flies nothing; once the vehicle accepts the enable (it is retried), it flies."""
+    ref = _east_leg()
+    fld = _field(pole_x_m=40.0)
+    assert fld.origin is not None
+    co, bridge = one_vehicle(HOME, BridgeConfig(auto_start=True, require_fence=True))
+    ap = co.server.autopilots[0]
+    assert bridge.autostart is not None
+    try:
+        ap.fence.refuse_enable = True
+        bridge.on_reference(ref)
+        z = np.zeros(3)
+        co.feed[0] = lambda: bridge.on_command(ControlCommand(z, 392.0, z, z))
+        bridge.set_fence(fence_for(fld, fld.origin, ref.position_m).items)
+        co.advance(8.0)
+        assert bridge.fence_upload is not None
+        assert bridge.fence_upload.state.name == "DONE", "the upload itself went through"
+        assert not ap.fence.enabled
+        assert not bridge.fence_ready
+        assert not ap.armed
+        assert bridge.counters.setpoints_sent == 0
+        assert bridge.counters.nacks >= 1
+        ap.fence.refuse_enable = False
+        co.advance(8.0)  # the enable is retried
+        assert ap.fence.enabled
+        assert bridge.fence_ready
+        assert ap.armed
+    finally:
+        co.close()
