@@ -35,6 +35,7 @@ from agri_mavlink_bridge.services import MAV_CMD_DO_SET_MODE
 from agri_mavlink_bridge.setpoints import (
     CommandLong,
     Setpoint,
+    brake_target,
     spray_command,
 )
 from agri_mavlink_bridge.signing import SigningKey
@@ -322,7 +323,6 @@ class Bridge(BridgeFence, BridgeStream):
                       self.failsafe.link_down_for_s(now), self.config.connection_url)
             self._spray_sent = None
             self._hold = None
-            self._hold_setpoint()  # the best-effort hold below: where the vehicle was last seen
             self.telemetry.forget_position()  # stale from now on: after the link returns, a fresh one is needed
         if not d.link_ok:
             self._check_unreachable(now)
@@ -330,11 +330,10 @@ class Bridge(BridgeFence, BridgeStream):
                 self.start_gate is not None and not self.start_gate.streaming)
             if self.failsafe.link_losses and self._vehicle_accepts_setpoints() and not taking_off:
                 # best effort: the uplink may still work (never during the autopilot's own take-off,
-                # whose climb a position target would cut short)
-                sp = self._hold_setpoint()
-                if sp is not None:
-                    self._send_setpoint(sp)
-                    self.counters.holds_sent += 1
+                # whose climb a target would cut short); a brake where it is, not a hold at the stale
+                # position the bridge last saw
+                self._send_setpoint(brake_target())
+                self.counters.holds_sent += 1
             self._update_spray(False, now)
             return d
         if d.link_restored:

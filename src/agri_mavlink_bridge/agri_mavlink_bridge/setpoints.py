@@ -4,6 +4,8 @@
   with position, velocity, acceleration and yaw from a reference sample;
 - :func:`hold_target` : the failsafe hold, a zero-velocity position target at the
   current position (ArduPilot and PX4 both brake to it);
+- :func:`brake_target` : a zero-velocity target without a position, the best effort while the
+  link is down (the vehicle brakes where it is, not at a position the bridge saw seconds ago);
 - :func:`attitude_target` : SET_ATTITUDE_TARGET with the SMC attitude set-point
   as a quaternion and the collective thrust normalised so that hover is
   ``hover_thrust`` (thrust_norm = hover_thrust * T / (m g)), body rates ignored.
@@ -87,6 +89,16 @@ def position_target(ref: ReferencePoint, offset_enu_m: FloatArray | None = None)
         acceleration_ned_mps2=enu_to_ned(ref.acceleration_mps2), yaw_ned_rad=yaw_enu_to_ned(ref.yaw_rad),
         yaw_rate_ned_radps=-ref.yaw_rate_radps,
     )
+
+
+def brake_target() -> PositionTarget:
+    """Zero velocity, position, acceleration and yaw ignored (type_mask 3527): the vehicle brakes to a stop
+    where it is. What the bridge sends, best effort, while its link is down: the last position it has is
+    stale by then (the link counts as lost 1.5 s after the last HEARTBEAT), and a hold there would fly the
+    vehicle back along its path, into the drone following it."""
+    z = np.zeros(3)
+    return PositionTarget(type_mask=MASK_VELOCITY_ONLY, position_ned_m=z, velocity_ned_mps=z,
+                          acceleration_ned_mps2=z, yaw_ned_rad=0.0, is_hold=True)
 
 
 def hold_target(position_enu_m: FloatArray, yaw_enu_rad: float,

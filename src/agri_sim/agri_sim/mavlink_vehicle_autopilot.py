@@ -255,8 +255,11 @@ class CopterAutopilot(AutopilotTelemetry):
                 self._brake = (now_s, self.position_enu(), self._velocity_enu())
             return self._braking_target(now_s)
         if timed_out and self.submode is Submode.POSVELACCEL:
-            # velocity and acceleration zeroed, still shaped: a jerk-limited stop at the last position target
-            return GuidedTarget(TargetKind.POSITION, position_m=t.position_m, yaw_rad=t.yaw_rad, shaped=True)
+            # velocity and acceleration zeroed, still shaped: a jerk-limited stop at the position target as the
+            # timeout left it (input_pos_vel_accel had moved it along the velocity up to then; it is not reset)
+            tt = self.params["GUID_TIMEOUT"]
+            frozen = t.position_m + t.velocity_mps * tt + 0.5 * t.acceleration_mps2 * tt * tt
+            return GuidedTarget(TargetKind.POSITION, position_m=frozen, yaw_rad=t.yaw_rad, shaped=True)
         if self.submode is Submode.POSVELACCEL:
             # ArduPilot's position controller moves the target along the velocity/acceleration between
             # updates (input_pos_vel_accel), so a 10-50 Hz stream does not make a staircase, and shapes

@@ -169,3 +169,47 @@ def test_nothing_is_flown_before_the_vehicle_is_placed_on_the_field(origin_north
     else:
         assert placed
         assert sent > 20
+
+
+def test_a_lost_stream_stops_the_vehicle_at_its_target_as_the_timeout_left_it() -> None:
+    """ArduCopter's position controller moves a position-velocity target along its velocity between
+    updates (input_pos_vel_accel); GUID_TIMEOUT zeroes the velocity but keeps that moved target. So a
+    drone cruising at 4 m/s whose stream stops comes to rest about v x GUID_TIMEOUT beyond the last
+    target it received, not back at it."""
+    from dataclasses import replace
+
+    from agri_sim.mavlink_vehicle_server import LinkOutage
+
+    t = np.arange(0.0, 40.0, 0.05)
+    n = t.size
+    x = np.where(t < 5.0, 0.0, 4.0 * (t - 5.0))
+    z = np.where(t < 5.0, t, 5.0)
+    phase = np.where(t < 5.0, int(Phase.TAKEOFF), int(Phase.TRANSIT)).astype(np.uint8)
+    vel = np.column_stack([np.where(t < 5.0, 0.0, 4.0), np.zeros(n), np.where(t < 5.0, 1.0, 0.0)])
+    ref = Trajectory(t, np.column_stack([x, np.zeros(n), z]), vel, np.zeros((n, 3)), np.zeros(n), np.zeros(n),
+                     np.zeros(n, dtype=bool), phase, drone_id=0)
+    co, bridge = one_vehicle((0.0, 0.0, 0.0), BridgeConfig(auto_start=True), sprayer_tune=True)  # GUID_TIMEOUT 0.5
+    ap = co.server.autopilots[0]
+    assert bridge.autostart is not None
+    try:
+        bridge.on_reference(ref)
+        zero = np.zeros(3)
+        co.feed[0] = lambda: bridge.on_command(ControlCommand(zero, 392.0, zero, zero))
+        while bridge.autostart.stage is not Stage.FLYING and co.t < 60.0:
+            co.advance(0.1)
+        co.advance(8.0)  # cruising east at 4 m/s
+        co.server.config = replace(co.server.config, link_outages=(
+            LinkOutage(0, co.t - co.server.first_setpoint_s(0), 6.0),))
+        co.advance(0.2)
+        last = ap._target  # the last target the stream delivered
+        timeout_s = ap.params["GUID_TIMEOUT"]
+        co.advance(4.0)
+        rest = co.server.sim.states()[0].position_m.copy()
+        speed = float(np.linalg.norm(co.server.sim.states()[0].velocity_mps))
+    finally:
+        co.close()
+    frozen = last.position_m + last.velocity_mps * timeout_s
+    assert float(last.velocity_mps[0]) == pytest.approx(4.0, abs=0.3)
+    assert speed < 0.3  # at rest
+    assert abs(float(rest[0] - frozen[0])) < 0.5
+    assert float(rest[0] - last.position_m[0]) > 1.5  # not snapped back to the last target received
