@@ -112,6 +112,7 @@ class Bridge(BridgeFence, BridgeStream):
         self._fence_wanted: tuple[FenceItem, ...] | None = None
         self._fence_retry_s = -math.inf
         self._fence_enabled = False
+        self._joined = False
         self._fence_enable_due_s = math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -126,6 +127,7 @@ class Bridge(BridgeFence, BridgeStream):
         """The drone's reference trajectory; ``start_s`` is the monotonic time of t = 0 (now if None)."""
         self._reference = traj
         self._reference_start_s = self.clock() if start_s is None else start_s
+        self._joined = False
 
     def on_fleet_hold(self, clock: FleetClock) -> None:
         """The fleet's hold history, its instants in this bridge's clock (monotonic s): the streamed
@@ -367,6 +369,8 @@ class Bridge(BridgeFence, BridgeStream):
             if self._hold is None:
                 LOG.warning("fleet hold: %.1f m from the stopped reference: holding here until the fleet's "
                             "reference is rewound to this drone", self._distance_to_reference(now))
+            sp, holding = self._hold_setpoint(), True
+        elif self._must_join_first(now):
             sp, holding = self._hold_setpoint(), True
         else:
             self._hold = None

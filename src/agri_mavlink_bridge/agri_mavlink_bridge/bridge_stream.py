@@ -16,7 +16,7 @@ from agri_mavlink_bridge.failsafe import Failsafe
 from agri_mavlink_bridge.fleet_start import FleetStartGate
 from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
 from agri_mavlink_bridge.link import MavLink
-from agri_mavlink_bridge.rejoin import distance_to_reference_m
+from agri_mavlink_bridge.rejoin import REJOIN_RADIUS_M, distance_to_reference_m
 from agri_mavlink_bridge.setpoints import Setpoint, attitude_target, hold_target, position_target, spray_command
 from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
 
@@ -45,6 +45,8 @@ class BridgeStream:
     _spray_sent_s: float
     _opened_s: float
     _warned_unreachable: bool
+    _joined: bool
+    """Uncoordinated start: the vehicle has been within REJOIN_RADIUS_M of its reference's current point."""
 
     def snapshot(self) -> VehicleSnapshot:
         raise NotImplementedError
@@ -58,6 +60,24 @@ class BridgeStream:
     def _distance_to_reference(self, now_s: float) -> float:
         ref = self._reference_now(now_s)
         return math.nan if ref is None else distance_to_reference_m(ref[0], ref[1], self.snapshot().position_m)
+
+    def _must_join_first(self, now_s: float) -> bool:
+        """Without an automatic or a fleet start (one node, flown by its operator), the reference is streamed
+        only once the vehicle is within :data:`REJOIN_RADIUS_M` of the reference's current point: a reference
+        given to a vehicle that is elsewhere (airborne, or a re-published plan) would otherwise send it in a
+        straight line to that point, from the ground up to the take-off's start. Until then it holds."""
+        if (self._joined or self.autostart is not None or self.start_gate is not None
+                or self.config.setpoint_mode is SetpointMode.ATTITUDE or self._reference_now(now_s) is None):
+            return False
+        d = self._distance_to_reference(now_s)
+        if d <= REJOIN_RADIUS_M:
+            self._joined = True
+            LOG.info("on the reference (%.2f m from its current point): streaming it", d)
+            return False
+        if self._hold is None:
+            LOG.warning("the reference's current point is %.1f m away: holding here until the vehicle is within "
+                        "%.1f m of it (or start with auto_start / wait_for_fleet_start)", d, REJOIN_RADIUS_M)
+        return True
 
     def _vehicle_accepts_setpoints(self) -> bool:
         """ArduPilot takes targets only in GUIDED / GUIDED_NOGPS; PX4 needs the stream before OFFBOARD."""

@@ -213,3 +213,35 @@ def test_a_lost_stream_stops_the_vehicle_at_its_target_as_the_timeout_left_it() 
     assert speed < 0.3  # at rest
     assert abs(float(rest[0] - frozen[0])) < 0.5
     assert float(rest[0] - last.position_m[0]) > 1.5  # not snapped back to the last target received
+
+
+def test_an_operators_bridge_streams_a_reference_only_from_on_it() -> None:
+    """No auto start and no fleet gate: a reference whose current point is 20 m from the vehicle is not
+    flown to in a straight line; the bridge holds the vehicle until it is within the rejoin radius. A
+    reference that starts at the vehicle is streamed at once."""
+    origin = GeoHome()
+    config = BridgeConfig(auto_start=False, field_origin_lat_deg=origin.lat_deg, field_origin_lon_deg=origin.lon_deg)
+    home = (5.0, -10.0, 0.0)
+    results = []
+    hover = ControlCommand(np.zeros(3), 392.0, np.zeros(3), np.zeros(3))
+    for offset_m in (20.0, 0.0):
+        ref = _short_mission(home=(home[0] + offset_m, home[1], 0.0))
+        co, bridge = one_vehicle(home, config, ekf_origin_at_home=True)
+        try:
+            co.feed[0] = lambda b=bridge: b.on_command(hover)
+            co.advance(3.0)
+            assert bridge.set_mode("GUIDED").success
+            bridge.on_reference(ref)
+            streamed = []
+            for _ in range(30):
+                co.advance(0.1)
+                streamed.append(bridge.flying_reference)
+            results.append((any(streamed), bridge.counters.holds_sent, bridge.counters.setpoints_sent))
+        finally:
+            co.close()
+    (far_streamed, far_holds, far_sent), (near_streamed, _near_holds, near_sent) = results
+    assert not far_streamed
+    assert far_sent > 0
+    assert far_holds == far_sent  # only holds where it is
+    assert near_streamed
+    assert near_sent > 20
