@@ -65,9 +65,9 @@ silence as a dead bridge."""
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LIVE = ("setpoint_rate_hz", "setpoint_lead_s", "hover_thrust")
+"""Parameters that may change while running; the others are fixed at start (rejected on set)."""
 NODE_ONLY = frozenset({"drone_id", "fence_field_file"})
 """Parameters of the node itself, not of :class:`BridgeConfig`."""
-"""Parameters that may change while running; the others are fixed at start (rejected on set)."""
 
 _DESCRIPTIONS: dict[str, str] = {
     "drone_id": "0-based drone index written into DroneState.drone_id",

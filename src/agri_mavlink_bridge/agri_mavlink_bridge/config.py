@@ -136,6 +136,11 @@ class BridgeConfig:
                 raise BridgeConfigError(f"{name}={value} must be > 0")
         if self.retry_max_s < self.retry_min_s:
             raise BridgeConfigError(f"retry_max_s={self.retry_max_s} < retry_min_s={self.retry_min_s}")
+        if self.guided_mode == "GUIDED_NOGPS" and self.setpoint_mode is not SetpointMode.ATTITUDE:
+            # ArduCopter's GUIDED_NOGPS runs only the angle controller: position targets (the reference
+            # and the failsafe's hold alike) are ignored there
+            raise BridgeConfigError("guided_mode=GUIDED_NOGPS takes only attitude targets: set setpoint_mode to "
+                                    "attitude, or use GUIDED")
         if self.heartbeat_timeout_s <= 1.0:
             raise BridgeConfigError(
                 f"heartbeat_timeout_s={self.heartbeat_timeout_s} must exceed the 1 s HEARTBEAT period"

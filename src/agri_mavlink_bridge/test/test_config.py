@@ -20,10 +20,15 @@ from agri_mavlink_bridge.modes import custom_mode_of, mode_name, set_mode_params
     ({"heartbeat_timeout_s": 0.5}, "heartbeat_timeout_s"),
     ({"connection_url": " "}, "connection_url"),
     ({"retry_min_s": 5.0, "retry_max_s": 1.0}, "retry_max_s"),
+    ({"guided_mode": "GUIDED_NOGPS"}, "GUIDED_NOGPS takes only attitude targets"),  # position targets ignored
 ])
 def test_invalid_values_are_rejected_with_their_name(kwargs: dict[str, object], match: str) -> None:
     with pytest.raises(BridgeConfigError, match=match):
         BridgeConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_guided_nogps_with_attitude_targets_is_accepted() -> None:
+    assert BridgeConfig(guided_mode="GUIDED_NOGPS", setpoint_mode="attitude").guided_mode == "GUIDED_NOGPS"  # type: ignore[arg-type]
 
 
 def test_strings_become_enums() -> None:

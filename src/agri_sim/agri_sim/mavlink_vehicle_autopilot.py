@@ -39,7 +39,13 @@ from agri_sim.mavlink_vehicle_command import CommandHandler
 from agri_sim.mavlink_vehicle_config import COPTER_PARAM_COUNT, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_control import GuidedTarget, TargetKind
 from agri_sim.mavlink_vehicle_fence import VehicleFence
-from agri_sim.mavlink_vehicle_guided import Submode, attitude_target_from_msg, braking_target, position_target_from_msg
+from agri_sim.mavlink_vehicle_guided import (
+    Submode,
+    attitude_target_from_msg,
+    braking_target,
+    position_target_from_msg,
+    propagated_target,
+)
 from agri_sim.mavlink_vehicle_streams import GeoHome, StreamScheduler, ekf_origin_enu_m
 from agri_sim.mavlink_vehicle_telemetry import AutopilotTelemetry
 
@@ -254,24 +260,8 @@ class CopterAutopilot(AutopilotTelemetry):
             if self._brake is None:
                 self._brake = (now_s, self.position_enu(), self._velocity_enu())
             return self._braking_target(now_s)
-        if timed_out and self.submode is Submode.POSVELACCEL:
-            # velocity and acceleration zeroed, still shaped: a jerk-limited stop at the position target as the
-            # timeout left it (input_pos_vel_accel had moved it along the velocity up to then; it is not reset)
-            tt = self.params["GUID_TIMEOUT"]
-            frozen = t.position_m + t.velocity_mps * tt + 0.5 * t.acceleration_mps2 * tt * tt
-            return GuidedTarget(TargetKind.POSITION, position_m=frozen, yaw_rad=t.yaw_rad, shaped=True)
-        if self.submode is Submode.POSVELACCEL:
-            # ArduPilot's position controller moves the target along the velocity/acceleration between
-            # updates (input_pos_vel_accel), so a 10-50 Hz stream does not make a staircase, and shapes
-            # its desired state towards it (jerk-limited)
-            dt = max(now_s - self._target_s, 0.0)
-            return GuidedTarget(TargetKind.POSITION, position_m=t.position_m + t.velocity_mps * dt
-                                + 0.5 * t.acceleration_mps2 * dt * dt, velocity_mps=t.velocity_mps
-                                + t.acceleration_mps2 * dt, acceleration_mps2=t.acceleration_mps2, yaw_rad=t.yaw_rad,
-                                max_climb_mps=t.max_climb_mps, max_descent_mps=t.max_descent_mps, shaped=True)
-        if timed_out and self.submode is Submode.ANGLE:
-            return GuidedTarget(TargetKind.ATTITUDE, attitude_rad=np.array([0.0, 0.0, t.attitude_rad[2]]))
-        return t
+        moved = propagated_target(t, self.submode, now_s - self._target_s, self.params["GUID_TIMEOUT"])
+        return t if moved is None else moved
 
     @property
     def braking(self) -> bool:

@@ -5,6 +5,8 @@
   acceleration only ("VelAccel");
 - :func:`attitude_target_from_msg`: SET_ATTITUDE_TARGET; thrust is a climb rate
   ((thrust - 0.5) * 2 * PILOT_SPEED_UP or _DN) unless GUID_OPTIONS bit 3 makes it a thrust;
+- :func:`propagated_target`: a position-velocity target moved along its velocity between updates, and
+  frozen where that left it at GUID_TIMEOUT; an attitude target levelled at GUID_TIMEOUT;
 - :func:`braking_target`: after GUID_TIMEOUT on a velocity target, a raised-cosine stop
   v0 (1 + cos(pi tau / T)) / 2 with peak deceleration ``decel_mps2`` (T = pi v0 / (2 a)), then a hold.
   ArduPilot shapes the stop with jerk and acceleration limits; with a = 0.75 WPNAV_ACCEL the stop
@@ -88,3 +90,25 @@ def braking_target(elapsed_s: float, p0_enu_m: FloatArray, v0_enu_mps: FloatArra
     v = u * speed * 0.5 * (1.0 + math.cos(w))
     acc = -u * speed * math.pi / (2.0 * T) * math.sin(w)
     return GuidedTarget(TargetKind.POSITION, position_m=p, velocity_mps=v, acceleration_mps2=acc, yaw_rad=yaw_rad)
+
+
+def propagated_target(t: GuidedTarget, submode: Submode, dt_s: float, timeout_s: float) -> GuidedTarget | None:
+    """The target ``dt_s`` after it arrived, GUID_TIMEOUT ``timeout_s`` applied, for the sub-modes whose
+    target changes with time alone (PosVelAccel, Angle); None for the others.
+
+    ArduPilot's position controller moves a PosVelAccel target along its velocity and acceleration between
+    updates (input_pos_vel_accel), so a 10-50 Hz stream does not make a staircase, and shapes its desired
+    state towards it (jerk-limited). At the timeout velocity and acceleration are zeroed, still shaped: a
+    jerk-limited stop at the position target as the timeout left it (it is not reset to the message's)."""
+    if submode is Submode.POSVELACCEL:
+        if dt_s > timeout_s:
+            frozen = t.position_m + t.velocity_mps * timeout_s + 0.5 * t.acceleration_mps2 * timeout_s * timeout_s
+            return GuidedTarget(TargetKind.POSITION, position_m=frozen, yaw_rad=t.yaw_rad, shaped=True)
+        dt = max(dt_s, 0.0)
+        return GuidedTarget(TargetKind.POSITION, position_m=t.position_m + t.velocity_mps * dt
+                            + 0.5 * t.acceleration_mps2 * dt * dt, velocity_mps=t.velocity_mps
+                            + t.acceleration_mps2 * dt, acceleration_mps2=t.acceleration_mps2, yaw_rad=t.yaw_rad,
+                            max_climb_mps=t.max_climb_mps, max_descent_mps=t.max_descent_mps, shaped=True)
+    if submode is Submode.ANGLE and dt_s > timeout_s:
+        return GuidedTarget(TargetKind.ATTITUDE, attitude_rad=np.array([0.0, 0.0, t.attitude_rad[2]]))
+    return None
