@@ -48,9 +48,8 @@ def test_sigterm_closes_the_bag_and_loses_nothing(tmp_path: Path) -> None:
     rec = _recorder(bag, tmp_path / "rec.log").start()
     pub = _publisher("count", tmp_path / "pub.log").start()
     try:
-        _wait_for(pub, "done", 60.0)
-        time.sleep(0.5)  # the last messages travel to the recorder
-        rec.send(signal.SIGTERM)
+        _wait_for(pub, "done", 60.0)  # every message acknowledged by the recorder's readers (reliable QoS)
+        rec.send(signal.SIGTERM)  # which drains what they hold before it closes the bag
         assert rec.wait(15.0) == 0, rec.output()
     finally:
         pub.stop()
@@ -100,6 +99,7 @@ def _publisher_main(mode: str) -> None:
     published once matched. ``count``: stop after N_COUNTED steps and print
     ``done``; ``stream``: go on. Runs until SIGINT/SIGTERM."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -129,6 +129,11 @@ def _publisher_main(mode: str) -> None:
     def tick() -> None:
         if mode == "count" and step[0] >= N_COUNTED:
             if step[0] == N_COUNTED:
+                # no sleep for the last messages' travel: the recorder's readers acknowledge them
+                for pub in (state_pub, *late):
+                    if not pub.wait_for_all_acked(Duration(seconds=20.0)):  # type: ignore[attr-defined]
+                        print("not acknowledged", flush=True)
+                        return
                 print("done", flush=True)
                 step[0] += 1
             return
