@@ -10,6 +10,7 @@ modified.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import struct
 from dataclasses import dataclass
@@ -99,6 +100,10 @@ def repair_bag(source: str | Path, output: str | Path | None = None) -> RepairRe
             except (McapError, EOFError, ValueError, OSError, KeyError, struct.error):
                 complete = False  # a record was cut short: keep what came before it
     except (RecorderError, OSError) as exc:
+        if writer.is_open:
+            with contextlib.suppress(RecorderError, OSError):
+                writer.close()
+        shutil.rmtree(out, ignore_errors=True)  # nothing partial: a re-run would refuse the directory
         raise BagError(f"{out}: cannot write the repaired bag ({exc})") from exc
     finally:
         if writer.is_open:

@@ -215,11 +215,22 @@ def report_markdown(r: MissionReport) -> str:
 
 
 def write_report(data: ReportData, out_dir: Path) -> list[Path]:
-    """Write report.json, report.md and the plots into ``out_dir``; returns the paths."""
+    """Write report.json, report.md and the plots into ``out_dir``; returns the paths.
+
+    Everything is written into a temporary directory beside ``out_dir`` first and moved in only once
+    the last plot is saved: a failing plot leaves nothing behind."""
+    import os
+    import tempfile
+
     from agri_analysis.plots import write_plots
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "report.json", out_dir / "report.md"]
-    paths[0].write_text(data.report.to_json() + "\n", encoding="utf-8")
-    paths[1].write_text(report_markdown(data.report), encoding="utf-8")
-    return paths + write_plots(data, out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out_dir.parent, prefix=f".{out_dir.name}-") as tmp:
+        staged = Path(tmp)
+        (staged / "report.json").write_text(data.report.to_json() + "\n", encoding="utf-8")
+        (staged / "report.md").write_text(report_markdown(data.report), encoding="utf-8")
+        names = ["report.json", "report.md", *(p.name for p in write_plots(data, staged))]
+        out_dir.mkdir(exist_ok=True)
+        for name in names:
+            os.replace(staged / name, out_dir / name)
+    return [out_dir / name for name in names]

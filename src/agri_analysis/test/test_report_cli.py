@@ -186,3 +186,23 @@ def test_the_bag_is_never_modified(tmp_path: Path) -> None:
     for f in copy.iterdir():
         assert (bag / f.name).read_bytes() == f.read_bytes()
     assert sorted(p.name for p in bag.iterdir()) == sorted(p.name for p in copy.iterdir())
+
+
+def test_a_plot_that_cannot_be_saved_leaves_no_report_behind(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """report.json and report.md are written with the plots or not at all (a disk that fills while the
+    third plot is saved)."""
+    import agri_analysis.plots as plots
+
+    bag = bagmaker.write_bag(tmp_path / "bag", _items(0.1, False))
+    real = plots.plot_tracking_error
+
+    def full_disk(*args: object, **kwargs: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(plots, "plot_tracking_error", full_disk)
+    _expect_exit_2(tmp_path, bag, tmp_path / "out", capsys, "No space left on device")
+    monkeypatch.setattr(plots, "plot_tracking_error", real)
+    assert report_main([str(bag), "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "coverage.png", "paths.png", "report.json", "report.md", "tracking_error.png"]

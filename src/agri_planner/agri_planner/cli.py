@@ -75,11 +75,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         except AgriError as exc:
             print(f"agri plan: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
+        except OSError as exc:  # the plot could not be drawn or saved
+            print(f"agri plan: cannot write the plot: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        moved: list[Path] = []
         try:
-            for final, tmp in ((args.out, tmp_json), (png, tmp_png)):
+            for final, tmp in ((png, tmp_png), (args.out, tmp_json)):  # the plan last: it is what counts
                 final.parent.mkdir(parents=True, exist_ok=True)
                 shutil.move(tmp, final)
+                moved.append(final)
         except OSError as exc:
+            for done in moved:  # nothing partial: no plot without its plan
+                done.unlink(missing_ok=True)
             print(f"agri plan: cannot write {exc.filename}: {exc.strerror}", file=sys.stderr)
             return EXIT_BAD_INPUT
     print(
