@@ -192,7 +192,7 @@ def test_a_plot_that_cannot_be_saved_leaves_no_report_behind(tmp_path: Path, cap
                                                              monkeypatch: pytest.MonkeyPatch) -> None:
     """report.json and report.md are written with the plots or not at all (a disk that fills while the
     third plot is saved)."""
-    import agri_analysis.plots as plots
+    from agri_analysis import plots
 
     bag = bagmaker.write_bag(tmp_path / "bag", _items(0.1, False))
     real = plots.plot_tracking_error

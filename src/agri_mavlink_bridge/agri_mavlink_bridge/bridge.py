@@ -113,6 +113,7 @@ class Bridge(BridgeFence, BridgeStream):
         self._fence_retry_s = -math.inf
         self._fence_enabled = False
         self._joined = False
+        self._valve_refused = False
         self._fence_enable_due_s = math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -236,7 +237,7 @@ class Bridge(BridgeFence, BridgeStream):
     def spraying(self) -> bool:
         """Spray as far as we know: on only when commanded on and the link and positions are fresh (the
         controllers take the reference time up to which their vehicle sprayed from it)."""
-        return bool(self._spray_sent) and self.telemetry_fresh
+        return bool(self._spray_sent) and self.telemetry_fresh and not self._valve_refused
 
     # ---- the loop -----------------------------------------------------------------------------
     def poll(self) -> int:

@@ -17,6 +17,7 @@ from agri_mavlink_bridge.fleet_start import FleetStartGate
 from agri_mavlink_bridge.latency import LatencyEstimator, setpoint_lead_s
 from agri_mavlink_bridge.link import MavLink
 from agri_mavlink_bridge.rejoin import REJOIN_RADIUS_M, distance_to_reference_m
+from agri_mavlink_bridge.services import MAV_RESULT_ACCEPTED, MAV_RESULT_NAMES
 from agri_mavlink_bridge.setpoints import Setpoint, attitude_target, hold_target, position_target, spray_command
 from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
 
@@ -46,6 +47,10 @@ class BridgeStream:
     _opened_s: float
     _warned_unreachable: bool
     _joined: bool
+    _acks: dict[int, int]
+    _valve_refused: bool
+    """The vehicle's latest COMMAND_ACK to the valve command was not ACCEPTED: the valve is not where the
+    bridge put it, and the spray is reported off."""
     """Uncoordinated start: the vehicle has been within REJOIN_RADIUS_M of its reference's current point."""
 
     def snapshot(self) -> VehicleSnapshot:
@@ -125,6 +130,18 @@ class BridgeStream:
             self.on_setpoint(sp)
 
     def _update_spray(self, on: bool, now_s: float) -> None:
+        cmd = spray_command(self.config, on)
+        result = self._acks.pop(cmd.command, None)
+        if result is not None:
+            refused = result != MAV_RESULT_ACCEPTED
+            if refused and not self._valve_refused:
+                self.counters.nacks += 1
+                LOG.error("the vehicle refused the spray valve command %d (%s): spray reported off. ArduPilot "
+                          "refuses DO_SET_SERVO on a channel with a SERVOn_FUNCTION; PX4 does not take it from a "
+                          "ground station", cmd.command, MAV_RESULT_NAMES.get(result, str(result)))
+            elif not refused and self._valve_refused:
+                LOG.info("the vehicle accepts the spray valve command again")
+            self._valve_refused = refused
         if self._spray_sent is not on or now_s - self._spray_sent_s >= SPRAY_REFRESH_S:
-            self.link.send_command(spray_command(self.config, on))
+            self.link.send_command(cmd)
             self._spray_sent, self._spray_sent_s = on, now_s

@@ -119,6 +119,9 @@ class CommandHandler:
         if channel != ap.config.spray_channel:
             self.ack(cmd, MAV_RESULT_ACCEPTED)  # another output: accepted, no effect in the sim
             return
+        if cmd == CMD_DO_SET_SERVO and ap.config.spray_channel_function != 0:
+            self.ack(cmd, MAV_RESULT_FAILED)  # the channel belongs to a function: ArduPilot will not override it
+            return
         if cmd == CMD_DO_SET_SERVO:
             ap.spray_on = float(msg.param2) >= ap.config.spray_pwm_threshold_us
         else:

@@ -154,6 +154,9 @@ class EndpointConfig:
     component_id: int = 1
     spray_channel: int = 9
     spray_pwm_threshold_us: int = 1500
+    spray_channel_function: int = 0
+    """SERVOn_FUNCTION of the spray channel: 0 (Disabled) lets DO_SET_SERVO drive it; with any other
+    function ArduPilot refuses DO_SET_SERVO on that channel (MAV_RESULT_FAILED) and the valve stays put."""
     params: CopterParams = field(default_factory=CopterParams)
     boot: BootTimeline = field(default_factory=BootTimeline)
     ekf_origin_at_home: bool = False
