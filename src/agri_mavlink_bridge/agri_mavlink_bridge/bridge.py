@@ -118,6 +118,7 @@ class Bridge(BridgeFence, BridgeStream):
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
         self.on_telemetry: Callable[[str], None] | None = None
+        self.after_tick: Callable[[Any], None] | None = None
 
     # ---- inputs -------------------------------------------------------------------------------
     def on_command(self, cmd: ControlCommand) -> None:

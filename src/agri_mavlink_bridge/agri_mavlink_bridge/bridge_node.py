@@ -44,6 +44,7 @@ from agri_common.msg_convert import (
     trajectory_from_msg,
 )
 from agri_mavlink_bridge.bridge import Bridge
+from agri_mavlink_bridge.bridge_params import LIVE, NODE_ONLY, PARAMETER_DESCRIPTIONS
 from agri_mavlink_bridge.config import BridgeConfig
 from agri_mavlink_bridge.errors import BridgeConfigError, FenceError, SigningKeyError
 from agri_mavlink_bridge.fence import fence_for
@@ -64,54 +65,6 @@ FLIGHT_OK_PERIOD_S = 0.5
 silence as a dead bridge."""
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LIVE = ("setpoint_rate_hz", "setpoint_lead_s", "hover_thrust")
-"""Parameters that may change while running; the others are fixed at start (rejected on set)."""
-NODE_ONLY = frozenset({"drone_id", "fence_field_file"})
-"""Parameters of the node itself, not of :class:`BridgeConfig`."""
-
-_DESCRIPTIONS: dict[str, str] = {
-    "drone_id": "0-based drone index written into DroneState.drone_id",
-    "connection_url": "pymavlink URL of the flight controller: udpin:/udpout:HOST:PORT, tcp:HOST:PORT, /dev/tty...",
-    "target_system": "MAVLink system id of the vehicle (1..255)",
-    "target_component": "MAVLink component id of the autopilot (1 = MAV_COMP_ID_AUTOPILOT1)",
-    "source_system": "our MAVLink system id (255: ground station)",
-    "source_component": "our MAVLink component id (190: MAV_COMP_ID_MISSIONPLANNER)",
-    "autopilot": "ardupilot (Copter GUIDED / GUIDED_NOGPS) or px4 (OFFBOARD)",
-    "setpoint_mode": "attitude (SET_ATTITUDE_TARGET from the SMC command) or position (SET_POSITION_TARGET_LOCAL_NED "
-                     "from the reference)",
-    "setpoint_rate_hz": "setpoint stream rate (Hz, >= 10; 50 as over a serial or UDP link)",
-    "setpoint_lead_s": "position mode: sample the reference this far ahead (s); < 0: the measured one-way latency "
-                       "(half the TIMESYNC round trip)",
-    "timesync_period_s": "period of the TIMESYNC requests that measure the link latency (s)",
-    "hover_thrust": "normalised thrust [0, 1] at hover: thrust = hover_thrust * T / (m g)",
-    "mass_kg": "vehicle mass used to normalise the SMC collective thrust (kg)",
-    "spray_actuator": "servo (MAV_CMD_DO_SET_SERVO) or relay (MAV_CMD_DO_SET_RELAY)",
-    "spray_channel": "servo output channel (1..32) or relay instance (0..32) of the spray valve",
-    "spray_pwm_on_us": "servo PWM that opens the valve (us)",
-    "spray_pwm_off_us": "servo PWM that closes the valve (us)",
-    "key_file": "MAVLink 2 signing key file (32 raw bytes or 64 hex characters); empty: no signing",
-    "link_id": "MAVLink 2 signing link id (0..255)",
-    "command_timeout_s": "no command for longer: hold and spray off (s)",
-    "heartbeat_timeout_s": "no HEARTBEAT for longer: link lost (s)",
-    "ack_timeout_s": "how long a service waits for COMMAND_ACK (s)",
-    "connect_timeout_s": "no HEARTBEAT this long after opening: report the vehicle unreachable and reopen (s)",
-    "retry_min_s": "first reconnection backoff (s), doubling up to retry_max_s",
-    "retry_max_s": "longest reconnection backoff (s)",
-    "telemetry_rate_hz": "LOCAL_POSITION_NED / ATTITUDE rate requested by SET_MESSAGE_INTERVAL (Hz)",
-    "guided_mode": "the mode setpoints are flown in (ArduPilot GUIDED or GUIDED_NOGPS, PX4 OFFBOARD)",
-    "auto_start": "simulated fleets only: GUIDED, arm, take off to the reference, fly it and land on its own",
-    "field_origin_lat_deg": "WGS84 latitude of the field frame's origin (deg; the field file's origin); NaN: the "
-                            "vehicle's local frame is the field's (simulation). Set: positions are moved by the "
-                            "vehicle's EKF origin (GPS_GLOBAL_ORIGIN), and nothing flies until it is known",
-    "field_origin_lon_deg": "WGS84 longitude of the field frame's origin (deg); set with field_origin_lat_deg",
-    "fence_field_file": "field file (YAML or GeoJSON, with a WGS84 origin or field_origin_* set): upload a fence made "
-                        "from it and each reference (agri_mavlink_bridge.fence) and fly nothing before the vehicle "
-                        "holds it; '': no fence",
-    "wait_for_fleet_start": "stream no reference until /fleet/start (mission_node's start barrier); 'ready' once at "
-                            "the take-off height (auto_start's or the operator's take-off): one clock for the fleet",
-}
-
-
 class BridgeNode(Node):
     """ROS side of one bridge (see the module doc)."""
 
@@ -119,14 +72,14 @@ class BridgeNode(Node):
         super().__init__("bridge")
         defaults = BridgeConfig()
         values: dict[str, Any] = {"drone_id": 0, "fence_field_file": ""}
-        for name in _DESCRIPTIONS:
+        for name in PARAMETER_DESCRIPTIONS:
             if name in NODE_ONLY:
                 continue
             value = getattr(defaults, name)
             values[name] = value.value if hasattr(value, "value") else value
         for name, value in values.items():
             self.declare_parameter(name, value, ParameterDescriptor(
-                description=_DESCRIPTIONS[name], type=_param_type(value), read_only=False))
+                description=PARAMETER_DESCRIPTIONS[name], type=_param_type(value), read_only=False))
         self.drone_id = int(self.get_parameter("drone_id").value)
         self.config = self._config_from({n: self.get_parameter(n).value for n in values})
         self.fence_field, self.fence_origin = _fence_field(str(self.get_parameter("fence_field_file").value),
@@ -136,6 +89,7 @@ class BridgeNode(Node):
             self.get_logger().warning(f"signing key file {key.path} is readable by group/others")
         self.bridge = Bridge(self.config, key)
         self.bridge.on_telemetry = self._on_telemetry
+        self.bridge.after_tick = self._after_tick
         self.add_on_set_parameters_callback(self._on_set)
         self.pub = self.create_publisher(DroneState, "state", STATE_QOS)
         self._start_pub = self.create_publisher(Time, "reference_start", REFERENCE_QOS)
@@ -176,7 +130,7 @@ class BridgeNode(Node):
         fixed = sorted(set(changes) - set(LIVE))
         if fixed:
             return SetParametersResult(successful=False, reason=f"{', '.join(fixed)}: fixed at start, restart the node")
-        merged = {**{n: self.get_parameter(n).value for n in _DESCRIPTIONS}, **changes}
+        merged = {**{n: self.get_parameter(n).value for n in PARAMETER_DESCRIPTIONS}, **changes}
         try:
             config = self._config_from(merged)
         except (BridgeConfigError, TypeError) as exc:
@@ -265,6 +219,10 @@ class BridgeNode(Node):
         except (AgriError, OSError, ValueError) as exc:
             self.get_logger().error(f"setpoint tick failed: {exc}")
             return
+        self._after_tick(d)
+
+    def _after_tick(self, d: Any) -> None:
+        """The outputs of one tick (also from inside a service's wait for its ACK)."""
         if d.link_lost or d.link_restored or time.monotonic() - self._last_pub_s > 0.5:
             self._publish()
         self._publish_reference_start()

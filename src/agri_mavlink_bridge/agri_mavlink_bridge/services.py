@@ -46,6 +46,9 @@ class BridgeServices:
     clock: Callable[[], float]
     sleep: Callable[[float], None]
     _acks: dict[int, int]
+    after_tick: Callable[[Any], None] | None
+    """Called with each tick's decision while a service waits (``poll_until``): bridge_node publishes its
+    state and flight health there, so that a 1.5 s wait for an ACK does not read as a dead bridge."""
 
     @property
     def link_ok(self) -> bool:
@@ -66,7 +69,9 @@ class BridgeServices:
             if done():
                 return True
             if self.clock() >= next_tick:
-                self.tick()
+                d = self.tick()
+                if self.after_tick is not None:
+                    self.after_tick(d)  # the node's own outputs (state, health) go on during the wait
                 next_tick += self.config.setpoint_period_s
             self.sleep(0.002)
         return False

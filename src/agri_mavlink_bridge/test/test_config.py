@@ -57,11 +57,11 @@ def test_shipped_parameter_file_is_valid_and_complete() -> None:
 
     import yaml
 
-    from agri_mavlink_bridge.bridge_node import _DESCRIPTIONS, NODE_ONLY
+    from agri_mavlink_bridge.bridge_params import NODE_ONLY, PARAMETER_DESCRIPTIONS
 
     path = Path(__file__).resolve().parents[1] / "config" / "bridge.yaml"
     params = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
-    assert set(params) == set(_DESCRIPTIONS)
+    assert set(params) == set(PARAMETER_DESCRIPTIONS)
     config = BridgeConfig(**{k: v for k, v in params.items() if k not in NODE_ONLY})
     assert config.setpoint_rate_hz >= 10.0
     assert config.key_file == ""

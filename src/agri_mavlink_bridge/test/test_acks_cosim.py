@@ -1,7 +1,8 @@
-"""The spray valve as the vehicle has it: a refused valve command is spray off, not spray on.
+"""COMMAND_ACKs the bridge acts on, co-simulated on one fake clock against a simulated ArduCopter:
 
-Co-simulation on one fake clock against a simulated ArduCopter whose spray channel belongs to a
-function (SERVOn_FUNCTION set), so that it refuses MAV_CMD_DO_SET_SERVO there, as ArduPilot does.
+- the spray valve as the vehicle has it: a refused valve command (a spray channel that belongs to a
+  function, SERVOn_FUNCTION set, refuses MAV_CMD_DO_SET_SERVO, as ArduPilot does) is spray off;
+- a service waiting for its ACK keeps the node's outputs going.
 """
 
 from __future__ import annotations
@@ -56,3 +57,28 @@ def test_a_refused_valve_command_reads_as_spray_off(flight: Callable[..., Any], 
     else:
         assert sum(valve) > 40
         assert sum(reported) > 40
+
+
+def test_a_service_waiting_for_its_ack_keeps_the_nodes_outputs_going(flight: Callable[..., Any]) -> None:
+    """A service call waits up to ack_timeout_s for its COMMAND_ACK; meanwhile every tick's decision goes
+    to ``after_tick``, where bridge_node publishes its state and flight health (mission_node takes 1.5 s
+    of silence from a bridge as a dead one)."""
+    from agri_sim.mavlink_vehicle_server import LinkOutage
+
+    f = flight(_spraying_leg())
+    co, bridge = f.co, f.bridge
+    assert bridge.autostart is not None
+    while bridge.autostart.stage is not Stage.FLYING and co.t < 60.0:
+        co.advance(0.1)
+    co.advance(1.0)
+    co.server.config = replace(co.server.config, link_outages=(
+        LinkOutage(0, co.t - co.server.first_setpoint_s(0), 3.0),))  # the ACK never comes
+    ticks: list[object] = []
+    bridge.after_tick = ticks.append
+    t0 = co.t
+    result = bridge.land()
+    waited_s = co.t - t0
+    assert not result.success
+    assert "no COMMAND_ACK" in result.message
+    assert waited_s == pytest.approx(bridge.config.ack_timeout_s, abs=0.1)
+    assert len(ticks) >= 0.9 * waited_s * bridge.config.setpoint_rate_hz
