@@ -114,6 +114,7 @@ class Bridge(BridgeFence, BridgeStream):
         self._fence_enabled = False
         self._joined = False
         self._valve_refused = False
+        self._prestream_hold: Setpoint | None = None
         self._fence_enable_due_s = math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -356,10 +357,13 @@ class Bridge(BridgeFence, BridgeStream):
             self.start_gate.step(now, self.snapshot(), self.config.guided_mode, self._reference)
         # nothing is flown before the vehicle is placed on the field (its frame known) and reports a position
         streaming = self._vehicle_accepts_setpoints() and fence_ok and self.snapshot().have_position
-        if self.autostart is not None and not self.autostart.streaming:
-            streaming = False  # the autopilot is taking off on its own: no target may cut that short
-        if self.start_gate is not None and not self.start_gate.streaming:
-            streaming = False  # the operator's take-off, then the wait for the fleet start
+        held_back = (self.autostart is not None and not self.autostart.streaming) or (
+            self.start_gate is not None and not self.start_gate.streaming)
+        if held_back:  # the take-off (the autopilot's or the operator's), then the wait for the fleet start
+            streaming = False
+            if fence_ok and (pre := self._offboard_prestream()) is not None:
+                self._send_setpoint(pre)
+                self.counters.holds_sent += 1
         if d.state is LinkState.HOLD:
             if d.hold_entered:
                 self._hold = None

@@ -47,6 +47,8 @@ class BridgeStream:
     _opened_s: float
     _warned_unreachable: bool
     _joined: bool
+    _prestream_hold: Setpoint | None
+    """PX4: the hold streamed while the reference is held back (:meth:`_offboard_prestream`)."""
     _acks: dict[int, int]
     _valve_refused: bool
     """The vehicle's latest COMMAND_ACK to the valve command was not ACCEPTED: the valve is not where the
@@ -83,6 +85,22 @@ class BridgeStream:
             LOG.warning("the reference's current point is %.1f m away: holding here until the vehicle is within "
                         "%.1f m of it (or start with auto_start / wait_for_fleet_start)", d, REJOIN_RADIUS_M)
         return True
+
+    def _offboard_prestream(self) -> Setpoint | None:
+        """PX4 enters OFFBOARD only with a setpoint stream already flowing (>= 2 Hz), and leaves it when the
+        stream stops. While the reference is held back (the take-off, the wait for the fleet start), a hold
+        goes out at the vehicle's position, following it until the vehicle is in OFFBOARD and fixed from
+        then on: the operator (or the automatic start) can switch, and the vehicle holds where it was.
+        None on ArduPilot, whose GUIDED needs no stream first, or without a position."""
+        if self.config.autopilot is not Autopilot.PX4 or self.config.setpoint_mode is SetpointMode.ATTITUDE:
+            return None
+        snap = self.snapshot()
+        if not snap.have_position:
+            return None
+        if snap.mode != "OFFBOARD" or self._prestream_hold is None:
+            self._prestream_hold = hold_target(snap.position_m, float(snap.attitude_rad[2]),
+                                               self.telemetry.frame.offset_enu_m)
+        return self._prestream_hold
 
     def _vehicle_accepts_setpoints(self) -> bool:
         """ArduPilot takes targets only in GUIDED / GUIDED_NOGPS; PX4 needs the stream before OFFBOARD."""
