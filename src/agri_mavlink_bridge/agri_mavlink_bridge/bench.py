@@ -62,12 +62,14 @@ def run(out: Path, setpoint_rate_hz: float, measure_s: float) -> dict[str, Any]:
     from agri_msgs.msg import DroneCommand, DroneState
     from agri_msgs.srv import SetMode
     from agri_sim.disturbance import DisturbanceConfig
-    from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
+    from agri_sim.mavlink_vehicle_config import BootTimeline, CopterParams, EndpointConfig
     from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
 
     probe = _Probe()
+    # GUID_OPTIONS 8: the attitude targets' thrust is a thrust (the bridge flies no attitude target otherwise)
     eps = tuple(EndpointConfig(url=f"udpin:127.0.0.1:{BASE_PORT + 10 * i}", system_id=i + 1,
-                               boot=BootTimeline.quick()) for i in range(N_DRONES))
+                               boot=BootTimeline.quick(), params=CopterParams(GUID_OPTIONS=8.0))
+                for i in range(N_DRONES))
     homes = tuple((6.0 * i, -10.0, 0.0) for i in range(N_DRONES))
     server = VehicleServer(ServerConfig(endpoints=eps, homes_enu_m=homes, disturbance=DisturbanceConfig.calm()))
 

@@ -115,6 +115,8 @@ class Bridge(BridgeFence, BridgeStream):
         self._joined = False
         self._valve_refused = False
         self._prestream_hold: Setpoint | None = None
+        self._guid_options: int | None = None
+        self._param_request_due_s, self._warned_guid_options = -math.inf, False
         self._fence_enable_due_s = math.inf
         self.last_setpoint: Setpoint | None = None
         self.on_setpoint: Callable[[Setpoint], None] | None = None
@@ -285,6 +287,9 @@ class Bridge(BridgeFence, BridgeStream):
             if int(msg.tc1) != 0:  # a reply to ours (a request from the vehicle has tc1 = 0: not answered)
                 self.latency.on_reply(int(msg.ts1), now_s, int(msg.tc1))
             return False
+        if kind == "PARAM_VALUE":
+            self._on_param_value(msg)
+            return False
         if kind == "STATUSTEXT":
             LOG.info("vehicle: %s", msg.text)
             return False
@@ -356,7 +361,8 @@ class Bridge(BridgeFence, BridgeStream):
         if self.start_gate is not None:
             self.start_gate.step(now, self.snapshot(), self.config.guided_mode, self._reference)
         # nothing is flown before the vehicle is placed on the field (its frame known) and reports a position
-        streaming = self._vehicle_accepts_setpoints() and fence_ok and self.snapshot().have_position
+        streaming = (self._vehicle_accepts_setpoints() and fence_ok and self.snapshot().have_position
+                     and self._attitude_thrust_ok(now))
         held_back = (self.autostart is not None and not self.autostart.streaming) or (
             self.start_gate is not None and not self.start_gate.streaming)
         if held_back:  # the take-off (the autopilot's or the operator's), then the wait for the fleet start

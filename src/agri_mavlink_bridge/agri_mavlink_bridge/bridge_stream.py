@@ -24,6 +24,10 @@ from agri_mavlink_bridge.telemetry import TelemetryTracker, VehicleSnapshot
 LOG = logging.getLogger("agri_mavlink_bridge.bridge")
 SPRAY_REFRESH_S = 1.0
 """The spray valve's state is sent again this often (s), in case a COMMAND_LONG was lost."""
+PARAM_RETRY_S = 2.0
+"""An unanswered PARAM_REQUEST_READ is sent again after this long (s)."""
+GUID_OPTIONS_THRUST_AS_THRUST = 8
+"""ArduCopter GUID_OPTIONS bit 3: SET_ATTITUDE_TARGET's thrust is a thrust, not a climb rate."""
 
 
 class BridgeStream:
@@ -48,6 +52,10 @@ class BridgeStream:
     _warned_unreachable: bool
     _joined: bool
     _prestream_hold: Setpoint | None
+    _guid_options: int | None
+    """ArduCopter's GUID_OPTIONS as the vehicle reported it (None until then)."""
+    _param_request_due_s: float
+    _warned_guid_options: bool
     """PX4: the hold streamed while the reference is held back (:meth:`_offboard_prestream`)."""
     _acks: dict[int, int]
     _valve_refused: bool
@@ -85,6 +93,32 @@ class BridgeStream:
             LOG.warning("the reference's current point is %.1f m away: holding here until the vehicle is within "
                         "%.1f m of it (or start with auto_start / wait_for_fleet_start)", d, REJOIN_RADIUS_M)
         return True
+
+    def _on_param_value(self, msg: Any) -> None:
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode("ascii", "replace")
+        if name.rstrip("\x00") == "GUID_OPTIONS":
+            self._guid_options = round(float(msg.param_value))
+
+    def _attitude_thrust_ok(self, now_s: float) -> bool:
+        """Whether the vehicle reads SET_ATTITUDE_TARGET's thrust as the bridge means it. ArduCopter reads it
+        as a thrust only with GUID_OPTIONS bit 3 (8) set; by default (0) as a climb rate,
+        (thrust - 0.5) * 2 * PILOT_SPEED_UP, so that any thrust off hover would climb or sink for as long
+        as it is held. In attitude mode on ArduPilot GUID_OPTIONS is read (PARAM_REQUEST_READ, every
+        :data:`PARAM_RETRY_S` until answered) and nothing is flown before it says bit 3."""
+        if self.config.setpoint_mode is not SetpointMode.ATTITUDE or self.config.autopilot is Autopilot.PX4:
+            return True
+        if self._guid_options is None:
+            if now_s >= self._param_request_due_s and self.failsafe.heartbeat_fresh(now_s):
+                self.link.request_param("GUID_OPTIONS")
+                self._param_request_due_s = now_s + PARAM_RETRY_S
+            return False
+        ok = bool(self._guid_options & GUID_OPTIONS_THRUST_AS_THRUST)
+        if not ok and not self._warned_guid_options:
+            LOG.error("GUID_OPTIONS=%d lacks bit 3 (8, SetAttitudeTarget interprets thrust as thrust): ArduCopter "
+                      "would take the attitude targets' thrust as a climb rate. Nothing is flown in attitude mode; "
+                      "set GUID_OPTIONS to %d", self._guid_options, self._guid_options | GUID_OPTIONS_THRUST_AS_THRUST)
+            self._warned_guid_options = True
+        return ok
 
     def _offboard_prestream(self) -> Setpoint | None:
         """PX4 enters OFFBOARD only with a setpoint stream already flowing (>= 2 Hz), and leaves it when the

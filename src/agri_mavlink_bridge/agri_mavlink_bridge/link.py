@@ -162,6 +162,14 @@ class MavLink:
             return  # closed (reopening with backoff): nothing to send on
         self._send(self._mav().heartbeat_encode(MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, 0))
 
+    def request_param(self, name: str) -> None:
+        """PARAM_REQUEST_READ of one parameter by name (the vehicle answers PARAM_VALUE)."""
+        if self._conn is None:
+            return  # closed (reopening with backoff): nothing to send on
+        c = self.config
+        self._send(self._mav().param_request_read_encode(c.target_system, c.target_component,
+                                                          name.encode("ascii"), -1))
+
     def send_command(self, cmd: CommandLong, confirmation: int = 0) -> None:
         """COMMAND_LONG to the target."""
         if self._conn is None:

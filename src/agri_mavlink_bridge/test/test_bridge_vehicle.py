@@ -26,7 +26,7 @@ from agri_mavlink_bridge.relay import UdpRelay
 from agri_mavlink_bridge.setpoints import AttitudeTarget, CommandLong, PositionTarget, Setpoint
 from agri_mavlink_bridge.signing import SigningKey, load_key
 from agri_sim.disturbance import DisturbanceConfig
-from agri_sim.mavlink_vehicle_config import BootTimeline, EndpointConfig
+from agri_sim.mavlink_vehicle_config import BootTimeline, CopterParams, EndpointConfig
 from agri_sim.mavlink_vehicle_server import ServerConfig, VehicleServer
 
 pytestmark = pytest.mark.realtime  # wall-clock timing: ./agri test runs it alone, not beside other tests
@@ -64,8 +64,9 @@ class Served:
         self.server.close()
 
 
-def make_server(port: int, key: SigningKey | None = None) -> VehicleServer:
-    ep = EndpointConfig(url=f"udpin:127.0.0.1:{port}", boot=BootTimeline.quick())
+def make_server(port: int, key: SigningKey | None = None, guid_options: int = 0) -> VehicleServer:
+    ep = EndpointConfig(url=f"udpin:127.0.0.1:{port}", boot=BootTimeline.quick(),
+                        params=CopterParams(GUID_OPTIONS=float(guid_options)))
     return VehicleServer(ServerConfig(endpoints=(ep,), homes_enu_m=((0.0, 0.0, 0.0),),
                                       disturbance=DisturbanceConfig.calm()), key)
 
@@ -141,7 +142,8 @@ def test_arming_sequence_and_refused_mode_change(vehicle_port: int) -> None:
 
 
 def test_two_second_link_drop_holds_sprays_off_and_sends_nothing_stale(vehicle_port: int) -> None:
-    with Served(make_server(vehicle_port)) as served, UdpRelay(vehicle_port) as proxy:
+    # GUID_OPTIONS bit 3: ArduCopter takes the attitude targets' thrust as a thrust (the bridge checks it)
+    with Served(make_server(vehicle_port, guid_options=8)) as served, UdpRelay(vehicle_port) as proxy:
         b = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{proxy.port}", setpoint_mode="attitude",  # type: ignore[arg-type]
                                 hover_thrust=0.5))
         _arm_and_take_off(b)
@@ -274,3 +276,25 @@ def _no_leaked_threads() -> Iterator[None]:
     before = threading.active_count()
     yield
     assert threading.active_count() <= before + 1
+
+
+def test_attitude_targets_need_guid_options_thrust_as_thrust(vehicle_port: int,
+                                                             caplog: pytest.LogCaptureFixture) -> None:
+    """ArduCopter's default GUID_OPTIONS (0) reads SET_ATTITUDE_TARGET's thrust as a climb rate: the bridge
+    reads the parameter and flies no attitude target until bit 3 is set; it names the value to set."""
+    with Served(make_server(vehicle_port, guid_options=0)), caplog.at_level(logging.ERROR):
+        b = Bridge(BridgeConfig(connection_url=f"udpout:127.0.0.1:{vehicle_port}", setpoint_mode="attitude",  # type: ignore[arg-type]
+                                hover_thrust=0.5))
+        _arm_and_take_off(b)
+        seq = [0]
+
+        def command() -> None:
+            seq[0] += 1
+            b.on_command(hover_command(seq[0]))
+
+        sent = b.counters.setpoints_sent
+        pump(b, 1.0, command)
+        assert b.counters.setpoints_sent == sent
+        assert "GUID_OPTIONS=0 lacks bit 3" in caplog.text
+        assert "set GUID_OPTIONS to 8" in caplog.text
+        b.close()
