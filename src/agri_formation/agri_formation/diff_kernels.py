@@ -112,8 +112,7 @@ def kinematics_kernel(
     """:func:`agri_formation.timelaw.kinematics` into ``speed``, ``acc``, ``moving`` (N,). With
     ``given``, ``changing[k]`` says where some drone's offset from the leader may change
     between samples k and k + 1 (else it is found from the positions)."""
-    n, big_n = positions.shape[0], positions.shape[1]
-    pad = KINEMATICS_PAD
+    big_n = positions.shape[1]
     vx, vy = np.empty(big_n), np.empty(big_n)
     uni = _nearly_uniform(t, 0, big_n)
     ca, cb, cc = _coefficients(t) if not uni else _no_coefficients()
@@ -123,6 +122,34 @@ def kinematics_kernel(
         speed[k] = math.sqrt(vx[k] * vx[k] + vy[k] * vy[k])
         acc[k] = 0.0
         moving[k] = False
+    _moving_windows(t, positions, leader, speed, acc, moving, changing, given)
+
+
+@jit
+def moving_kinematics_kernel(
+    t: FloatArray, positions: FloatArray, leader: FloatArray, speed: FloatArray, acc: FloatArray,
+    moving: BoolArray, changing: BoolArray,
+) -> None:
+    """:func:`kinematics_kernel` (``given``) where some drone moves relative to the leader only:
+    there ``speed``, ``acc`` and ``moving`` are its values exactly (the same windows); outside
+    the windows ``moving`` is False and ``speed`` and ``acc`` are 0 (not the leader's speed, which
+    the time law's refinement does not read: it reads both only where ``moving``)."""
+    for k in range(t.shape[0]):
+        speed[k] = 0.0
+        acc[k] = 0.0
+        moving[k] = False
+    _moving_windows(t, positions, leader, speed, acc, moving, changing, True)
+
+
+@jit
+def _moving_windows(
+    t: FloatArray, positions: FloatArray, leader: FloatArray, speed: FloatArray, acc: FloatArray,
+    moving: BoolArray, changing: BoolArray, given: bool,
+) -> None:
+    """The padded stretches of :func:`kinematics_kernel` where a drone's offset from the leader
+    changes (``changing``, or found from the positions unless ``given``), differenced per drone."""
+    n, big_n = positions.shape[0], positions.shape[1]
+    pad = KINEMATICS_PAD
     mask = np.zeros(big_n, dtype=np.bool_)
     for k in range(big_n - 1):
         change = changing[k] if given else False

@@ -127,6 +127,15 @@ def refine_warp(
     if t_j.shape[0] < 3:
         return sigma, True
     speed, acc, moving = kinematics(t_j, positions_m, leader_xy_m, changing)
+    return refine_warp_from(sigma, tau_s, tau_j, speed=speed, acc=acc, moving=moving, cfg=cfg)
+
+
+def refine_warp_from(
+    sigma: FloatArray, tau_s: FloatArray, tau_j: FloatArray, *, speed: FloatArray, acc: FloatArray,
+    moving: BoolArray, cfg: FormationConfig,
+) -> tuple[FloatArray, bool]:
+    """:func:`refine_warp` from the retimed samples' kinematics (:func:`kinematics`: ``speed``
+    and ``acc`` are read only where ``moving``)."""
     # Back onto the leader's time (refine_excess_kernel): the largest excess of the new samples
     # near each tau (the two that bracket it and every one in the leader intervals on either
     # side: where the clock is slowed there are several new samples per leader sample, and a

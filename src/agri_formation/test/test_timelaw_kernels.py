@@ -67,3 +67,29 @@ def test_retime_kernel_is_the_numpy_form(seed: int, n: int, dt: float, flat: boo
     np.testing.assert_array_equal(z_got, np.interp(tau_j, tau, z))
     np.testing.assert_array_equal(yaw_got, np.interp(tau_j, tau, yaw))
     np.testing.assert_array_equal(idx_got, idx)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 200), st.integers(1, 4), st.floats(0.0, 0.3), st.booleans())
+def test_moving_kinematics_kernel_is_kinematics_where_moving(seed: int, m: int, n: int, p_change: float,
+                                                             uniform: bool) -> None:
+    """The refinement's kinematics (only where a drone moves relative to the leader) equal the
+    whole kinematics there, bit for bit, and mark the same samples."""
+    from agri_formation.diff_kernels import kinematics_kernel, moving_kinematics_kernel
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(m) * 0.01 if uniform else np.cumsum(rng.uniform(0.005, 0.02, m))
+    leader = np.cumsum(rng.normal(0.0, 0.05, (m, 2)), axis=0)
+    s = np.repeat(rng.normal(0.0, 5.0, (n, 1)), m, axis=1)
+    changing = rng.random(m - 1) < p_change
+    for k in np.flatnonzero(changing):  # a drone's lateral coordinate changes only where marked
+        s[rng.integers(n), k + 1:] += rng.normal(0.0, 0.1)
+    pos = np.zeros((n, m, 3))
+    pos[..., :2] = leader[None] + s[..., None] * np.array([0.0, 1.0])
+    speed, acc, mov = np.empty(m), np.empty(m), np.empty(m, dtype=np.bool_)
+    kinematics_kernel(t, pos, leader, speed, acc, mov, changing, True)
+    speed2, acc2, mov2 = np.empty(m), np.empty(m), np.empty(m, dtype=np.bool_)
+    moving_kinematics_kernel(t, pos, leader, speed2, acc2, mov2, changing)
+    assert np.array_equal(mov, mov2)
+    assert np.array_equal(speed[mov], speed2[mov])
+    assert np.array_equal(acc[mov], acc2[mov])
