@@ -33,7 +33,6 @@ from agri_formation.checks import (
     max_field_excess_where_m,
     min_clearance_m,
     min_separation_m,
-    violation,
 )
 from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.deform import deform_lateral
@@ -173,6 +172,24 @@ def _concat(segments: list[Segment], n: int) -> tuple[FloatArray, FloatArray]:
     return pos, phase
 
 
+def _wrap_margins(field: Field, segments: list[Segment],
+                  margins: dict[int, tuple[FloatArray, float, float]]) -> tuple[float, float]:
+    """The smallest clearance and separation over the wrap's segments: a route's, from its checks
+    (``margins``, by the checked array), the others' (take-off and landing) computed. The wrap's
+    samples are these segments' and the take-off's ground sample, whose clearance (in the plane)
+    and separation (the drones level) are those of the climb above it; the last transit sample
+    is dropped, the formation's first."""
+    clr = sep = float("inf")
+    for seg in segments:
+        known = margins.get(id(seg.positions_m))
+        if known is not None and known[0] is seg.positions_m:
+            c, d = known[1], known[2]
+        else:
+            c, d = min_clearance_m(field, seg.positions_m), min_separation_m(seg.positions_m)
+        clr, sep = min(clr, c), min(sep, d)
+    return clr, sep
+
+
 def _checked_part(
     leader: Trajectory, field: Field, cfg: FormationConfig, regions: tuple[Polygon, Polygon], *, exact: bool,
 ) -> tuple[FormationPart, float, float, BoolArray]:
@@ -227,9 +244,15 @@ def fan_out(
         part, clr_mid, sep_mid, spray_mid = _checked_part(leader, field, cfg, regions, exact=True)
     xy_mid = part.positions_m[..., :2]
 
-    def ok(p: FloatArray) -> str | None:
-        return violation(field, p, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)
+    margins: dict[int, tuple[FloatArray, float, float]] = {}  # id -> (array, clearance, separation)
 
+    def ok(p: FloatArray) -> str | None:
+        why, clr, sep = checked_margins(field, p, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)
+        if why is None:
+            margins[id(p)] = (p, clr, sep)
+        return why
+
+    clr_wrap = sep_wrap = float("inf")
     if wrap:
         before, after = wrap_mission(part.positions_m, axis_first=part.axis[0], axis_last=part.axis[-1],
                                      cfg=mission, dt_s=dt, ok=ok)
@@ -239,6 +262,7 @@ def fan_out(
         pre_pos = np.concatenate([home0, pre_pos[:, :-1]], axis=1)
         pre_phase = np.concatenate([[int(Phase.TAKEOFF)], pre_phase[:-1]]).astype(np.uint8)
         post_pos, post_phase = _concat(after, n)
+        clr_wrap, sep_wrap = _wrap_margins(field, [*before, *after], margins)
     else:
         pre_pos, pre_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
         post_pos, post_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
@@ -265,8 +289,7 @@ def fan_out(
                                plan_id=leader.plan_id)
     return FormationPlan(
         trajectories=trajs, deformed=tuple(bool(np.any(detour[i])) for i in range(n)), formation_slice=mid,
-        min_clearance_m=min(clr_mid, min_clearance_m(field, pre_pos), min_clearance_m(field, post_pos)),
-        min_separation_m=min(sep_mid, min_separation_m(pre_pos), min_separation_m(post_pos)),
+        min_clearance_m=min(clr_mid, clr_wrap), min_separation_m=min(sep_mid, sep_wrap),
         detour_samples=detour,
     )
 
