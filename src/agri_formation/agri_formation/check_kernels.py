@@ -74,50 +74,32 @@ def clearance_min_kernel(positions: FloatArray, centers: FloatArray, radii: Floa
 def separation_min_kernel(positions: FloatArray) -> tuple[float, int]:
     """Smallest distance between two drones at equal time, and the first sample where it is
     reached (the root of the smallest squared distance: the element-wise form's value
-    exactly). Pair by pair, in two interleaved running minima with the first sample of each."""
+    exactly). Pair by pair into a per-sample running minimum of the squared distances (a loop
+    without exits or index tracking, which vectorises), then its first minimum."""
     n, m, dim = positions.shape
-    best2, bk = np.inf, 0
+    row = np.full(m, np.inf)
     for i in range(n):
         for j in range(i + 1, n):
-            m0 = m1 = np.inf
-            k0 = k1 = 0
-            k = 0
-            while k + 2 <= m:
-                d = positions[i, k, 0] - positions[j, k, 0]
-                e = positions[i, k + 1, 0] - positions[j, k + 1, 0]
-                d2 = d * d
-                e2 = e * e
-                for c in range(1, dim):
-                    d = positions[i, k, c] - positions[j, k, c]
-                    e = positions[i, k + 1, c] - positions[j, k + 1, c]
-                    d2 += d * d
-                    e2 += e * e
-                if d2 < m0:
-                    m0, k0 = d2, k
-                if e2 < m1:
-                    m1, k1 = e2, k + 1
-                k += 2
-            if k < m:
-                d = positions[i, k, 0] - positions[j, k, 0]
-                d2 = d * d
-                for c in range(1, dim):
-                    d = positions[i, k, c] - positions[j, k, c]
-                    d2 += d * d
-                if d2 < m0:
-                    m0, k0 = d2, k
-            p2, pk = _pick(m0, k0, m1, k1)
-            best2, bk = _pick(best2, bk, p2, pk)
+            pi, pj = positions[i], positions[j]
+            if dim == 3:
+                for k in range(m):
+                    dx = pi[k, 0] - pj[k, 0]
+                    dy = pi[k, 1] - pj[k, 1]
+                    dz = pi[k, 2] - pj[k, 2]
+                    row[k] = min(row[k], dx * dx + dy * dy + dz * dz)
+            else:
+                for k in range(m):
+                    d = pi[k, 0] - pj[k, 0]
+                    d2 = d * d
+                    for c in range(1, dim):
+                        d = pi[k, c] - pj[k, c]
+                        d2 += d * d
+                    row[k] = min(row[k], d2)
+    best2, bk = np.inf, 0
+    for k in range(m):
+        if row[k] < best2:
+            best2, bk = row[k], k
     return math.sqrt(best2), bk
-
-
-@jit
-def _pick(m0: float, k0: int, m1: float, k1: int) -> tuple[float, int]:
-    """The smaller of two running minima and the first sample where it is reached."""
-    if m1 < m0:
-        return m1, k1
-    if m0 < m1:
-        return m0, k0
-    return m0, min(k0, k1)
 
 
 @jit
