@@ -267,24 +267,25 @@ def fan_out(
         pre_pos, pre_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
         post_pos, post_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
     n_pre, n_mid, n_post = pre_pos.shape[1], part.leader.n, post_pos.shape[1]
+    mid = slice(n_pre, n_pre + n_mid)
+    n_all = n_pre + n_mid + n_post
+    detour = np.empty((n, n_all), dtype=np.bool_)
+    spray = np.empty((n, n_all), dtype=np.bool_)
+    detour_on = masks_kernel(part.lateral_m, np.ascontiguousarray(cfg.offsets_m, dtype=np.float64),
+                             DETOUR_TOLERANCE_M, np.ascontiguousarray(spray_mid, dtype=np.bool_), n_pre, detour, spray)
+    if cfg.section_control and detour_on:
+        spray[:, mid] = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
+                                        min_new_fraction=cfg.section_min_new_fraction)
+    # The (n, N, 3) arrays last, so that their validation reads them while they are still cached.
     t = np.concatenate([
         np.arange(n_pre) * dt, n_pre * dt + part.leader.t_s,
         n_pre * dt + part.leader.t_s[-1] + np.arange(1, n_post + 1) * dt,
     ])
     positions = np.concatenate([pre_pos, part.positions_m, post_pos], axis=1)
     phase = np.concatenate([pre_phase, part.leader.phase, post_phase]).astype(np.uint8)
-    mid = slice(n_pre, n_pre + n_mid)
     vel, acc = derivatives(t, positions)
     yaw, yaw_rate = np.empty_like(t), np.empty_like(t)
     yaw_kernel(np.ascontiguousarray(part.leader.yaw_rad, dtype=np.float64), n_pre, n_post, t, yaw, yaw_rate)
-
-    detour = np.empty((n, t.size), dtype=np.bool_)
-    spray = np.empty((n, t.size), dtype=np.bool_)
-    detour_on = masks_kernel(part.lateral_m, np.ascontiguousarray(cfg.offsets_m, dtype=np.float64),
-                             DETOUR_TOLERANCE_M, np.ascontiguousarray(spray_mid, dtype=np.bool_), n_pre, detour, spray)
-    if cfg.section_control and detour_on:
-        spray[:, mid] = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
-                                        min_new_fraction=cfg.section_min_new_fraction)
     trajs = fleet_trajectories(t, positions, vel, acc, yaw_rad=yaw, yaw_rate_radps=yaw_rate, spray=spray, phase=phase,
                                plan_id=leader.plan_id)
     return FormationPlan(
