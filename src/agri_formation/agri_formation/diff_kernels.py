@@ -127,18 +127,47 @@ def kinematics_kernel(
 
 @jit
 def moving_kinematics_kernel(
-    t: FloatArray, positions: FloatArray, leader: FloatArray, speed: FloatArray, acc: FloatArray,
-    moving: BoolArray, changing: BoolArray,
+    t: FloatArray, s: FloatArray, leader: FloatArray, axis: FloatArray, z: FloatArray, speed: FloatArray,
+    acc: FloatArray, moving: BoolArray, changing: BoolArray,
 ) -> None:
-    """:func:`kinematics_kernel` (``given``) where some drone moves relative to the leader only:
-    there ``speed``, ``acc`` and ``moving`` are its values exactly (the same windows); outside
-    the windows ``moving`` is False and ``speed`` and ``acc`` are 0 (not the leader's speed, which
-    the time law's refinement does not read: it reads both only where ``moving``)."""
-    for k in range(t.shape[0]):
+    """:func:`kinematics_kernel` (``given``) of the drones at ``(leader + s axis, z)`` (lateral
+    coordinates ``s`` (n, N), axes ``axis`` (N, 2), heights ``z``: the positions that
+    :func:`agri_formation.kernels.positions_kernel` computes, formed here on its windows only)
+    where some drone moves relative to the leader: there ``speed``, ``acc`` and ``moving`` are
+    its values exactly (the same windows and arithmetic); outside the windows ``moving`` is False
+    and ``speed`` and ``acc`` are 0 (not the leader's speed, which the time law's refinement does
+    not read: it reads both only where ``moving``)."""
+    n, big_n = s.shape[0], t.shape[0]
+    pad = KINEMATICS_PAD
+    mask = np.zeros(big_n, dtype=np.bool_)
+    for k in range(big_n):
         speed[k] = 0.0
         acc[k] = 0.0
         moving[k] = False
-    _moving_windows(t, positions, leader, speed, acc, moving, changing, True)
+    for k in range(big_n - 1):
+        if changing[k]:
+            for j in range(max(k - pad, 0), min(k + pad + 1, big_n)):
+                mask[j] = True
+    a = 0
+    while a < big_n:
+        if not mask[a]:
+            a += 1
+            continue
+        b = a
+        while b < big_n and mask[b]:
+            b += 1
+        lo, hi = max(a - pad, 0), min(b + pad, big_n)
+        if hi - lo > 1:
+            w = hi - lo
+            pw = np.empty((n, w, 3))
+            for i in range(n):
+                for k in range(w):
+                    pw[i, k, 0] = leader[lo + k, 0] + s[i, lo + k] * axis[lo + k, 0]
+                    pw[i, k, 1] = leader[lo + k, 1] + s[i, lo + k] * axis[lo + k, 1]
+                    pw[i, k, 2] = z[lo + k]
+            _window_kinematics(t[lo:hi], pw, leader[lo:hi], 0, w, a - lo, b - lo, speed[lo:hi], acc[lo:hi],
+                               moving[lo:hi])
+        a = b
 
 
 @jit

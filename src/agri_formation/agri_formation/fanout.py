@@ -42,7 +42,7 @@ from agri_formation.kernels import arclength_kernel, positions_kernel
 from agri_formation.lateral import lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.publish import fleet_trajectories
-from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_kernel
+from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_lateral_kernel
 from agri_formation.section import base_spray, section_control
 from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, refine_warp_from, retime, warp_factor
 
@@ -150,17 +150,20 @@ def formation_part(
             sigma, done = refine_warp(sigma, ls0.t_s, tau_j, ls1.t_s, positions_m=pos, leader_xy_m=ls1.xy_m, cfg=cfg)
         else:
             axis = np.ascontiguousarray(lateral_axes(ls1.yaw_rad, ls1.spray, cfg.frame))
-            s, pos = np.empty((offsets.shape[0], ls1.n)), np.empty((offsets.shape[0], ls1.n, 3))
-            resampled_kernel(ls0.t_s, s0, slopes, moving, tau_j, ls1.xy_m, axis, ls1.z_m, s, pos)
+            s = np.empty((offsets.shape[0], ls1.n))
+            resampled_lateral_kernel(ls0.t_s, s0, slopes, moving, tau_j, s)
             if ls1.n < 3:
                 break
             changing = np.empty(ls1.n - 1, dtype=np.bool_)
             changing_kernel(s, axis, changing)
             speed, acc, mov = np.empty(ls1.n), np.empty(ls1.n), np.empty(ls1.n, dtype=np.bool_)
-            moving_kinematics_kernel(ls1.t_s, pos, ls1.xy_m, speed, acc, mov, changing)
+            moving_kinematics_kernel(ls1.t_s, s, ls1.xy_m, axis, ls1.z_m, speed, acc, mov, changing)
             sigma, done = refine_warp_from(sigma, ls0.t_s, tau_j, speed=speed, acc=acc, moving=mov, cfg=cfg)
         if done:
             break
+    if not exact:  # the positions of the last round's samples (resampled_kernel's)
+        pos = np.empty((offsets.shape[0], ls1.n, 3))
+        positions_kernel(ls1.xy_m, s, axis, ls1.z_m, pos)
     return FormationPart(ls1, axis, s, pos)
 
 

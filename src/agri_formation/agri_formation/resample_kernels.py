@@ -56,6 +56,20 @@ def resampled_kernel(
     (leader times ``tau_j``, sorted; positions ``xy``, ``z``; axes ``axis``) from the first
     round's ``s0`` (n, N) over the leader's times ``tau`` (``slopes`` and ``moving`` of
     :func:`hermite_slopes`): ``pos = (xy + s axis, z)``."""
+    resampled_lateral_kernel(tau, s0, slopes, moving, tau_j, s)
+    for i in range(s0.shape[0]):
+        si, pi = s[i], pos[i]
+        for j in range(tau_j.shape[0]):
+            pi[j, 0] = xy[j, 0] + si[j] * axis[j, 0]
+            pi[j, 1] = xy[j, 1] + si[j] * axis[j, 1]
+            pi[j, 2] = z[j]
+
+
+@jit
+def resampled_lateral_kernel(
+    tau: FloatArray, s0: FloatArray, slopes: FloatArray, moving: BoolArray, tau_j: FloatArray, s: FloatArray,
+) -> None:
+    """The lateral coordinates ``s`` (n, M) of :func:`resampled_kernel` only."""
     n_lead, n, m = tau.shape[0], s0.shape[0], tau_j.shape[0]
     at = np.empty(m, dtype=np.int64)  # the leader interval of each sample, -1 - q where none moves
     frac = np.empty(m)
@@ -70,7 +84,7 @@ def resampled_kernel(
         else:
             at[j] = -1 - q
     for i in range(n):
-        si, pi = s[i], pos[i]
+        si = s[i]
         for j in range(m):
             q = at[j]
             if q < 0:
@@ -92,10 +106,6 @@ def resampled_kernel(
                 c = ((2.0 * f3 - 3.0 * f2 + 1.0) * v + (f3 - 2.0 * f2 + f) * h * slopes[i, q]
                      + (3.0 * f2 - 2.0 * f3) * w + (f3 - f2) * h * slopes[i, q + 1])
                 si[j] = min(max(c, min(v, w)), max(v, w))
-        for j in range(m):
-            pi[j, 0] = xy[j, 0] + si[j] * axis[j, 0]
-            pi[j, 1] = xy[j, 1] + si[j] * axis[j, 1]
-            pi[j, 2] = z[j]
 
 
 @jit

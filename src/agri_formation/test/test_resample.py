@@ -75,13 +75,13 @@ def test_a_resampled_plan_that_fails_a_check_is_planned_again_exactly(monkeypatc
     monkeypatch.setattr(fanout, "formation_part", exact_only)
     want = fanout.fan_out(leader, fld, cfg)
     monkeypatch.undo()
-    real = fanout.resampled_kernel
+    real = fanout.resampled_lateral_kernel
 
     def into_the_pole(*args: np.ndarray) -> None:
         real(*args)
-        args[-1][0, :, :2] = (20.0, 4.0)  # drone 0 through the pole's centre
+        args[-1][0, :] = args[-1][0, 0]  # drone 0 keeps its lane, through the pole's keep-out
 
-    monkeypatch.setattr(fanout, "resampled_kernel", into_the_pole)
+    monkeypatch.setattr(fanout, "resampled_lateral_kernel", into_the_pole)
     got = fanout.fan_out(leader, fld, cfg)
     assert got.min_clearance_m >= cfg.tracking_buffer_m - 1e-9
     for a, b in zip(got.trajectories, want.trajectories, strict=True):
