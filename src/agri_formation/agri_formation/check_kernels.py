@@ -116,10 +116,32 @@ def inside_convex_kernel(xy: FloatArray, sel: BoolArray, ring: FloatArray, slack
     """``out[i, k]``: sample (i, k) of (n, M, >=2) ``xy`` is on the inner side of every edge of
     the counter-clockwise ``ring`` (within ``slack`` per edge, the tolerance times its length;
     edges of zero length are skipped), for the samples (i, k) where ``sel[i, k]`` (an (n, M) mask;
-    False elsewhere). Returns how many selected samples are outside."""
+    False elsewhere). Returns how many selected samples are outside.
+
+    A drone with most of its samples selected is tested edge by edge over all its samples (a
+    loop without exits, which vectorises), the others sample by sample on the selected ones:
+    the same test, decision for decision."""
+    n, m = xy.shape[0], xy.shape[1]
     outside = 0
-    for i in range(xy.shape[0]):
-        for k in range(xy.shape[1]):
+    bad = np.empty(m, dtype=np.uint8)
+    for i in range(n):
+        chosen = 0
+        for k in range(m):
+            chosen += sel[i, k]
+        if 2 * chosen > m:
+            p = xy[i]
+            for k in range(m):
+                bad[k] = 0
+            for e in range(ring.shape[0] - 1):
+                if slack[e] > 0.0:
+                    ax, ay, bx, by, sl = ring[e, 0], ring[e, 1], ring[e + 1, 0], ring[e + 1, 1], slack[e]
+                    for k in range(m):
+                        bad[k] |= (bx - ax) * (p[k, 1] - ay) - (by - ay) * (p[k, 0] - ax) < -sl
+            for k in range(m):
+                out[i, k] = sel[i, k] and bad[k] == 0
+                outside += sel[i, k] and bad[k] != 0
+            continue
+        for k in range(m):
             if sel[i, k]:
                 out[i, k] = _inside(xy[i, k, 0], xy[i, k, 1], ring, slack)
                 if not out[i, k]:

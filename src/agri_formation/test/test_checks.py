@@ -85,3 +85,29 @@ def test_spraying_check_on_the_valve_off_samples_finds_the_same_excess(seed: int
         assert where == full
     mask = rng.random((3, 400)) < 0.5
     assert max_field_excess_where_m(region, pos, mask) == max_field_excess_m(region, pos[mask][None])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, 1.0), st.integers(1, 4))
+def test_inside_convex_kernel_is_the_edge_by_edge_test(seed: int, density: float, n: int) -> None:
+    """The containment kernel decides each selected sample as the plain half-plane test of every
+    edge (:func:`contains_xy`), whether a drone's samples are mostly selected (tested edge by
+    edge over all of them) or not (one by one)."""
+    from agri_formation.check_kernels import inside_convex_kernel
+    from agri_formation.checks import convex_ring
+
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0.0, 2.0 * np.pi, 6))
+    ring = np.stack([20.0 * np.cos(angles), 20.0 * np.sin(angles)], axis=1)
+    region = Polygon(ring)
+    convex = convex_ring(region)
+    if convex is None:
+        return
+    pos = rng.uniform(-25.0, 25.0, (n, 300, 3))
+    pos[:, :40, :2] = ring[rng.integers(6, size=(n, 40))]  # on the corners: on the edges' lines exactly
+    sel = rng.random((n, 300)) < rng.uniform(0.0, 1.0, (n, 1)) * density * 2.0
+    out = np.empty((n, 300), dtype=np.bool_)
+    outside = inside_convex_kernel(pos, sel, convex[0], convex[1], out)
+    want = contains_xy(region, pos[..., 0], pos[..., 1]) & sel
+    assert np.array_equal(out, want)
+    assert outside == int(np.sum(sel & ~want))
