@@ -128,20 +128,27 @@ def kinematics_kernel(
 @jit
 def moving_kinematics_kernel(
     t: FloatArray, s: FloatArray, leader: FloatArray, axis: FloatArray, z: FloatArray, speed: FloatArray,
-    acc: FloatArray, moving: BoolArray, changing: BoolArray,
+    acc: FloatArray, moving: BoolArray, changing: BoolArray, leader_speed: bool,
 ) -> None:
     """:func:`kinematics_kernel` (``given``) of the drones at ``(leader + s axis, z)`` (lateral
     coordinates ``s`` (n, N), axes ``axis`` (N, 2), heights ``z``: the positions that
     :func:`agri_formation.kernels.positions_kernel` computes, formed here on its windows only)
     where some drone moves relative to the leader: there ``speed``, ``acc`` and ``moving`` are
-    its values exactly (the same windows and arithmetic); outside the windows ``moving`` is False
-    and ``speed`` and ``acc`` are 0 (not the leader's speed, which the time law's refinement does
-    not read: it reads both only where ``moving``)."""
+    its values exactly (the same windows and arithmetic); outside the windows ``moving`` is False,
+    ``acc`` 0 and ``speed`` the leader's with ``leader_speed`` (then all of it is
+    :func:`kinematics_kernel`'s), else 0 (the time law's refinement reads both only where
+    ``moving``)."""
     n, big_n = s.shape[0], t.shape[0]
     pad = KINEMATICS_PAD
     mask = np.zeros(big_n, dtype=np.bool_)
+    vx, vy = np.zeros(big_n if leader_speed else 0), np.zeros(big_n if leader_speed else 0)
+    if leader_speed:
+        uni = _nearly_uniform(t, 0, big_n)
+        ca, cb, cc = _coefficients(t) if not uni else _no_coefficients()
+        _diff_coef(leader[:, 0].copy(), t, uni, t[1] - t[0], ca, cb, cc, vx)
+        _diff_coef(leader[:, 1].copy(), t, uni, t[1] - t[0], ca, cb, cc, vy)
     for k in range(big_n):
-        speed[k] = 0.0
+        speed[k] = math.sqrt(vx[k] * vx[k] + vy[k] * vy[k]) if leader_speed else 0.0
         acc[k] = 0.0
         moving[k] = False
     for k in range(big_n - 1):
@@ -167,6 +174,9 @@ def moving_kinematics_kernel(
                     pw[i, k, 2] = z[lo + k]
             _window_kinematics(t[lo:hi], pw, leader[lo:hi], 0, w, a - lo, b - lo, speed[lo:hi], acc[lo:hi],
                                moving[lo:hi])
+        else:
+            for k in range(a, b):
+                speed[k] = 0.0
         a = b
 
 

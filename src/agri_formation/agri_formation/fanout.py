@@ -44,7 +44,15 @@ from agri_formation.mission import Segment, wrap_mission
 from agri_formation.publish import fleet_trajectories
 from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_lateral_kernel
 from agri_formation.section import base_spray, section_control
-from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, refine_warp_from, retime, warp_factor
+from agri_formation.timelaw import (
+    LeaderSamples,
+    derivatives,
+    refine_warp,
+    refine_warp_from,
+    retime,
+    warp_factor,
+    warp_factor_from,
+)
 
 _RETIME_ROUNDS = 4
 """Retimings at most: the first uses the detours on the leader's samples; later ones
@@ -122,26 +130,37 @@ def formation_part(
     """
     offsets = np.asarray(cfg.offsets_m)
 
-    def geometry(ls: LeaderSamples, widen_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
+    def lateral(ls: LeaderSamples, widen_m: float) -> tuple[FloatArray, FloatArray]:
+        axis = np.ascontiguousarray(lateral_axes(ls.yaw_rad, ls.spray, cfg.frame))
         spraying = ls.phase == int(Phase.SPRAY)
         ell = np.empty(ls.n)
         arclength_kernel(np.ascontiguousarray(ls.xy_m), ell)
         s = deform_lateral(ls.xy_m, axis, ell, offsets, field=field, regions=regions,
                            spraying=spraying, cfg=cfg, widen_m=widen_m)
+        return axis, s
+
+    def geometry(ls: LeaderSamples, widen_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        axis, s = lateral(ls, widen_m)
         pos = np.empty((s.shape[0], ls.n, 3))
-        positions_kernel(np.ascontiguousarray(ls.xy_m), s, np.ascontiguousarray(axis), ls.z_m, pos)
+        positions_kernel(np.ascontiguousarray(ls.xy_m), s, axis, ls.z_m, pos)
         return axis, s, pos
 
     ls0 = LeaderSamples.from_trajectory(leader)
-    axis0, s0, pos0 = geometry(ls0, 0.0 if exact else RESAMPLE_WIDENING_M)
-    changing = None
-    if not exact:
-        changing = np.empty(max(ls0.n - 1, 0), dtype=np.bool_)
-        changing_kernel(s0, np.ascontiguousarray(axis0), changing)
-    sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg, changing)
-    slopes, moving = np.empty_like(s0), np.empty(ls0.n, dtype=np.bool_)
-    if not exact:
+    slopes, moving = np.empty(0), np.empty(0, dtype=np.bool_)
+    if exact:
+        axis0, s0, pos0 = geometry(ls0, 0.0)
+        sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg)
+    else:  # the kinematics form the positions on their windows only (the values of positions_kernel's)
+        axis0, s0 = lateral(ls0, RESAMPLE_WIDENING_M)
+        sigma = np.ones(ls0.n)
+        if ls0.n >= 3:
+            changing = np.empty(ls0.n - 1, dtype=np.bool_)
+            changing_kernel(s0, axis0, changing)
+            speed, acc, mov = np.empty(ls0.n), np.empty(ls0.n), np.empty(ls0.n, dtype=np.bool_)
+            moving_kinematics_kernel(ls0.t_s, s0, np.ascontiguousarray(ls0.xy_m), axis0, ls0.z_m, speed, acc, mov,
+                                     changing, True)
+            sigma = warp_factor_from(ls0.t_s, speed=speed, acc=acc, moving=mov, cfg=cfg)
+        slopes, moving = np.empty_like(s0), np.empty(ls0.n, dtype=np.bool_)
         hermite_slopes(ls0.t_s, s0, slopes, moving)
     for _ in range(_RETIME_ROUNDS):
         ls1, tau_j = retime(ls0, sigma, cfg.dt_s)
@@ -157,7 +176,7 @@ def formation_part(
             changing = np.empty(ls1.n - 1, dtype=np.bool_)
             changing_kernel(s, axis, changing)
             speed, acc, mov = np.empty(ls1.n), np.empty(ls1.n), np.empty(ls1.n, dtype=np.bool_)
-            moving_kinematics_kernel(ls1.t_s, s, ls1.xy_m, axis, ls1.z_m, speed, acc, mov, changing)
+            moving_kinematics_kernel(ls1.t_s, s, ls1.xy_m, axis, ls1.z_m, speed, acc, mov, changing, False)
             sigma, done = refine_warp_from(sigma, ls0.t_s, tau_j, speed=speed, acc=acc, moving=mov, cfg=cfg)
         if done:
             break

@@ -101,6 +101,13 @@ def warp_factor(
     if tau_s.shape[0] < 3:
         return np.ones_like(tau_s)
     speed, acc, moving = kinematics(tau_s, positions_m, leader_xy_m, changing)
+    return warp_factor_from(tau_s, speed=speed, acc=acc, moving=moving, cfg=cfg)
+
+
+def warp_factor_from(
+    tau_s: FloatArray, *, speed: FloatArray, acc: FloatArray, moving: BoolArray, cfg: FormationConfig,
+) -> FloatArray:
+    """:func:`warp_factor` from the samples' kinematics (:func:`kinematics`; >= 3 samples)."""
     # Where some drone moves relative to the leader (a detour, a lane turning in the path
     # frame) its whole acceleration is budgeted; elsewhere the leader's time law stands.
     acc_n = np.where(moving, acc / _ACCEL_SHARE, 0.0)
