@@ -300,3 +300,28 @@ def leg_kernel(start: FloatArray, end: FloatArray, lam: FloatArray, out: FloatAr
         for k in range(lam.shape[0]):
             for c in range(3):
                 out[i, k, c] = start[i, c] + lam[k] * (end[i, c] - start[i, c])
+
+
+@jit
+def progress_kernel(
+    m: int, dt: float, scale: float, t_acc: float, t_total: float, half_accel: float, d_acc: float, v_top: float,
+    distance: float,
+) -> FloatArray:
+    """:func:`agri_formation.mission.progress_profile`'s samples in numpy's order of operations:
+    ``t = (k dt) scale`` (k = 1 .. m), ``s`` = ``half_accel t^2`` before ``t_acc``, ``d_acc +
+    v_top (t - t_acc)`` up to ``t_total - t_acc``, ``distance - half_accel max(t_total - t, 0)^2``
+    after, and ``clip(s / distance, 0, 1)`` ending on 1 (``half_accel`` = ``0.5 accel``)."""
+    out = np.empty(m)
+    cruise_end = t_total - t_acc
+    for k in range(m):
+        t = (float(k + 1) * dt) * scale
+        if t < t_acc:
+            v = half_accel * (t * t)
+        elif t <= cruise_end:
+            v = d_acc + v_top * (t - t_acc)
+        else:
+            r = max(t_total - t, 0.0)
+            v = distance - half_accel * (r * r)
+        out[k] = min(max(v / distance, 0.0), 1.0)
+    out[m - 1] = 1.0
+    return out

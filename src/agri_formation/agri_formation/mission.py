@@ -31,7 +31,7 @@ import numpy as np
 from agri_common.types import FloatArray, Phase
 from agri_formation.config import MissionConfig
 from agri_formation.errors import FormationConfigError, FormationError
-from agri_formation.kernels import leg_kernel
+from agri_formation.kernels import leg_kernel, progress_kernel
 from agri_formation.leg_desync import desync_safe_speed_mps
 from agri_formation.routes import LEAD_M, MAX_CHECKS, echelon_routes, heading_xy
 
@@ -64,16 +64,9 @@ def progress_profile(distance_m: float, speed_mps: float, accel_mps2: float, dt_
         t_total = 2.0 * t_acc + (distance_m - v_top * t_acc) / v_top
     m = max(int(np.ceil(t_total / dt_s - 1e-9)), 1)
     scale = t_total / (m * dt_s)  # <= 1: the profile is slowed to end on a sample
-    t = np.arange(1, m + 1) * dt_s * scale
     d_acc = 0.5 * accel_mps2 * t_acc**2
-    s = np.where(
-        t < t_acc, 0.5 * accel_mps2 * t**2,
-        np.where(t <= t_total - t_acc, d_acc + v_top * (t - t_acc),
-                 distance_m - 0.5 * accel_mps2 * np.maximum(t_total - t, 0.0) ** 2),
-    )
-    out: FloatArray = np.clip(s / distance_m, 0.0, 1.0)
-    out[-1] = 1.0
-    return out
+    # t = k dt scale; s = 0.5 a t^2, then d_acc + v_top (t - t_acc), then d - 0.5 a (T - t)^2; s / d in [0, 1]
+    return progress_kernel(m, dt_s, scale, t_acc, t_total, 0.5 * accel_mps2, d_acc, v_top, distance_m)
 
 
 def leg(start_m: FloatArray, end_m: FloatArray, *, speed_mps: float, accel_mps2: float, dt_s: float,

@@ -100,3 +100,30 @@ def test_moving_kinematics_kernel_is_kinematics_where_moving(seed: int, m: int, 
     assert np.array_equal(mov, mov2)
     assert np.array_equal(speed[mov], speed2[mov])
     assert np.array_equal(acc[mov], acc2[mov])
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.floats(0.0, 400.0), st.floats(0.5, 12.0), st.floats(0.3, 5.0), st.sampled_from([0.005, 0.01, 0.02]))
+def test_progress_profile_is_the_numpy_form(distance: float, speed: float, accel: float, dt: float) -> None:
+    """The legs' progress profile (a kernel) is the trapezoid's numpy form bit for bit."""
+    from agri_formation.mission import progress_profile
+
+    got = progress_profile(distance, speed, accel, dt)
+    if distance <= 0.0:
+        assert np.array_equal(got, np.ones(1))
+        return
+    if distance <= speed**2 / accel:
+        t_acc = float(np.sqrt(distance / accel))
+        v_top, t_total = accel * t_acc, 2.0 * t_acc
+    else:
+        t_acc, v_top = speed / accel, speed
+        t_total = 2.0 * t_acc + (distance - v_top * t_acc) / v_top
+    m = max(int(np.ceil(t_total / dt - 1e-9)), 1)
+    t = np.arange(1, m + 1) * dt * (t_total / (m * dt))
+    d_acc = 0.5 * accel * t_acc**2
+    s = np.where(t < t_acc, 0.5 * accel * t**2,
+                 np.where(t <= t_total - t_acc, d_acc + v_top * (t - t_acc),
+                          distance - 0.5 * accel * np.maximum(t_total - t, 0.0) ** 2))
+    want = np.clip(s / distance, 0.0, 1.0)
+    want[-1] = 1.0
+    np.testing.assert_array_equal(got, want)
