@@ -11,6 +11,7 @@ the checks run on every sample of every plan.
 from __future__ import annotations
 
 import itertools
+import weakref
 
 import numpy as np
 import shapely
@@ -28,24 +29,50 @@ from agri_formation.check_kernels import (
 TOLERANCE_M = 1e-6
 
 
+_CACHE_SIZE = 64
+_REGIONS: dict[tuple[int, float], tuple[weakref.ref[Field], Polygon]] = {}
+_RINGS: dict[int, tuple[weakref.ref[Polygon], tuple[FloatArray, FloatArray] | None]] = {}
+
+
 def field_region(field: Field, margin_m: float | None) -> Polygon:
-    """The field plus margin: the boundary grown by the margin with mitred corners."""
+    """The field plus margin: the boundary grown by the margin with mitred corners.
+
+    Fields are immutable, so the region is kept per field object (while it lives) and margin:
+    every fan-out of a field asks for the same two."""
     m = field.keepout_margin_m if margin_m is None else margin_m
     if m <= 0.0:
         return field.boundary
-    region = field.boundary.buffer(m, join_style="mitre")
-    return region if isinstance(region, Polygon) else field.boundary
+    key = (id(field), float(m))
+    known = _REGIONS.get(key)
+    if known is not None and known[0]() is field:
+        return known[1]
+    grown = field.boundary.buffer(m, join_style="mitre")
+    region = grown if isinstance(grown, Polygon) else field.boundary
+    if len(_REGIONS) >= _CACHE_SIZE:
+        _REGIONS.clear()
+    _REGIONS[key] = (weakref.ref(field), region)
+    return region
 
 
 def convex_ring(region: Polygon) -> tuple[FloatArray, FloatArray] | None:
     """The counter-clockwise ring of a convex region without holes and, per edge, the
-    slack ``TOLERANCE_M * length`` of its half-plane test; None for any other region."""
+    slack ``TOLERANCE_M * length`` of its half-plane test; None for any other region.
+
+    Kept per region object (geometries are immutable) while it lives; the arrays are shared, so
+    callers only read them."""
+    known = _RINGS.get(id(region))
+    if known is not None and known[0]() is region:
+        return known[1]
     hull = region.convex_hull
-    if region.interiors or not isinstance(hull, Polygon) or hull.area - region.area > 1e-9 * max(hull.area, 1.0):
-        return None
-    ring = np.ascontiguousarray(orient(hull, 1.0).exterior.coords, dtype=np.float64)  # inside is on the left
-    d = np.diff(ring, axis=0)
-    return ring, TOLERANCE_M * np.hypot(d[:, 0], d[:, 1])
+    out: tuple[FloatArray, FloatArray] | None = None
+    if not (region.interiors or not isinstance(hull, Polygon) or hull.area - region.area > 1e-9 * max(hull.area, 1.0)):
+        ring = np.ascontiguousarray(orient(hull, 1.0).exterior.coords, dtype=np.float64)  # inside is on the left
+        d = np.diff(ring, axis=0)
+        out = ring, TOLERANCE_M * np.hypot(d[:, 0], d[:, 1])
+    if len(_RINGS) >= _CACHE_SIZE:
+        _RINGS.clear()
+    _RINGS[id(region)] = (weakref.ref(region), out)
+    return out
 
 
 def contains_xy(region: Polygon, x: FloatArray, y: FloatArray) -> BoolArray:
