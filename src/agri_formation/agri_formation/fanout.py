@@ -325,6 +325,7 @@ def warm_up() -> float:
     from agri_common.field import field_from_dict
     from agri_formation.demo_leader import boustrophedon_leader
     from agri_formation.kernels import refine_excess_kernel
+    from agri_formation.timelaw import kinematics
 
     t0 = time.perf_counter()
     fld = field_from_dict({"name": "warm-up", "boundary": [[0, 0], [40, 0], [40, 18], [0, 18]],
@@ -334,4 +335,6 @@ def warm_up() -> float:
     # kernels compile whole on its first window).
     z = np.zeros(4)
     refine_excess_kernel(z, z, z, z, z, np.zeros(4, dtype=np.bool_), 4.0, 7.0, np.zeros(4))
+    # The exact re-plan's kinematics (on the positions), which a plan that passes its checks never runs.
+    kinematics(np.arange(4, dtype=np.float64), np.zeros((2, 4, 3)), np.zeros((4, 2)), np.zeros(3, dtype=np.bool_))
     return time.perf_counter() - t0
