@@ -39,7 +39,7 @@ from agri_formation.deform import deform_lateral
 from agri_formation.diff_kernels import moving_kinematics_kernel
 from agri_formation.errors import FormationConfigError, FormationError
 from agri_formation.kernels import arclength_kernel, positions_kernel
-from agri_formation.lateral import lateral_axes
+from agri_formation.lateral import first_lateral_axis, lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.publish import fleet_trajectories
 from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_lateral_kernel
@@ -108,7 +108,7 @@ def formation_width_m(field: Field, axis_xy: FloatArray) -> float:
 def _validate(leader: Trajectory, field: Field, cfg: FormationConfig) -> None:
     if leader.n < 2:
         raise FormationError(f"leader trajectory has {leader.n} sample(s); it needs at least 2")
-    axis0 = lateral_axes(leader.yaw_rad, leader.spray, cfg.frame)[0]
+    axis0 = first_lateral_axis(leader.yaw_rad, leader.spray, cfg.frame)
     width = formation_width_m(field, axis0)
     need = cfg.n_drones * cfg.spacing_m
     if need > width + 1e-9:

@@ -27,10 +27,22 @@ def lateral_axes(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> F
     """
     yaw = np.asarray(yaw_rad, dtype=np.float64)
     if frame is OffsetFrame.WORLD:
-        on = np.flatnonzero(spray)
-        y0 = float(yaw[on[0]] if on.size else yaw[0])
-        return np.tile(np.array([-np.sin(y0), np.cos(y0)]), (yaw.shape[0], 1))
+        out = np.empty((yaw.shape[0], 2))
+        out[:] = first_lateral_axis(yaw, spray, frame)
+        return out
     return np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)
+
+
+def first_lateral_axis(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> FloatArray:
+    """``lateral_axes(yaw_rad, spray, frame)[0]`` without the others (non-empty ``yaw_rad``)."""
+    yaw = np.asarray(yaw_rad, dtype=np.float64)
+    if frame is OffsetFrame.WORLD:
+        on = np.asarray(spray, dtype=np.bool_)
+        k = int(np.argmax(on)) if on.shape[0] else 0
+        y0 = float(yaw[k] if on.shape[0] and on[k] else yaw[0])
+    else:
+        y0 = float(yaw[0])
+    return np.array([-np.sin(y0), np.cos(y0)])
 
 
 def runs(mask: BoolArray) -> list[tuple[int, int]]:
