@@ -27,9 +27,7 @@ def lateral_axes(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> F
     """
     yaw = np.asarray(yaw_rad, dtype=np.float64)
     if frame is OffsetFrame.WORLD:
-        out = np.empty((yaw.shape[0], 2))
-        out[:] = first_lateral_axis(yaw, spray, frame)
-        return out
+        return np.tile(first_lateral_axis(yaw, spray, frame), (yaw.shape[0], 1))
     return np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)
 
 
