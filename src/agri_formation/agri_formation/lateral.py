@@ -11,6 +11,8 @@ chord ``[c - h, c + h]`` of the line. All lengths are metres in the ENU plane.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 from shapely.geometry import Polygon
 
@@ -79,13 +81,30 @@ def field_limits(origin_m: FloatArray, axis: FloatArray, region: Polygon) -> tup
     (the leader), so for a convex region the interval is the line's chord of it.
     A line whose origin lies outside the region (even-odd rule over its rings) gets (0, 0).
     """
+    rings, starts = _region_rings(region)
+    lo, hi = np.empty(origin_m.shape[0]), np.empty(origin_m.shape[0])
+    _field_limits_kernel(np.ascontiguousarray(origin_m, dtype=np.float64), np.ascontiguousarray(axis, dtype=np.float64),
+                         rings, starts, lo, hi)
+    return lo, hi
+
+
+_RINGS: dict[int, tuple[weakref.ref[Polygon], FloatArray, IntArray]] = {}
+
+
+def _region_rings(region: Polygon) -> tuple[FloatArray, IntArray]:
+    """The region's rings (exterior first) stacked, and where each starts (one more entry: the
+    end); kept per region object (geometries are immutable) while it lives."""
+    known = _RINGS.get(id(region))
+    if known is not None and known[0]() is region:
+        return known[1], known[2]
     rings = [np.asarray(region.exterior.coords, dtype=np.float64)]
     rings += [np.asarray(ring.coords, dtype=np.float64) for ring in region.interiors]
     starts = np.cumsum([0] + [r.shape[0] for r in rings]).astype(np.int64)
-    lo, hi = np.empty(origin_m.shape[0]), np.empty(origin_m.shape[0])
-    _field_limits_kernel(np.ascontiguousarray(origin_m, dtype=np.float64), np.ascontiguousarray(axis, dtype=np.float64),
-                         np.concatenate(rings), starts, lo, hi)
-    return lo, hi
+    stacked = np.ascontiguousarray(np.concatenate(rings))
+    if len(_RINGS) >= 64:
+        _RINGS.clear()
+    _RINGS[id(region)] = (weakref.ref(region), stacked, starts)
+    return stacked, starts
 
 
 @jit
