@@ -112,8 +112,7 @@ def kinematics_kernel(
     """:func:`agri_formation.timelaw.kinematics` into ``speed``, ``acc``, ``moving`` (N,). With
     ``given``, ``changing[k]`` says where some drone's offset from the leader may change
     between samples k and k + 1 (else it is found from the positions)."""
-    n, big_n = positions.shape[0], positions.shape[1]
-    pad = KINEMATICS_PAD
+    big_n = positions.shape[1]
     vx, vy = np.empty(big_n), np.empty(big_n)
     uni = _nearly_uniform(t, 0, big_n)
     ca, cb, cc = _coefficients(t) if not uni else _no_coefficients()
@@ -123,6 +122,73 @@ def kinematics_kernel(
         speed[k] = math.sqrt(vx[k] * vx[k] + vy[k] * vy[k])
         acc[k] = 0.0
         moving[k] = False
+    _moving_windows(t, positions, leader, speed, acc, moving, changing, given)
+
+
+@jit
+def moving_kinematics_kernel(
+    t: FloatArray, s: FloatArray, leader: FloatArray, axis: FloatArray, z: FloatArray, speed: FloatArray,
+    acc: FloatArray, moving: BoolArray, changing: BoolArray, leader_speed: bool,
+) -> None:
+    """:func:`kinematics_kernel` (``given``) of the drones at ``(leader + s axis, z)`` (lateral
+    coordinates ``s`` (n, N), axes ``axis`` (N, 2), heights ``z``: the positions that
+    :func:`agri_formation.kernels.positions_kernel` computes, formed here on its windows only)
+    where some drone moves relative to the leader: there ``speed``, ``acc`` and ``moving`` are
+    its values exactly (the same windows and arithmetic); outside the windows ``moving`` is False,
+    ``acc`` 0 and ``speed`` the leader's with ``leader_speed`` (then all of it is
+    :func:`kinematics_kernel`'s), else 0 (the time law's refinement reads both only where
+    ``moving``)."""
+    n, big_n = s.shape[0], t.shape[0]
+    pad = KINEMATICS_PAD
+    mask = np.zeros(big_n, dtype=np.bool_)
+    vx, vy = np.zeros(big_n if leader_speed else 0), np.zeros(big_n if leader_speed else 0)
+    if leader_speed:
+        uni = _nearly_uniform(t, 0, big_n)
+        ca, cb, cc = _coefficients(t) if not uni else _no_coefficients()
+        _diff_coef(leader[:, 0].copy(), t, uni, t[1] - t[0], ca, cb, cc, vx)
+        _diff_coef(leader[:, 1].copy(), t, uni, t[1] - t[0], ca, cb, cc, vy)
+    for k in range(big_n):
+        speed[k] = math.sqrt(vx[k] * vx[k] + vy[k] * vy[k]) if leader_speed else 0.0
+        acc[k] = 0.0
+        moving[k] = False
+    for k in range(big_n - 1):
+        if changing[k]:
+            for j in range(max(k - pad, 0), min(k + pad + 1, big_n)):
+                mask[j] = True
+    a = 0
+    while a < big_n:
+        if not mask[a]:
+            a += 1
+            continue
+        b = a
+        while b < big_n and mask[b]:
+            b += 1
+        lo, hi = max(a - pad, 0), min(b + pad, big_n)
+        if hi - lo > 1:
+            w = hi - lo
+            pw = np.empty((n, w, 3))
+            for i in range(n):
+                for k in range(w):
+                    pw[i, k, 0] = leader[lo + k, 0] + s[i, lo + k] * axis[lo + k, 0]
+                    pw[i, k, 1] = leader[lo + k, 1] + s[i, lo + k] * axis[lo + k, 1]
+                    pw[i, k, 2] = z[lo + k]
+            _window_kinematics(t[lo:hi], pw, leader[lo:hi], 0, w, a - lo, b - lo, speed[lo:hi], acc[lo:hi],
+                               moving[lo:hi])
+        else:
+            for k in range(a, b):
+                speed[k] = 0.0
+        a = b
+
+
+@jit
+def _moving_windows(
+    t: FloatArray, positions: FloatArray, leader: FloatArray, speed: FloatArray, acc: FloatArray,
+    moving: BoolArray, changing: BoolArray, given: bool,
+) -> None:
+    """The padded stretches of :func:`kinematics_kernel` where a drone's offset from the leader
+    changes (``changing``, or found from the positions unless ``given``), differenced per drone."""
+    n, big_n = positions.shape[0], positions.shape[1]
+    pad = KINEMATICS_PAD
     mask = np.zeros(big_n, dtype=np.bool_)
     for k in range(big_n - 1):
         change = changing[k] if given else False

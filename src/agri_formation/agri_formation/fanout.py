@@ -33,18 +33,26 @@ from agri_formation.checks import (
     max_field_excess_where_m,
     min_clearance_m,
     min_separation_m,
-    violation,
 )
 from agri_formation.config import FormationConfig, MissionConfig
 from agri_formation.deform import deform_lateral
+from agri_formation.diff_kernels import moving_kinematics_kernel
 from agri_formation.errors import FormationConfigError, FormationError
 from agri_formation.kernels import arclength_kernel, positions_kernel
-from agri_formation.lateral import lateral_axes
+from agri_formation.lateral import first_lateral_axis, lateral_axes
 from agri_formation.mission import Segment, wrap_mission
 from agri_formation.publish import fleet_trajectories
-from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_kernel
+from agri_formation.resample_kernels import changing_kernel, hermite_slopes, resampled_lateral_kernel
 from agri_formation.section import base_spray, section_control
-from agri_formation.timelaw import LeaderSamples, derivatives, refine_warp, retime, warp_factor
+from agri_formation.timelaw import (
+    LeaderSamples,
+    derivatives,
+    refine_warp,
+    refine_warp_from,
+    retime,
+    warp_factor,
+    warp_factor_from,
+)
 
 _RETIME_ROUNDS = 4
 """Retimings at most: the first uses the detours on the leader's samples; later ones
@@ -100,7 +108,7 @@ def formation_width_m(field: Field, axis_xy: FloatArray) -> float:
 def _validate(leader: Trajectory, field: Field, cfg: FormationConfig) -> None:
     if leader.n < 2:
         raise FormationError(f"leader trajectory has {leader.n} sample(s); it needs at least 2")
-    axis0 = lateral_axes(leader.yaw_rad, leader.spray, cfg.frame)[0]
+    axis0 = first_lateral_axis(leader.yaw_rad, leader.spray, cfg.frame)
     width = formation_width_m(field, axis0)
     need = cfg.n_drones * cfg.spacing_m
     if need > width + 1e-9:
@@ -122,41 +130,59 @@ def formation_part(
     """
     offsets = np.asarray(cfg.offsets_m)
 
-    def geometry(ls: LeaderSamples, widen_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        axis = lateral_axes(ls.yaw_rad, ls.spray, cfg.frame)
+    def lateral(ls: LeaderSamples, widen_m: float) -> tuple[FloatArray, FloatArray]:
+        axis = np.ascontiguousarray(lateral_axes(ls.yaw_rad, ls.spray, cfg.frame))
         spraying = ls.phase == int(Phase.SPRAY)
         ell = np.empty(ls.n)
         arclength_kernel(np.ascontiguousarray(ls.xy_m), ell)
         s = deform_lateral(ls.xy_m, axis, ell, offsets, field=field, regions=regions,
                            spraying=spraying, cfg=cfg, widen_m=widen_m)
+        return axis, s
+
+    def geometry(ls: LeaderSamples, widen_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        axis, s = lateral(ls, widen_m)
         pos = np.empty((s.shape[0], ls.n, 3))
-        positions_kernel(np.ascontiguousarray(ls.xy_m), s, np.ascontiguousarray(axis), ls.z_m, pos)
+        positions_kernel(np.ascontiguousarray(ls.xy_m), s, axis, ls.z_m, pos)
         return axis, s, pos
 
     ls0 = LeaderSamples.from_trajectory(leader)
-    axis0, s0, pos0 = geometry(ls0, 0.0 if exact else RESAMPLE_WIDENING_M)
-    changing = None
-    if not exact:
-        changing = np.empty(max(ls0.n - 1, 0), dtype=np.bool_)
-        changing_kernel(s0, np.ascontiguousarray(axis0), changing)
-    sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg, changing)
-    slopes, moving = np.empty_like(s0), np.empty(ls0.n, dtype=np.bool_)
-    if not exact:
+    slopes, moving = np.empty(0), np.empty(0, dtype=np.bool_)
+    if exact:
+        axis0, s0, pos0 = geometry(ls0, 0.0)
+        sigma = warp_factor(ls0.t_s, pos0, ls0.xy_m, cfg)
+    else:  # the kinematics form the positions on their windows only (the values of positions_kernel's)
+        axis0, s0 = lateral(ls0, RESAMPLE_WIDENING_M)
+        sigma = np.ones(ls0.n)
+        if ls0.n >= 3:
+            changing = np.empty(ls0.n - 1, dtype=np.bool_)
+            changing_kernel(s0, axis0, changing)
+            speed, acc, mov = np.empty(ls0.n), np.empty(ls0.n), np.empty(ls0.n, dtype=np.bool_)
+            moving_kinematics_kernel(ls0.t_s, s0, np.ascontiguousarray(ls0.xy_m), axis0, ls0.z_m, speed, acc, mov,
+                                     changing, True)
+            sigma = warp_factor_from(ls0.t_s, speed=speed, acc=acc, moving=mov, cfg=cfg)
+        slopes, moving = np.empty_like(s0), np.empty(ls0.n, dtype=np.bool_)
         hermite_slopes(ls0.t_s, s0, slopes, moving)
     for _ in range(_RETIME_ROUNDS):
         ls1, tau_j = retime(ls0, sigma, cfg.dt_s)
         if exact:
             axis, s, pos = geometry(ls1, 0.0)
+            sigma, done = refine_warp(sigma, ls0.t_s, tau_j, ls1.t_s, positions_m=pos, leader_xy_m=ls1.xy_m, cfg=cfg)
         else:
             axis = np.ascontiguousarray(lateral_axes(ls1.yaw_rad, ls1.spray, cfg.frame))
-            s, pos = np.empty((offsets.shape[0], ls1.n)), np.empty((offsets.shape[0], ls1.n, 3))
-            resampled_kernel(ls0.t_s, s0, slopes, moving, tau_j, ls1.xy_m, axis, ls1.z_m, s, pos)
-            changing = np.empty(max(ls1.n - 1, 0), dtype=np.bool_)
+            s = np.empty((offsets.shape[0], ls1.n))
+            resampled_lateral_kernel(ls0.t_s, s0, slopes, moving, tau_j, s)
+            if ls1.n < 3:
+                break
+            changing = np.empty(ls1.n - 1, dtype=np.bool_)
             changing_kernel(s, axis, changing)
-        sigma, done = refine_warp(sigma, ls0.t_s, tau_j, ls1.t_s, positions_m=pos, leader_xy_m=ls1.xy_m,
-                                  cfg=cfg, changing=changing)
+            speed, acc, mov = np.empty(ls1.n), np.empty(ls1.n), np.empty(ls1.n, dtype=np.bool_)
+            moving_kinematics_kernel(ls1.t_s, s, ls1.xy_m, axis, ls1.z_m, speed, acc, mov, changing, False)
+            sigma, done = refine_warp_from(sigma, ls0.t_s, tau_j, speed=speed, acc=acc, moving=mov, cfg=cfg)
         if done:
             break
+    if not exact:  # the positions of the last round's samples (resampled_kernel's)
+        pos = np.empty((offsets.shape[0], ls1.n, 3))
+        positions_kernel(ls1.xy_m, s, axis, ls1.z_m, pos)
     return FormationPart(ls1, axis, s, pos)
 
 
@@ -166,6 +192,24 @@ def _concat(segments: list[Segment], n: int) -> tuple[FloatArray, FloatArray]:
     pos = np.concatenate([s.positions_m for s in segments], axis=1)
     phase = np.concatenate([np.full(s.positions_m.shape[1], int(s.phase), dtype=np.uint8) for s in segments])
     return pos, phase
+
+
+def _wrap_margins(field: Field, segments: list[Segment],
+                  margins: dict[int, tuple[FloatArray, float, float]]) -> tuple[float, float]:
+    """The smallest clearance and separation over the wrap's segments: a route's, from its checks
+    (``margins``, by the checked array), the others' (take-off and landing) computed. The wrap's
+    samples are these segments' and the take-off's ground sample, whose clearance (in the plane)
+    and separation (the drones level) are those of the climb above it; the last transit sample
+    is dropped, the formation's first."""
+    clr = sep = float("inf")
+    for seg in segments:
+        known = margins.get(id(seg.positions_m))
+        if known is not None and known[0] is seg.positions_m:
+            c, d = known[1], known[2]
+        else:
+            c, d = min_clearance_m(field, seg.positions_m), min_separation_m(seg.positions_m)
+        clr, sep = min(clr, c), min(sep, d)
+    return clr, sep
 
 
 def _checked_part(
@@ -222,9 +266,15 @@ def fan_out(
         part, clr_mid, sep_mid, spray_mid = _checked_part(leader, field, cfg, regions, exact=True)
     xy_mid = part.positions_m[..., :2]
 
-    def ok(p: FloatArray) -> str | None:
-        return violation(field, p, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)
+    margins: dict[int, tuple[FloatArray, float, float]] = {}  # id -> (array, clearance, separation)
 
+    def ok(p: FloatArray) -> str | None:
+        why, clr, sep = checked_margins(field, p, cfg.min_separation_m, clearance_min_m=cfg.tracking_buffer_m)
+        if why is None:
+            margins[id(p)] = (p, clr, sep)
+        return why
+
+    clr_wrap = sep_wrap = float("inf")
     if wrap:
         before, after = wrap_mission(part.positions_m, axis_first=part.axis[0], axis_last=part.axis[-1],
                                      cfg=mission, dt_s=dt, ok=ok)
@@ -234,34 +284,35 @@ def fan_out(
         pre_pos = np.concatenate([home0, pre_pos[:, :-1]], axis=1)
         pre_phase = np.concatenate([[int(Phase.TAKEOFF)], pre_phase[:-1]]).astype(np.uint8)
         post_pos, post_phase = _concat(after, n)
+        clr_wrap, sep_wrap = _wrap_margins(field, [*before, *after], margins)
     else:
         pre_pos, pre_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
         post_pos, post_phase = np.zeros((n, 0, 3)), np.zeros(0, dtype=np.uint8)
     n_pre, n_mid, n_post = pre_pos.shape[1], part.leader.n, post_pos.shape[1]
+    mid = slice(n_pre, n_pre + n_mid)
+    n_all = n_pre + n_mid + n_post
+    detour = np.empty((n, n_all), dtype=np.bool_)
+    spray = np.empty((n, n_all), dtype=np.bool_)
+    detour_on = masks_kernel(part.lateral_m, np.ascontiguousarray(cfg.offsets_m, dtype=np.float64),
+                             DETOUR_TOLERANCE_M, np.ascontiguousarray(spray_mid, dtype=np.bool_), n_pre, detour, spray)
+    if cfg.section_control and detour_on:
+        spray[:, mid] = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
+                                        min_new_fraction=cfg.section_min_new_fraction)
+    # The (n, N, 3) arrays last, so that their validation reads them while they are still cached.
     t = np.concatenate([
         np.arange(n_pre) * dt, n_pre * dt + part.leader.t_s,
         n_pre * dt + part.leader.t_s[-1] + np.arange(1, n_post + 1) * dt,
     ])
     positions = np.concatenate([pre_pos, part.positions_m, post_pos], axis=1)
     phase = np.concatenate([pre_phase, part.leader.phase, post_phase]).astype(np.uint8)
-    mid = slice(n_pre, n_pre + n_mid)
     vel, acc = derivatives(t, positions)
     yaw, yaw_rate = np.empty_like(t), np.empty_like(t)
     yaw_kernel(np.ascontiguousarray(part.leader.yaw_rad, dtype=np.float64), n_pre, n_post, t, yaw, yaw_rate)
-
-    detour = np.empty((n, t.size), dtype=np.bool_)
-    spray = np.empty((n, t.size), dtype=np.bool_)
-    detour_on = masks_kernel(part.lateral_m, np.ascontiguousarray(cfg.offsets_m, dtype=np.float64),
-                             DETOUR_TOLERANCE_M, np.ascontiguousarray(spray_mid, dtype=np.bool_), n_pre, detour, spray)
-    if cfg.section_control and detour_on:
-        spray[:, mid] = section_control(field, xy_mid, spray_mid, detour[:, mid], radius_m=cfg.spray_radius_m,
-                                        min_new_fraction=cfg.section_min_new_fraction)
     trajs = fleet_trajectories(t, positions, vel, acc, yaw_rad=yaw, yaw_rate_radps=yaw_rate, spray=spray, phase=phase,
                                plan_id=leader.plan_id)
     return FormationPlan(
         trajectories=trajs, deformed=tuple(bool(np.any(detour[i])) for i in range(n)), formation_slice=mid,
-        min_clearance_m=min(clr_mid, min_clearance_m(field, pre_pos), min_clearance_m(field, post_pos)),
-        min_separation_m=min(sep_mid, min_separation_m(pre_pos), min_separation_m(post_pos)),
+        min_clearance_m=min(clr_mid, clr_wrap), min_separation_m=min(sep_mid, sep_wrap),
         detour_samples=detour,
     )
 
@@ -274,6 +325,7 @@ def warm_up() -> float:
     from agri_common.field import field_from_dict
     from agri_formation.demo_leader import boustrophedon_leader
     from agri_formation.kernels import refine_excess_kernel
+    from agri_formation.timelaw import kinematics
 
     t0 = time.perf_counter()
     fld = field_from_dict({"name": "warm-up", "boundary": [[0, 0], [40, 0], [40, 18], [0, 18]],
@@ -283,4 +335,6 @@ def warm_up() -> float:
     # kernels compile whole on its first window).
     z = np.zeros(4)
     refine_excess_kernel(z, z, z, z, z, np.zeros(4, dtype=np.bool_), 4.0, 7.0, np.zeros(4))
+    # The exact re-plan's kinematics (on the positions), which a plan that passes its checks never runs.
+    kinematics(np.arange(4, dtype=np.float64), np.zeros((2, 4, 3)), np.zeros((4, 2)), np.zeros(3, dtype=np.bool_))
     return time.perf_counter() - t0

@@ -11,6 +11,8 @@ chord ``[c - h, c + h]`` of the line. All lengths are metres in the ENU plane.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 from shapely.geometry import Polygon
 
@@ -27,10 +29,20 @@ def lateral_axes(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> F
     """
     yaw = np.asarray(yaw_rad, dtype=np.float64)
     if frame is OffsetFrame.WORLD:
-        on = np.flatnonzero(spray)
-        y0 = float(yaw[on[0]] if on.size else yaw[0])
-        return np.tile(np.array([-np.sin(y0), np.cos(y0)]), (yaw.shape[0], 1))
+        return np.tile(first_lateral_axis(yaw, spray, frame), (yaw.shape[0], 1))
     return np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)
+
+
+def first_lateral_axis(yaw_rad: FloatArray, spray: BoolArray, frame: OffsetFrame) -> FloatArray:
+    """``lateral_axes(yaw_rad, spray, frame)[0]`` without the others (non-empty ``yaw_rad``)."""
+    yaw = np.asarray(yaw_rad, dtype=np.float64)
+    if frame is OffsetFrame.WORLD:
+        on = np.asarray(spray, dtype=np.bool_)
+        k = int(np.argmax(on)) if on.shape[0] else 0
+        y0 = float(yaw[k] if on.shape[0] and on[k] else yaw[0])
+    else:
+        y0 = float(yaw[0])
+    return np.array([-np.sin(y0), np.cos(y0)])
 
 
 def runs(mask: BoolArray) -> list[tuple[int, int]]:
@@ -69,13 +81,30 @@ def field_limits(origin_m: FloatArray, axis: FloatArray, region: Polygon) -> tup
     (the leader), so for a convex region the interval is the line's chord of it.
     A line whose origin lies outside the region (even-odd rule over its rings) gets (0, 0).
     """
+    rings, starts = _region_rings(region)
+    lo, hi = np.empty(origin_m.shape[0]), np.empty(origin_m.shape[0])
+    _field_limits_kernel(np.ascontiguousarray(origin_m, dtype=np.float64), np.ascontiguousarray(axis, dtype=np.float64),
+                         rings, starts, lo, hi)
+    return lo, hi
+
+
+_RINGS: dict[int, tuple[weakref.ref[Polygon], FloatArray, IntArray]] = {}
+
+
+def _region_rings(region: Polygon) -> tuple[FloatArray, IntArray]:
+    """The region's rings (exterior first) stacked, and where each starts (one more entry: the
+    end); kept per region object (geometries are immutable) while it lives."""
+    known = _RINGS.get(id(region))
+    if known is not None and known[0]() is region:
+        return known[1], known[2]
     rings = [np.asarray(region.exterior.coords, dtype=np.float64)]
     rings += [np.asarray(ring.coords, dtype=np.float64) for ring in region.interiors]
     starts = np.cumsum([0] + [r.shape[0] for r in rings]).astype(np.int64)
-    lo, hi = np.empty(origin_m.shape[0]), np.empty(origin_m.shape[0])
-    _field_limits_kernel(np.ascontiguousarray(origin_m, dtype=np.float64), np.ascontiguousarray(axis, dtype=np.float64),
-                         np.concatenate(rings), starts, lo, hi)
-    return lo, hi
+    stacked = np.ascontiguousarray(np.concatenate(rings))
+    if len(_RINGS) >= 64:
+        _RINGS.clear()
+    _RINGS[id(region)] = (weakref.ref(region), stacked, starts)
+    return stacked, starts
 
 
 @jit

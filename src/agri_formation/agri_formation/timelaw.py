@@ -101,6 +101,13 @@ def warp_factor(
     if tau_s.shape[0] < 3:
         return np.ones_like(tau_s)
     speed, acc, moving = kinematics(tau_s, positions_m, leader_xy_m, changing)
+    return warp_factor_from(tau_s, speed=speed, acc=acc, moving=moving, cfg=cfg)
+
+
+def warp_factor_from(
+    tau_s: FloatArray, *, speed: FloatArray, acc: FloatArray, moving: BoolArray, cfg: FormationConfig,
+) -> FloatArray:
+    """:func:`warp_factor` from the samples' kinematics (:func:`kinematics`; >= 3 samples)."""
     # Where some drone moves relative to the leader (a detour, a lane turning in the path
     # frame) its whole acceleration is budgeted; elsewhere the leader's time law stands.
     acc_n = np.where(moving, acc / _ACCEL_SHARE, 0.0)
@@ -127,6 +134,15 @@ def refine_warp(
     if t_j.shape[0] < 3:
         return sigma, True
     speed, acc, moving = kinematics(t_j, positions_m, leader_xy_m, changing)
+    return refine_warp_from(sigma, tau_s, tau_j, speed=speed, acc=acc, moving=moving, cfg=cfg)
+
+
+def refine_warp_from(
+    sigma: FloatArray, tau_s: FloatArray, tau_j: FloatArray, *, speed: FloatArray, acc: FloatArray,
+    moving: BoolArray, cfg: FormationConfig,
+) -> tuple[FloatArray, bool]:
+    """:func:`refine_warp` from the retimed samples' kinematics (:func:`kinematics`: ``speed``
+    and ``acc`` are read only where ``moving``)."""
     # Back onto the leader's time (refine_excess_kernel): the largest excess of the new samples
     # near each tau (the two that bracket it and every one in the leader intervals on either
     # side: where the clock is slowed there are several new samples per leader sample, and a
