@@ -44,7 +44,7 @@ from agri_formation.raster_kernels import (
     new_share,
     stamp_passes,
 )
-from agri_formation.section_kernels import window_kernel
+from agri_formation.section_descent import window_kernel
 from agri_formation.window_raster import box_columns, run_boxes, window_grid, window_masks
 
 SEARCH_RESOLUTION_M = 0.2
@@ -168,7 +168,7 @@ def window_flags(
     radius_m: float, min_new_fraction: float, min_run_m: float,
 ) -> BoolArray:
     """Valve flags of one window's samples: the per-sample rule, then the stretch descent, in
-    one kernel (:func:`agri_formation.section_kernels.window_kernel`; the flags of
+    one kernel (:func:`agri_formation.section_descent.window_kernel`; the flags of
     :func:`window_reference`)."""
     sprayable = (grid.in_field & ~grid.excluded).ravel()
     cells = np.flatnonzero(sprayable).astype(np.int64)
