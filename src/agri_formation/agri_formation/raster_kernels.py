@@ -60,22 +60,6 @@ def _flush(nx: int, i: int, lo: int, hi: int, counts: IntArray, mark: IntArray, 
 
 
 @njit
-def _merge_span(
-    nx: int, i: int, j_lo: int, j_hi: int, run_lo: IntArray, run_hi: IntArray, counts: IntArray, mark: IntArray,
-    pid: int, index: IntArray,
-) -> None:
-    """Merge row ``i``'s span [j_lo, j_hi] into the row's open run, or flush the run and start anew."""
-    if run_hi[i] < run_lo[i]:
-        run_lo[i], run_hi[i] = j_lo, j_hi
-    elif j_lo <= run_hi[i] + 1 and j_hi >= run_lo[i] - 1:
-        run_lo[i] = min(run_lo[i], j_lo)
-        run_hi[i] = max(run_hi[i], j_hi)
-    else:
-        _flush(nx, i, run_lo[i], run_hi[i], counts, mark, pid, index)
-        run_lo[i], run_hi[i] = j_lo, j_hi
-
-
-@njit
 def _stamp_passes(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, on: BoolArray, r: float,
     min_step: float, counts: IntArray, mark: IntArray, pid: int, index: IntArray,
@@ -88,7 +72,8 @@ def _stamp_passes(
     (:func:`agri_formation.capsule_kernels.straight_end`), which are one capsule each (from a
     disc to the stretch's last sample, where a disc is stamped too). Per raster row, the
     spans of a pass's successive discs and capsules are merged while they overlap or adjoin
-    (they do along a path), and a merged run is marked cell by cell only when the next span
+    (they do along a path; the merge is written out in the loops, as a helper call it cost
+    three times the rest), and a merged run is marked cell by cell only when the next span
     leaves it or the pass ends; ``mark`` (the pass id per cell) keeps a cell that two runs
     of one pass cover counted once. Each cell is visited about once instead of once per disc."""
     n = xy.shape[0]
@@ -116,7 +101,13 @@ def _stamp_passes(
                     j_lo, j_hi = _row_span(x0, y0, res, nx, px, py, r, i)
                     if j_lo > j_hi:
                         continue
-                    _merge_span(nx, i, j_lo, j_hi, run_lo, run_hi, counts, mark, pid, index)
+                    a, b = run_lo[i], run_hi[i]  # the row's open run: merge, or flush it and start anew
+                    if b >= a and j_lo <= b + 1 and j_hi >= a - 1:
+                        run_lo[i], run_hi[i] = min(a, j_lo), max(b, j_hi)
+                    else:
+                        if b >= a:
+                            _flush(nx, i, a, b, counts, mark, pid, index)
+                        run_lo[i], run_hi[i] = j_lo, j_hi
                 m = k if last or skip > 0 else straight_end(xy, on, k, tol)
                 skip -= 1
                 qx, qy = xy[m, 0], xy[m, 1]
@@ -130,7 +121,13 @@ def _stamp_passes(
                         j_lo, j_hi = capsule_span(x0, y0, res, nx, px, py, qx, qy, r - tol, i)
                         if j_lo > j_hi:
                             continue
-                        _merge_span(nx, i, j_lo, j_hi, run_lo, run_hi, counts, mark, pid, index)
+                        a, b = run_lo[i], run_hi[i]
+                        if b >= a and j_lo <= b + 1 and j_hi >= a - 1:
+                            run_lo[i], run_hi[i] = min(a, j_lo), max(b, j_hi)
+                        else:
+                            if b >= a:
+                                _flush(nx, i, a, b, counts, mark, pid, index)
+                            run_lo[i], run_hi[i] = j_lo, j_hi
                     k = m - 1  # the stretch's last sample is stamped as a disc next
                     lx, ly = np.inf, np.inf
             k += 1
