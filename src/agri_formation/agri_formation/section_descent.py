@@ -11,8 +11,11 @@ a trial's stamp) is local to its reach: the detours' vectors are one flat array 
 detour ``t`` at ``off[t] .. off[t + 1] - 1`` (``reach`` there: the sprayable cells, in
 order), and a stamp writes them through a flat-cell -> local-position map (``loc``) set
 for the detour while it is stamped. The run's own stamp is taken from the window's initial
-stamps, which stamp each drone run by run (a pass never crosses the ends of a run, where
-the drone's valve is off).
+stamps (:func:`_prepare`), which stamp each drone run by run (a pass never crosses the ends of a run, where
+the drone's valve is off). A stamp into a local vector is written out where it is used
+(zero the vector, set the samples' flags, :func:`agri_formation.raster_kernels._stamp_passes`):
+numba optimises a callee again in every kernel that links it, and the stamps are the costly
+ones to build.
 """
 
 # ruff: noqa: PLR0917  (numba kernels take positional arguments only)
@@ -30,21 +33,6 @@ REACH_STEP_M = 0.6
 ``REACH_STEP_M`` of path hold every disc of radius ``r`` at a sample of the run (a sample is
 less than a step from the disc before it) with ``res`` to spare; the reach only has to be a
 superset, and fewer discs cost less than the wider band's cells."""
-
-
-@jit
-def _stamp_local(
-    x0: float, y0: float, res: float, ny: int, nx: int, xy_i: FloatArray, flags_i: BoolArray, near_i: BoolArray,
-    lo: int, hi: int, r: float, on: BoolArray, counts: IntArray, mark: IntArray, pid: int, loc: IntArray,
-) -> int:
-    """The passes of ``flags_i & near_i`` on the samples ``lo <= k < hi`` into ``counts`` (a
-    detour's local vector, zeroed here), through the flat-cell map ``loc`` (-1 off the reach,
-    which no disc of the run reaches). A pass is the same run of samples, so the counts are
-    those of a stamp of all the samples, on the reach."""
-    counts[:] = 0
-    for k in range(lo, hi):
-        on[k - lo] = flags_i[k] and near_i[k]
-    return _stamp_passes(x0, y0, res, ny, nx, xy_i[lo:hi], on[:hi - lo], r, res, counts, mark, pid, loc)
 
 
 @jit
@@ -71,49 +59,44 @@ def _gap_local(
 
 
 @jit
-def _reaches(
-    x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, spray: BoolArray, near: BoolArray,
-    det: IntArray, run: IntArray, index: IntArray, n_sp: int, r: float, mark: IntArray, pid: int,
+def _prepare(
+    x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, spray: BoolArray,
+    cand: BoolArray, near: BoolArray, index: IntArray, n_sp: int, r: float, mark: IntArray, pid: int,
     row_starts: IntArray,
-) -> tuple[IntArray, IntArray, int]:
-    """Per detour, its run's reach (the sprayable cells that discs of radius ``r + res +
-    REACH_STEP_M`` every ``REACH_STEP_M`` along the run's spray-on samples cover), ascending,
-    as one flat array with offsets; and the last pass id."""
-    n_det, w = det.shape[0], spray.shape[1]
+) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray, IntArray, int]:
+    """The descent's start: the detours (drone, start, stop) and their runs; per detour its
+    run's reach (the sprayable cells that discs of radius ``r + res + REACH_STEP_M`` every
+    ``REACH_STEP_M`` along the run's spray-on samples cover), ascending, as one flat array with
+    offsets; every drone's passes (``total``), stamped run by run (a detour's run alone, so that
+    its stamp on the reach is the detour's ``own``: every detour of the run gets it); and the
+    last pass id. (One kernel called from Python: numba optimises a callee again in every
+    kernel that links it, and the stamps are the costly ones to build.)"""
+    n, w = flags.shape
+    det = _detours(cand)
+    n_det = det.shape[0]
+    run = np.empty((n_det, 2), dtype=np.int64)
+    for t in range(n_det):
+        run[t, 0], run[t, 1] = _run_around(spray[det[t, 0]], det[t, 1], det[t, 2])
     on = np.empty(w, dtype=np.bool_)
-    counts = np.empty(n_sp, dtype=np.int64)
+    new_c = np.empty(n_sp, dtype=np.int64)
     off = np.zeros(n_det + 1, dtype=np.int64)
     out = np.empty(1 << 15, dtype=np.int64)
     for t in range(n_det):
         i = det[t, 0]
         pid, q0, q1 = _stamp_band(x0, y0, res, ny, nx, xy[i], spray[i], near[i], run[t, 0], run[t, 1],
-                                  r + res + REACH_STEP_M, on, counts, mark, pid, index, row_starts, REACH_STEP_M)
-        n = off[t]
-        if out.shape[0] < n + (q1 - q0):
-            grown = np.empty(max(2 * out.shape[0], n + (q1 - q0)), dtype=np.int64)
-            grown[:n] = out[:n]
+                                  r + res + REACH_STEP_M, on, new_c, mark, pid, index, row_starts, REACH_STEP_M)
+        m = off[t]
+        if out.shape[0] < m + (q1 - q0):
+            grown = np.empty(max(2 * out.shape[0], m + (q1 - q0)), dtype=np.int64)
+            grown[:m] = out[:m]
             out = grown
         for q in range(q0, q1):
-            if counts[q] > 0:
-                out[n] = q
-                n += 1
-        off[t + 1] = n
-    return out[:off[n_det]], off, pid
-
-
-@jit
-def _initial(
-    x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, near: BoolArray,
-    det: IntArray, run: IntArray, index: IntArray, n_sp: int, r: float, mark: IntArray, pid: int,
-    row_starts: IntArray, reach: IntArray, off: IntArray, own: IntArray,
-) -> tuple[IntArray, int]:
-    """Every drone's passes (``total``), stamped run by run: a detour's run alone, so that its
-    stamp on the reach is the detour's ``own`` (every detour of the run gets it); and the last
-    pass id."""
-    n, w = flags.shape
-    n_det = det.shape[0]
-    on = np.empty(w, dtype=np.bool_)
-    new_c = np.empty(n_sp, dtype=np.int64)
+            if new_c[q] > 0:
+                out[m] = q
+                m += 1
+        off[t + 1] = m
+    reach = out[:off[n_det]].copy()
+    own = np.empty(reach.shape[0], dtype=np.int64)
     total = np.zeros(n_sp, dtype=np.int64)
     t = 0
     for i in range(n):
@@ -139,33 +122,25 @@ def _initial(
                     own[q] = new_c[c] if q0 <= c < q1 else 0
                 u += 1
             k = hi
-    return total, pid
+    return det, run, reach, off, own, total, pid
 
 
 @jit
 def descend(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, spray: BoolArray,
     cand: BoolArray, near: BoolArray, index: IntArray, cells: IntArray, r: float, n_min: int, rounds: int,
-    mark: IntArray, pid: int, row_starts: IntArray,
+    mark: IntArray, pid: int, row_starts: IntArray, det: IntArray, run: IntArray, reach: IntArray, off: IntArray,
+    own: IntArray, total: IntArray,
 ) -> None:
-    """The stretch descent on ``flags`` (see the module docstring).
+    """The stretch descent on ``flags`` (see the module docstring), from :func:`_prepare`'s start.
 
     An accepted stretch's trial stamp is its run's stamp from then on (its lead-in and lead-out
     are unchanged); a detour whose drone took no stretch and whose reach's totals did not change
     since its last search is not searched again (it would find and decide the same)."""
     n, w = flags.shape
     n_sp = cells.shape[0]
-    det = _detours(cand)
     n_det = det.shape[0]
-    run = np.empty((n_det, 2), dtype=np.int64)
-    for t in range(n_det):
-        run[t, 0], run[t, 1] = _run_around(spray[det[t, 0]], det[t, 1], det[t, 2])
-    reach, off, pid = _reaches(x0, y0, res, ny, nx, xy, spray, near, det, run, index, n_sp, r, mark, pid,
-                               row_starts)
     size = reach.shape[0]
-    own = np.empty(size, dtype=np.int64)
-    total, pid = _initial(x0, y0, res, ny, nx, xy, flags, near, det, run, index, n_sp, r, mark, pid, row_starts,
-                          reach, off, own)
     first = np.empty(size, dtype=np.int64)
     last = np.empty(size, dtype=np.int64)
     pre = np.empty(size, dtype=np.int64)
@@ -214,14 +189,23 @@ def descend(
                     probe_at[t, k] = probe_of[k]
             if own_at[t] != version[i]:
                 own_at[t] = version[i]
-                pid = _stamp_local(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, r1, r, on, own[o0:o1], mark,
-                                   pid, loc)
+                own[o0:o1] = 0
+                for k in range(r0, r1):
+                    on[k - r0] = flags[i, k] and near[i, k]
+                pid = _stamp_passes(x0, y0, res, ny, nx, xy[i, r0:r1], on[:r1 - r0], r, res, own[o0:o1], mark, pid,
+                                    loc)
             if prepost_at[t] != version[i]:
                 prepost_at[t] = version[i]
-                pid = _stamp_local(x0, y0, res, ny, nx, xy[i], flags[i], near[i], r0, d0, r, on, pre[o0:o1], mark,
-                                   pid, loc)
-                pid = _stamp_local(x0, y0, res, ny, nx, xy[i], flags[i], near[i], d1, r1, r, on, post[o0:o1], mark,
-                                   pid, loc)
+                pre[o0:o1] = 0
+                for k in range(r0, d0):
+                    on[k - r0] = flags[i, k] and near[i, k]
+                pid = _stamp_passes(x0, y0, res, ny, nx, xy[i, r0:d0], on[:d0 - r0], r, res, pre[o0:o1], mark, pid,
+                                    loc)
+                post[o0:o1] = 0
+                for k in range(d1, r1):
+                    on[k - d1] = flags[i, k] and near[i, k]
+                pid = _stamp_passes(x0, y0, res, ny, nx, xy[i, d1:r1], on[:r1 - d1], r, res, post[o0:o1], mark, pid,
+                                    loc)
             m = m_of[t]
             a, b = _gap_local(total, cells_t, own[o0:o1], pre[o0:o1], post[o0:o1], first[o0:o1], last[o0:o1], m,
                               n_min, 0 if d0 > r0 else n_min, 0 if r1 > d1 else n_min)
@@ -235,8 +219,11 @@ def descend(
             if same:
                 _set_loc(loc, cells, cells_t, False)
                 continue
-            pid = _stamp_local(x0, y0, res, ny, nx, xy[i], trial, near[i], r0, r1, r, on, new_c[o0:o1], mark, pid,
-                               loc)
+            new_c[o0:o1] = 0
+            for k in range(r0, r1):
+                on[k - r0] = trial[k] and near[i, k]
+            pid = _stamp_passes(x0, y0, res, ny, nx, xy[i, r0:r1], on[:r1 - r0], r, res, new_c[o0:o1], mark, pid,
+                                loc)
             _set_loc(loc, cells, cells_t, False)
             # Mis-sprayed cells with the trial run against now (equal outside the run's reach).
             bad_new, bad_now = 0, 0
@@ -276,8 +263,11 @@ def window_kernel(
     window, ``cand`` the detouring samples decided here, ``near`` the samples whose discs
     can reach the window's raster; ``index`` maps a flat cell to its sprayable cell (-1:
     none) and ``cells`` a sprayable cell back to its flat cell. Two kernels called from
-    Python (a kernel calling both would compile both again, ~2 s more at build time)."""
+    Python (a kernel calling them would compile them again, ~2 s more at build time each)."""
     mark = np.zeros(index.shape[0], dtype=np.int64)
     row_starts = _row_starts(cells, ny, nx)
     pid = _rule(x0, y0, res, ny, nx, xy, flags, cand, near, index, cells, r, min_new_fraction, mark, row_starts)
-    descend(x0, y0, res, ny, nx, xy, flags, spray, cand, near, index, cells, r, n_min, rounds, mark, pid, row_starts)
+    det, run, reach, off, own, total, pid = _prepare(x0, y0, res, ny, nx, xy, flags, spray, cand, near, index,
+                                                     cells.shape[0], r, mark, pid, row_starts)
+    descend(x0, y0, res, ny, nx, xy, flags, spray, cand, near, index, cells, r, n_min, rounds, mark, pid, row_starts,
+            det, run, reach, off, own, total)
