@@ -45,7 +45,8 @@ from agri_formation.raster_kernels import (
     stamp_passes,
 )
 from agri_formation.section_descent import window_kernel
-from agri_formation.window_raster import box_columns, run_boxes, window_grid, window_masks
+from agri_formation.section_kernels import _row_starts
+from agri_formation.window_raster import field_shapes, window_boxes, window_cells, window_lattice, window_masks
 
 SEARCH_RESOLUTION_M = 0.2
 """Raster of the section-control search (m); the coverage report uses 0.1 m."""
@@ -73,21 +74,10 @@ def base_spray(field: Field, xy_m: FloatArray, spray_phase: BoolArray) -> BoolAr
 
 
 def detour_windows(xy_m: FloatArray, detour: BoolArray, pad_m: float) -> list[tuple[float, float, float, float]]:
-    """Bounding boxes (min_x, min_y, max_x, max_y) of the detour runs, padded, overlapping ones merged."""
-    boxes: list[list[float]] = run_boxes(xy_m, np.ascontiguousarray(detour, dtype=np.bool_), pad_m).tolist()
-    merged = True
-    while merged:
-        merged = False
-        for u in range(len(boxes)):
-            for v in range(u + 1, len(boxes)):
-                A, B = boxes[u], boxes[v]
-                if A[0] <= B[2] and B[0] <= A[2] and A[1] <= B[3] and B[1] <= A[3]:
-                    boxes[u] = [min(A[0], B[0]), min(A[1], B[1]), max(A[2], B[2]), max(A[3], B[3])]
-                    del boxes[v]
-                    merged = True
-                    break
-            if merged:
-                break
+    """Bounding boxes (min_x, min_y, max_x, max_y) of the detour runs, padded, overlapping ones
+    merged (:func:`agri_formation.window_raster.window_boxes`)."""
+    boxes: list[list[float]] = window_boxes(np.ascontiguousarray(xy_m[..., :2], dtype=np.float64),
+                                            np.ascontiguousarray(detour, dtype=np.bool_), pad_m, 0.0)[0].tolist()
     return [(b[0], b[1], b[2], b[3]) for b in boxes]
 
 
@@ -153,32 +143,47 @@ def section_control(
     out = spray.copy()
     cand_all = detour & spray
     res = SEARCH_RESOLUTION_M
-    for box in detour_windows(xy_m, cand_all, 2.0 * radius_m + res):
-        grid = window_grid(field, res, box)
-        reach = (box[0] - radius_m, box[1] - radius_m, box[2] + radius_m, box[3] + radius_m)
-        w0, w1 = box_columns(xy_m, *reach)  # the samples of the window, all drones
-        xy_w, near, cand, spray_near = window_masks(xy_m, cand_all, spray, w0, w1, np.array(box), np.array(reach))
+    xy2 = np.ascontiguousarray(xy_m[..., :2], dtype=np.float64)
+    # the windows and, per window, the samples of all drones that can reach it (the box grown by r)
+    boxes, cols = window_boxes(xy2, cand_all, 2.0 * radius_m + res, radius_m)
+    shapes = None
+    for u in range(boxes.shape[0]):
+        box = boxes[u]
+        shapes = field_shapes(field) if shapes is None else shapes
+        x0, y0, ny, nx = window_lattice(field, res, (box[0], box[1], box[2], box[3]))
+        in_field, excluded, cells, index, row_starts = window_cells(x0, y0, res, ny, nx, *shapes)
+        grid = CoverageGrid(x0, y0, res, (ny, nx), in_field, excluded, field.area_m2)
+        reach = np.array([box[0] - radius_m, box[1] - radius_m, box[2] + radius_m, box[3] + radius_m])
+        w0, w1 = int(cols[u, 0]), int(cols[u, 1])
+        xy_w, near, cand, spray_near = window_masks(xy2, cand_all, spray, w0, w1, box, reach)
         out[:, w0:w1] = window_flags(grid, xy_w, out[:, w0:w1], spray_near, cand, near=near, radius_m=radius_m,
-                                     min_new_fraction=min_new_fraction, min_run_m=min_run_m)
+                                     min_new_fraction=min_new_fraction, min_run_m=min_run_m,
+                                     raster_cells=(cells, index, row_starts))
     return out
 
 
 def window_flags(
     grid: CoverageGrid, xy_m: FloatArray, out: BoolArray, spray: BoolArray, cand: BoolArray, *, near: BoolArray,
     radius_m: float, min_new_fraction: float, min_run_m: float,
+    raster_cells: tuple[IntArray, IntArray, IntArray] | None = None,
 ) -> BoolArray:
     """Valve flags of one window's samples: the per-sample rule, then the stretch descent, in
     one kernel (:func:`agri_formation.section_descent.window_kernel`; the flags of
-    :func:`window_reference`)."""
-    sprayable = (grid.in_field & ~grid.excluded).ravel()
-    cells = np.flatnonzero(sprayable).astype(np.int64)
-    index = np.full(sprayable.shape[0], -1, dtype=np.int64)  # flat cell -> sprayable cell
-    index[cells] = np.arange(cells.shape[0])
+    :func:`window_reference`). ``raster_cells``: the grid's sprayable cells, flat cell ->
+    sprayable index and row starts (:func:`agri_formation.window_raster.window_cells`), when
+    the caller has them."""
+    if raster_cells is None:
+        sprayable = (grid.in_field & ~grid.excluded).ravel()
+        sp_cells: IntArray = np.flatnonzero(sprayable).astype(np.int64)
+        sp_index: IntArray = np.full(sprayable.shape[0], -1, dtype=np.int64)  # flat cell -> sprayable cell
+        sp_index[sp_cells] = np.arange(sp_cells.shape[0])
+        raster_cells = (sp_cells, sp_index, _row_starts(sp_cells, grid.shape[0], grid.shape[1]))
+    cells, index, row_starts = raster_cells
     flags = np.array(out, dtype=np.bool_, order="C")
     window_kernel(grid.x0_m, grid.y0_m, grid.resolution_m, grid.shape[0], grid.shape[1],
                   np.ascontiguousarray(xy_m[..., :2], dtype=np.float64), flags,
                   np.ascontiguousarray(spray, dtype=np.bool_), np.ascontiguousarray(cand, dtype=np.bool_),
-                  np.ascontiguousarray(near, dtype=np.bool_), index, cells, radius_m, min_new_fraction,
+                  np.ascontiguousarray(near, dtype=np.bool_), index, cells, row_starts, radius_m, min_new_fraction,
                   int(np.ceil(min_run_m / grid.resolution_m)), _DESCENT_ROUNDS)
     return flags
 
@@ -186,8 +191,10 @@ def window_flags(
 def window_reference(
     grid: CoverageGrid, xy_m: FloatArray, out: BoolArray, spray: BoolArray, cand: BoolArray, *, near: BoolArray,
     radius_m: float, min_new_fraction: float, min_run_m: float,
+    raster_cells: tuple[IntArray, IntArray, IntArray] | None = None,
 ) -> BoolArray:
-    """Valve flags of one window's samples: the per-sample rule, then the stretch descent."""
+    """Valve flags of one window's samples: the per-sample rule, then the stretch descent
+    (``raster_cells``: unused, :func:`window_flags`' hint)."""
     n = xy_m.shape[0]
     sprayable = (grid.in_field & ~grid.excluded).ravel()
     n_sp = int(np.count_nonzero(sprayable))

@@ -26,7 +26,7 @@ import numpy as np
 from agri_common.jit import jit
 from agri_common.types import BoolArray, FloatArray, IntArray
 from agri_formation.raster_kernels import _best_stretch, _first_last, _stamp_passes, _tallies, _tally
-from agri_formation.section_kernels import _detours, _row_starts, _rule, _run_around, _stamp_band, probes_kernel
+from agri_formation.section_kernels import _detours, _rule, _run_around, _stamp_band, probes_kernel
 
 REACH_STEP_M = 0.6
 """Disc step of a detour run's reach (m): discs of radius ``r + res + REACH_STEP_M`` every
@@ -254,18 +254,18 @@ def descend(
 
 def window_kernel(
     x0: float, y0: float, res: float, ny: int, nx: int, xy: FloatArray, flags: BoolArray, spray: BoolArray,
-    cand: BoolArray, near: BoolArray, index: IntArray, cells: IntArray, r: float, min_new_fraction: float,
-    n_min: int, rounds: int,
+    cand: BoolArray, near: BoolArray, index: IntArray, cells: IntArray, row_starts: IntArray, r: float,
+    min_new_fraction: float, n_min: int, rounds: int,
 ) -> None:
     """Valve flags of one window's samples into ``flags`` (n, W), which holds the base flags.
 
     ``xy`` (n, W, 2) the drones' samples in the window, ``spray`` the base flags near the
     window, ``cand`` the detouring samples decided here, ``near`` the samples whose discs
     can reach the window's raster; ``index`` maps a flat cell to its sprayable cell (-1:
-    none) and ``cells`` a sprayable cell back to its flat cell. Two kernels called from
+    none), ``cells`` a sprayable cell back to its flat cell and ``row_starts`` the first
+    sprayable cell of each row or after (:func:`agri_formation.section_kernels._row_starts`). Three kernels called from
     Python (a kernel calling them would compile them again, ~2 s more at build time each)."""
     mark = np.zeros(index.shape[0], dtype=np.int64)
-    row_starts = _row_starts(cells, ny, nx)
     pid = _rule(x0, y0, res, ny, nx, xy, flags, cand, near, index, cells, r, min_new_fraction, mark, row_starts)
     det, run, reach, off, own, total, pid = _prepare(x0, y0, res, ny, nx, xy, flags, spray, cand, near, index,
                                                      cells.shape[0], r, mark, pid, row_starts)

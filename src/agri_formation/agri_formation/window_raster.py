@@ -4,12 +4,14 @@ box, cell for cell ``make_grid``'s) and the samples near a box, in numba."""
 # ruff: noqa: PLR0917  (numba kernels take positional arguments only)
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from agri_common.coverage import CoverageGrid, grid_axes
+from agri_common.coverage import CoverageGrid
 from agri_common.field import Field
 from agri_common.jit import jit
-from agri_common.types import BoolArray, FloatArray
+from agri_common.types import BoolArray, FloatArray, IntArray
 
 
 @jit
@@ -51,52 +53,117 @@ def _disc_mask(cx: float, cy: float, r: float, xs: FloatArray, ys: FloatArray, m
                 mask[i, j] = True
 
 
-def window_grid(field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float]) -> CoverageGrid:
-    """``agri_common.coverage.make_grid(field, resolution_m, bounds_m=bounds_m)``, cell for
-    cell, with the scanline and the discs in numba (the numpy form walks rows in Python)."""
-    x0, y0, xs, ys = grid_axes(field, resolution_m, bounds_m=bounds_m)  # make_grid's lattice and window
-    ny, nx = ys.size, xs.size
+FieldShapes = tuple[FloatArray, IntArray, IntArray, int, FloatArray]
+"""A field's rings as arrays, for :func:`window_cells`: every ring's vertices (R, 2) one after
+another, the offsets of the rings (n_rings + 1), each ring's no-spray zone (-1: the
+boundary's), the number of zones, and the obstacle discs (x, y, radius) (D, 3)."""
+
+
+def field_shapes(field: Field) -> FieldShapes:
+    """:data:`FieldShapes` of ``field``, read once for all of a plan's windows."""
+    rings = [(-1, ring) for ring in (field.boundary.exterior, *field.boundary.interiors)]
+    for z, zone in enumerate(field.no_spray_zones):
+        rings += [(z, ring) for ring in (zone.exterior, *zone.interiors)]
+    coords = [np.asarray(ring.coords, dtype=np.float64).reshape(-1, 2) for _, ring in rings]
+    off = np.zeros(len(coords) + 1, dtype=np.int64)
+    off[1:] = np.cumsum([c.shape[0] for c in coords])
+    discs = np.array([(float(ob.center_m[0]), float(ob.center_m[1]), float(ob.radius_m)) for ob in field.obstacles],
+                     dtype=np.float64).reshape(-1, 3)
+    return (np.ascontiguousarray(np.concatenate(coords)), off, np.array([z for z, _ in rings], dtype=np.int64),
+            len(field.no_spray_zones), discs)
+
+
+def window_lattice(field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float]) -> tuple[
+        float, float, int, int]:
+    """(x0, y0, ny, nx) of ``agri_common.coverage.grid_axes(field, resolution_m,
+    bounds_m=bounds_m)`` (the default pad), the same arithmetic without its arrays and checks."""
+    minx, miny, _, _ = field.bounds_m
+    x0, y0 = minx - 10.0, miny - 10.0
+    j0 = math.floor((bounds_m[0] - x0) / resolution_m)
+    i0 = math.floor((bounds_m[1] - y0) / resolution_m)
+    nx = math.ceil((bounds_m[2] - x0) / resolution_m) - j0
+    ny = math.ceil((bounds_m[3] - y0) / resolution_m) - i0
+    return x0 + j0 * resolution_m, y0 + i0 * resolution_m, ny, nx
+
+
+@jit
+def window_cells(
+    x0: float, y0: float, res: float, ny: int, nx: int, rings: FloatArray, ring_off: IntArray, ring_zone: IntArray,
+    n_zones: int, discs: FloatArray,
+) -> tuple[BoolArray, BoolArray, IntArray, IntArray, IntArray]:
+    """A window's raster in one kernel: ``in_field`` and ``excluded`` (``make_grid``'s, cell for
+    cell), its sprayable cells (in the field, not excluded; flat, row-major), per flat cell its
+    sprayable index (-1: none), and per row ``i`` the first sprayable cell of row ``i`` or after
+    (ny + 1; :func:`agri_formation.section_kernels._row_starts`)."""
+    xs = np.empty(nx)
+    for j in range(nx):
+        xs[j] = x0 + (j + 0.5) * res
+    ys = np.empty(ny)
+    for i in range(ny):
+        ys[i] = y0 + (i + 0.5) * res
     in_field = np.zeros((ny, nx), dtype=np.bool_)
-    for ring in (field.boundary.exterior, *field.boundary.interiors):
-        _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, in_field)
-    excluded = np.zeros_like(in_field)
-    for ob in field.obstacles:
-        _disc_mask(float(ob.center_m[0]), float(ob.center_m[1]), float(ob.radius_m), xs, ys, excluded)
-    for zone in field.no_spray_zones:
-        zmask = np.zeros_like(in_field)
-        for ring in (zone.exterior, *zone.interiors):
-            _ring_mask(np.ascontiguousarray(ring.coords, dtype=np.float64), xs, ys, zmask)
-        excluded |= zmask
+    excluded = np.zeros((ny, nx), dtype=np.bool_)
+    for g in range(ring_zone.shape[0]):
+        if ring_zone[g] < 0:
+            _ring_mask(rings[ring_off[g]:ring_off[g + 1]], xs, ys, in_field)
+    for d in range(discs.shape[0]):
+        _disc_mask(discs[d, 0], discs[d, 1], discs[d, 2], xs, ys, excluded)
+    if n_zones > 0:
+        zmask = np.zeros((ny, nx), dtype=np.bool_)
+        for z in range(n_zones):
+            zmask[:, :] = False
+            for g in range(ring_zone.shape[0]):
+                if ring_zone[g] == z:
+                    _ring_mask(rings[ring_off[g]:ring_off[g + 1]], xs, ys, zmask)
+            for i in range(ny):
+                for j in range(nx):
+                    excluded[i, j] = excluded[i, j] or zmask[i, j]
+    index = np.full(ny * nx, -1, dtype=np.int64)
+    row_starts = np.zeros(ny + 1, dtype=np.int64)
+    count = 0
+    for i in range(ny):
+        row_starts[i] = count
+        for j in range(nx):
+            if in_field[i, j] and not excluded[i, j]:
+                index[i * nx + j] = count
+                count += 1
+    row_starts[ny] = count
+    cells = np.empty(count, dtype=np.int64)
+    count = 0
+    for c in range(ny * nx):
+        if index[c] >= 0:
+            cells[count] = c
+            count += 1
+    return in_field, excluded, cells, index, row_starts
+
+
+def window_grid(
+    field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float], shapes: FieldShapes | None = None,
+) -> CoverageGrid:
+    """``agri_common.coverage.make_grid(field, resolution_m, bounds_m=bounds_m)``, cell for
+    cell, in numba (:func:`window_cells`; the numpy form walks rows in Python); ``shapes``:
+    :func:`field_shapes` of ``field``, when the caller has it."""
+    x0, y0, ny, nx = window_lattice(field, resolution_m, bounds_m)
+    in_field, excluded, _, _, _ = window_cells(x0, y0, resolution_m, ny, nx,
+                                               *(field_shapes(field) if shapes is None else shapes))
     return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
 
 
 @jit
-def box_columns(xy: FloatArray, x_lo: float, y_lo: float, x_hi: float, y_hi: float) -> tuple[int, int]:
-    """The first and one past the last sample k at which some drone of (n, N, >=2) ``xy`` is
-    inside the closed box; (0, 0) when none is."""
-    first, stop = -1, 0
-    for k in range(xy.shape[1]):
-        for i in range(xy.shape[0]):
-            x, y = xy[i, k, 0], xy[i, k, 1]
-            if x >= x_lo and x <= x_hi and y >= y_lo and y <= y_hi:
-                if first < 0:
-                    first = k
-                stop = k + 1
-                break
-    return max(first, 0), stop
-
-
-@jit
-def run_boxes(xy: FloatArray, mask: BoolArray, pad: float) -> FloatArray:
-    """Per run of ``mask[i]`` (drone by drone), the bounding box (min_x, min_y, max_x, max_y)
-    of the drone's samples ``xy[i]`` on it, grown by ``pad``."""
+def window_boxes(xy: FloatArray, mask: BoolArray, pad: float, r: float) -> tuple[FloatArray, IntArray]:
+    """Section control's windows: the bounding boxes (min_x, min_y, max_x, max_y) (K, 4) of the
+    runs of ``mask[i]`` (drone by drone) over the drone's samples ``xy[i]``, grown by ``pad``,
+    overlapping ones merged (the first overlapping pair, into the first, until none is left);
+    and per window the first and one past the last sample k (K, 2) at which some drone of
+    (n, N, >=2) ``xy`` is inside the closed box grown by ``r`` (its reach; (0, 0): none), in
+    one pass over the samples."""
     n, m = mask.shape
     count = 0
     for i in range(n):
         for k in range(m):
             if mask[i, k] and (k == 0 or not mask[i, k - 1]):
                 count += 1
-    out = np.empty((count, 4))
+    box = np.empty((count, 4))
     t = -1
     for i in range(n):
         for k in range(m):
@@ -105,16 +172,47 @@ def run_boxes(xy: FloatArray, mask: BoolArray, pad: float) -> FloatArray:
             x, y = xy[i, k, 0], xy[i, k, 1]
             if k == 0 or not mask[i, k - 1]:
                 t += 1
-                out[t, 0], out[t, 1], out[t, 2], out[t, 3] = x, y, x, y
+                box[t, 0], box[t, 1], box[t, 2], box[t, 3] = x, y, x, y
             else:
-                out[t, 0], out[t, 1] = min(out[t, 0], x), min(out[t, 1], y)
-                out[t, 2], out[t, 3] = max(out[t, 2], x), max(out[t, 3], y)
-    for t in range(count):
-        out[t, 0] -= pad
-        out[t, 1] -= pad
-        out[t, 2] += pad
-        out[t, 3] += pad
-    return out
+                box[t, 0], box[t, 1] = min(box[t, 0], x), min(box[t, 1], y)
+                box[t, 2], box[t, 3] = max(box[t, 2], x), max(box[t, 3], y)
+    for u in range(count):
+        box[u, 0] -= pad
+        box[u, 1] -= pad
+        box[u, 2] += pad
+        box[u, 3] += pad
+    merged = True
+    while merged:
+        merged = False
+        for u in range(count):
+            for v in range(u + 1, count):
+                if box[u, 0] <= box[v, 2] and box[v, 0] <= box[u, 2] and box[u, 1] <= box[v, 3] \
+                        and box[v, 1] <= box[u, 3]:
+                    box[u, 0], box[u, 1] = min(box[u, 0], box[v, 0]), min(box[u, 1], box[v, 1])
+                    box[u, 2], box[u, 3] = max(box[u, 2], box[v, 2]), max(box[u, 3], box[v, 3])
+                    for s in range(v, count - 1):
+                        box[s, :] = box[s + 1, :]
+                    count -= 1
+                    merged = True
+                    break
+            if merged:
+                break
+    reach = np.empty((count, 4))
+    for u in range(count):
+        reach[u, 0], reach[u, 1] = box[u, 0] - r, box[u, 1] - r
+        reach[u, 2], reach[u, 3] = box[u, 2] + r, box[u, 3] + r
+    first = np.full(count, -1, dtype=np.int64)
+    cols = np.zeros((count, 2), dtype=np.int64)
+    for k in range(xy.shape[1]):
+        for i in range(xy.shape[0]):
+            x, y = xy[i, k, 0], xy[i, k, 1]
+            for u in range(count):
+                if x >= reach[u, 0] and x <= reach[u, 2] and y >= reach[u, 1] and y <= reach[u, 3]:
+                    if first[u] < 0:
+                        first[u] = k
+                        cols[u, 0] = k
+                    cols[u, 1] = k + 1
+    return box[:count].copy(), cols
 
 
 @jit

@@ -94,3 +94,54 @@ def test_leg_kernel_is_numpys_broadcast(seed: int) -> None:
     out = np.empty((n, m, 3))
     leg_kernel(a, b, lam, out)
     np.testing.assert_array_equal(out, a[:, None, :] + lam[None, :, None] * (b - a)[:, None, :])
+
+
+def _boxes_reference(xy: np.ndarray, mask: np.ndarray, pad: float, r: float) -> tuple[list[list[float]], list[
+        tuple[int, int]]]:
+    """The runs' padded boxes merged pair by pair, and the columns of their reaches, in Python."""
+    boxes: list[list[float]] = []
+    for i in range(mask.shape[0]):
+        for k in range(mask.shape[1]):
+            if mask[i, k]:
+                x, y = float(xy[i, k, 0]), float(xy[i, k, 1])
+                if k == 0 or not mask[i, k - 1]:
+                    boxes.append([x, y, x, y])
+                else:
+                    b = boxes[-1]
+                    boxes[-1] = [min(b[0], x), min(b[1], y), max(b[2], x), max(b[3], y)]
+    boxes = [[b[0] - pad, b[1] - pad, b[2] + pad, b[3] + pad] for b in boxes]
+    merged = True
+    while merged:
+        merged = False
+        for u in range(len(boxes)):
+            for v in range(u + 1, len(boxes)):
+                A, B = boxes[u], boxes[v]
+                if A[0] <= B[2] and B[0] <= A[2] and A[1] <= B[3] and B[1] <= A[3]:
+                    boxes[u] = [min(A[0], B[0]), min(A[1], B[1]), max(A[2], B[2]), max(A[3], B[3])]
+                    del boxes[v]
+                    merged = True
+                    break
+            if merged:
+                break
+    cols = []
+    for b in boxes:
+        x, y = xy[..., 0], xy[..., 1]
+        hit = np.flatnonzero(np.any((x >= b[0] - r) & (x <= b[2] + r) & (y >= b[1] - r) & (y <= b[3] + r), axis=0))
+        cols.append((int(hit[0]), int(hit[-1]) + 1) if hit.size else (0, 0))
+    return boxes, cols
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_window_boxes_merge_and_columns_match_python(seed: int) -> None:
+    from agri_formation.window_raster import window_boxes
+
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(1, 5)), int(rng.integers(1, 120))
+    xy = np.cumsum(rng.normal(0.0, 1.0, (n, m, 2)), axis=1)
+    mask = rng.random((n, m)) < rng.uniform(0.0, 0.3)
+    pad, r = float(rng.uniform(0.0, 3.0)), float(rng.uniform(0.0, 3.0))
+    boxes, cols = window_boxes(xy, mask, pad, r)
+    want_boxes, want_cols = _boxes_reference(xy, mask, pad, r)
+    assert boxes.tolist() == want_boxes
+    assert [tuple(c) for c in cols.tolist()] == want_cols
