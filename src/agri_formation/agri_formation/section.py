@@ -146,13 +146,15 @@ def section_control(
     xy2 = np.ascontiguousarray(xy_m[..., :2], dtype=np.float64)
     # the windows and, per window, the samples of all drones that can reach it (the box grown by r)
     boxes, cols = window_boxes(xy2, cand_all, 2.0 * radius_m + res, radius_m)
-    shapes = None
+    if boxes.shape[0] == 0:
+        return out
+    shapes = field_shapes(field)
+    field_min, area = field.bounds_m[:2], field.area_m2  # shapely calls: once
     for u in range(boxes.shape[0]):
         box = boxes[u]
-        shapes = field_shapes(field) if shapes is None else shapes
-        x0, y0, ny, nx = window_lattice(field, res, (box[0], box[1], box[2], box[3]))
+        x0, y0, ny, nx = window_lattice(field_min, res, (box[0], box[1], box[2], box[3]))
         in_field, excluded, cells, index, row_starts = window_cells(x0, y0, res, ny, nx, *shapes)
-        grid = CoverageGrid(x0, y0, res, (ny, nx), in_field, excluded, field.area_m2)
+        grid = CoverageGrid(x0, y0, res, (ny, nx), in_field, excluded, area)
         reach = np.array([box[0] - radius_m, box[1] - radius_m, box[2] + radius_m, box[3] + radius_m])
         w0, w1 = int(cols[u, 0]), int(cols[u, 1])
         xy_w, near, cand, spray_near = window_masks(xy2, cand_all, spray, w0, w1, box, reach)

@@ -73,12 +73,12 @@ def field_shapes(field: Field) -> FieldShapes:
             len(field.no_spray_zones), discs)
 
 
-def window_lattice(field: Field, resolution_m: float, bounds_m: tuple[float, float, float, float]) -> tuple[
-        float, float, int, int]:
+def window_lattice(field_min_m: tuple[float, float], resolution_m: float, bounds_m: tuple[float, float, float, float],
+                   ) -> tuple[float, float, int, int]:
     """(x0, y0, ny, nx) of ``agri_common.coverage.grid_axes(field, resolution_m,
-    bounds_m=bounds_m)`` (the default pad), the same arithmetic without its arrays and checks."""
-    minx, miny, _, _ = field.bounds_m
-    x0, y0 = minx - 10.0, miny - 10.0
+    bounds_m=bounds_m)`` (the default pad; ``field_min_m``: the field's min x, min y), the
+    same arithmetic without its arrays and checks."""
+    x0, y0 = field_min_m[0] - 10.0, field_min_m[1] - 10.0
     j0 = math.floor((bounds_m[0] - x0) / resolution_m)
     i0 = math.floor((bounds_m[1] - y0) / resolution_m)
     nx = math.ceil((bounds_m[2] - x0) / resolution_m) - j0
@@ -143,7 +143,7 @@ def window_grid(
     """``agri_common.coverage.make_grid(field, resolution_m, bounds_m=bounds_m)``, cell for
     cell, in numba (:func:`window_cells`; the numpy form walks rows in Python); ``shapes``:
     :func:`field_shapes` of ``field``, when the caller has it."""
-    x0, y0, ny, nx = window_lattice(field, resolution_m, bounds_m)
+    x0, y0, ny, nx = window_lattice(field.bounds_m[:2], resolution_m, bounds_m)
     in_field, excluded, _, _, _ = window_cells(x0, y0, resolution_m, ny, nx,
                                                *(field_shapes(field) if shapes is None else shapes))
     return CoverageGrid(x0, y0, resolution_m, (ny, nx), in_field, excluded, field.area_m2)
@@ -201,17 +201,42 @@ def window_boxes(xy: FloatArray, mask: BoolArray, pad: float, r: float) -> tuple
     for u in range(count):
         reach[u, 0], reach[u, 1] = box[u, 0] - r, box[u, 1] - r
         reach[u, 2], reach[u, 3] = box[u, 2] + r, box[u, 3] + r
-    first = np.full(count, -1, dtype=np.int64)
     cols = np.zeros((count, 2), dtype=np.int64)
-    for k in range(xy.shape[1]):
-        for i in range(xy.shape[0]):
-            x, y = xy[i, k, 0], xy[i, k, 1]
-            for u in range(count):
-                if x >= reach[u, 0] and x <= reach[u, 2] and y >= reach[u, 1] and y <= reach[u, 3]:
-                    if first[u] < 0:
-                        first[u] = k
-                        cols[u, 0] = k
-                    cols[u, 1] = k + 1
+    # A drone moves at most `step` (its largest step between samples) per sample: from a sample
+    # at Chebyshev distance d outside a box, the next floor(d / step) - 1 cannot be inside it.
+    # Each drone's first sample inside is searched forwards from its start, its last backwards
+    # from its end, so the samples inside are never walked.
+    n_k = xy.shape[1]
+    cols[:, 0] = n_k
+    for i in range(xy.shape[0]):
+        step2 = 0.0
+        for k in range(1, n_k):
+            dx, dy = xy[i, k, 0] - xy[i, k - 1, 0], xy[i, k, 1] - xy[i, k - 1, 1]
+            step2 = max(step2, dx * dx + dy * dy)
+        inv_step = (1.0 - 1e-9) / math.sqrt(step2) if step2 > 0.0 else 0.0
+        for u in range(count):
+            lo_x, lo_y, hi_x, hi_y = reach[u, 0], reach[u, 1], reach[u, 2], reach[u, 3]
+            k = 0
+            while k < n_k:
+                x, y = xy[i, k, 0], xy[i, k, 1]
+                d = max(lo_x - x, x - hi_x, lo_y - y, y - hi_y)
+                if d <= 0.0:  # inside the closed box
+                    break
+                k = n_k if step2 == 0.0 else k + max(int(d * inv_step), 1)
+            if k >= n_k:
+                continue  # never inside
+            cols[u, 0] = min(cols[u, 0], k)
+            k = n_k - 1
+            while True:  # a sample inside exists: this stops
+                x, y = xy[i, k, 0], xy[i, k, 1]
+                d = max(lo_x - x, x - hi_x, lo_y - y, y - hi_y)
+                if d <= 0.0:
+                    break
+                k -= max(int(d * inv_step), 1)
+            cols[u, 1] = max(cols[u, 1], k + 1)
+    for u in range(count):
+        if cols[u, 1] == 0:
+            cols[u, 0] = 0
     return box[:count].copy(), cols
 
 
