@@ -111,7 +111,9 @@ def window_cells(
     if n_zones > 0:
         zmask = np.zeros((ny, nx), dtype=np.bool_)
         for z in range(n_zones):
-            zmask[:, :] = False
+            for i in range(ny):
+                for j in range(nx):
+                    zmask[i, j] = False
             for g in range(ring_zone.shape[0]):
                 if ring_zone[g] == z:
                     _ring_mask(rings[ring_off[g]:ring_off[g + 1]], xs, ys, zmask)
@@ -190,8 +192,9 @@ def window_boxes(xy: FloatArray, mask: BoolArray, pad: float, r: float) -> tuple
                         and box[v, 1] <= box[u, 3]:
                     box[u, 0], box[u, 1] = min(box[u, 0], box[v, 0]), min(box[u, 1], box[v, 1])
                     box[u, 2], box[u, 3] = max(box[u, 2], box[v, 2]), max(box[u, 3], box[v, 3])
-                    for s in range(v, count - 1):
-                        box[s, :] = box[s + 1, :]
+                    for s in range(v, count - 1):  # scalar copies: a slice assignment compiles slowly
+                        box[s, 0], box[s, 1], box[s, 2], box[s, 3] = box[s + 1, 0], box[s + 1, 1], box[s + 1, 2], \
+                            box[s + 1, 3]
                     count -= 1
                     merged = True
                     break
@@ -207,7 +210,8 @@ def window_boxes(xy: FloatArray, mask: BoolArray, pad: float, r: float) -> tuple
     # Each drone's first sample inside is searched forwards from its start, its last backwards
     # from its end, so the samples inside are never walked.
     n_k = xy.shape[1]
-    cols[:, 0] = n_k
+    for u in range(count):
+        cols[u, 0] = n_k
     for i in range(xy.shape[0]):
         step2 = 0.0
         for k in range(1, n_k):
@@ -219,7 +223,8 @@ def window_boxes(xy: FloatArray, mask: BoolArray, pad: float, r: float) -> tuple
             k = 0
             while k < n_k:
                 x, y = xy[i, k, 0], xy[i, k, 1]
-                d = max(lo_x - x, x - hi_x, lo_y - y, y - hi_y)
+                ex, ey = max(lo_x - x, x - hi_x), max(lo_y - y, y - hi_y)  # two-argument max: compiles fast
+                d = max(ex, ey)
                 if d <= 0.0:  # inside the closed box
                     break
                 k = n_k if step2 == 0.0 else k + max(int(d * inv_step), 1)
@@ -229,7 +234,8 @@ def window_boxes(xy: FloatArray, mask: BoolArray, pad: float, r: float) -> tuple
             k = n_k - 1
             while True:  # a sample inside exists: this stops
                 x, y = xy[i, k, 0], xy[i, k, 1]
-                d = max(lo_x - x, x - hi_x, lo_y - y, y - hi_y)
+                ex, ey = max(lo_x - x, x - hi_x), max(lo_y - y, y - hi_y)  # two-argument max: compiles fast
+                d = max(ex, ey)
                 if d <= 0.0:
                     break
                 k -= max(int(d * inv_step), 1)
