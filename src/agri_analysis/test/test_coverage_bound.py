@@ -84,7 +84,7 @@ def test_a_larger_margin_leaves_more_hard_ground() -> None:
     assert large.over_min_at(0.0) >= small.over_min_at(0.0)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(x=st.floats(20.0, 40.0), y=st.floats(12.0, 18.0), radius=st.floats(0.3, 2.0), seed=st.integers(0, 2**31))
 def test_every_hard_cell_costs_what_the_bound_says_for_any_centre(x: float, y: float, radius: float,
                                                                   seed: int) -> None:

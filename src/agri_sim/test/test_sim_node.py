@@ -190,6 +190,7 @@ def test_ros_lockstep_run_reproduces_the_offline_core_run(tmp_path: Path, driver
     assert all(driver.drone_states[i] == [] for i in range(n))  # state_transport=fleet
 
 
+@pytest.mark.realtime  # the sim steps on the wall clock: run alone
 def test_realtime_silent_drone_holds(tmp_path: Path, drivers: list[Driver]) -> None:
     driver = Driver(2, lambda _k, _s: {0: _hover_cmd()})
     drivers.append(driver)
@@ -219,19 +220,25 @@ def test_bad_commands_are_refused_counted_and_the_sim_keeps_running(tmp_path: Pa
     with _sim(tmp_path, "sim", n_drones=1, lockstep_drone_timeout_s=0.0, vehicle_file=str(vehicle),
               **{"vehicle.tank_volume_l": 12.0}) as proc:
         assert driver.spin_until(lambda: driver.last_step >= 0, 20.0), proc.output()
-        for _ in range(3):
+        refusals = ("refused a command with NaN/inf for drone 0", "refused a command for unknown drone id 7",
+                    "refused a command for drone 7 on /drone_0/command")
+
+        def bad_commands_refused() -> bool:
+            # published again until the sim has logged each refusal: a message sent before every
+            # subscription matched (a loaded machine, parallel tests) is lost, not refused
             driver.drone_pubs[0].publish(nan_cmd)
             driver.drone_pubs[0].publish(unknown)
             driver.fleet_pub.publish(FleetCommand(step=0, commands=[unknown, nan_cmd]))
+            return all(r in proc.output() for r in refusals)
+
+        assert driver.spin_until(bad_commands_refused, 20.0), proc.output()
         assert driver.spin_until(lambda: driver.last_step >= 50, 20.0), proc.output()
         assert proc.poll() is None
         state = driver.fleet_states[driver.last_step].drones[0]
         assert np.isfinite(state.position.z)
         assert (state.mass_kg, state.tank_l) == (34.0, 12.0)  # the file, then the parameter over it
     out = proc.output()
-    assert "refused a command with NaN/inf for drone 0" in out
-    assert "refused a command for unknown drone id 7" in out
-    assert "refused a command for drone 7 on /drone_0/command" in out
+    assert all(r in out for r in refusals)
 
 
 @pytest.mark.parametrize(
