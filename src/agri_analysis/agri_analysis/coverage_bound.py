@@ -55,9 +55,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage, signal
+from shapely.geometry import LineString, Point
 
 from agri_analysis.errors import BoundError
-from agri_common.coverage import DEFAULT_RESOLUTION_M, DEFAULT_SPRAY_RADIUS_M, CoverageGrid, make_grid
+from agri_common.coverage import DEFAULT_RESOLUTION_M, DEFAULT_SPRAY_RADIUS_M, CoverageGrid, make_grid, pass_mask
 from agri_common.field import Field
 from agri_common.types import BoolArray, FloatArray, IntArray
 
@@ -147,25 +148,21 @@ def formation_lanes(field: Field, n_drones: int = DEFAULT_N_DRONES, spray_radius
         raise BoundError(f"{field.source}: n_drones must be an integer >= 1, got {n_drones!r}")
     if not (math.isfinite(spray_radius_m) and spray_radius_m > 0):
         raise BoundError(f"{field.source}: spray_radius_m must be > 0, got {spray_radius_m!r}")
+    from agri_formation.config import lateral_offsets_m
+
     d = 2.0 * spray_radius_m
     angle = auto_pass_angle(field, n_drones * d) if pass_angle_rad is None else pass_angle_rad
     ca, sa = math.cos(angle), math.sin(angle)
     lanes = []
     for c, s0, s1 in pass_strips(field.boundary, angle, n_drones * d):
-        for k in range(n_drones):
-            o = c + (k - (n_drones - 1) / 2.0) * d
+        for offset in lateral_offsets_m(n_drones, d):
+            o = c + offset
             a = (s0 * ca - o * sa, s0 * sa + o * ca)
             b = (s1 * ca - o * sa, s1 * sa + o * ca)
-            lanes.append(Lane(a, b, all(_segment_distance_m(ob.center_m, a, b) >= field.keepout_radius_m(ob)
+            line = LineString([a, b])
+            lanes.append(Lane(a, b, all(line.distance(Point(ob.center_m)) >= field.keepout_radius_m(ob)
                                         for ob in field.obstacles)))
     return tuple(lanes)
-
-
-def _segment_distance_m(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-    ax, ay = b[0] - a[0], b[1] - a[1]
-    n2 = ax * ax + ay * ay
-    t = 0.0 if n2 == 0 else min(1.0, max(0.0, ((p[0] - a[0]) * ax + (p[1] - a[1]) * ay) / n2))
-    return math.hypot(p[0] - a[0] - t * ax, p[1] - a[1] - t * ay)
 
 
 def _disc(radius_cells: float) -> BoolArray:
@@ -178,19 +175,6 @@ def _disc_count(mask: BoolArray, radius_cells: float) -> FloatArray:
     """For every cell, how many ``mask`` cells lie within ``radius_cells`` of it (FFT, rounded)."""
     out = signal.fftconvolve(mask.astype(np.float64), _disc(radius_cells).astype(np.float64), mode="same")
     return np.asarray(np.rint(out), dtype=np.float64)
-
-
-def _segment_cells(grid: CoverageGrid, lanes: tuple[Lane, ...], radius_m: float) -> BoolArray:
-    xs, ys = grid.centers()
-    gx, gy = np.meshgrid(xs, ys)
-    out = np.zeros(grid.shape, dtype=np.bool_)
-    for ln in lanes:
-        (ax, ay), (bx, by) = ln.start_m, ln.end_m
-        dx, dy = bx - ax, by - ay
-        n2 = dx * dx + dy * dy
-        t = np.clip(((gx - ax) * dx + (gy - ay) * dy) / n2, 0.0, 1.0) if n2 > 0 else np.zeros_like(gx)
-        out |= np.hypot(gx - ax - t * dx, gy - ay - t * dy) <= radius_m
-    return out
 
 
 def _min_over_disc(values: FloatArray, cells: IntArray, radius_cells: float) -> FloatArray:
@@ -244,7 +228,11 @@ def coverage_bound(field: Field, n_drones: int = DEFAULT_N_DRONES,
     xs, ys = grid.centers()
     gx, gy = np.meshgrid(xs, ys)
     sprayable = grid.in_field & ~grid.excluded
-    b_cells = _segment_cells(grid, tuple(ln for ln in lanes if ln.clear), spray_radius_m) & sprayable
+    b_cells = np.zeros(grid.shape, dtype=np.bool_)
+    for ln in lanes:
+        if ln.clear:
+            b_cells |= pass_mask(grid, np.array([ln.start_m, ln.end_m]), spray_radius_m)
+    b_cells &= sprayable
     allowed = np.ones(grid.shape, dtype=np.bool_)
     nearest = np.full(grid.shape, -1, dtype=np.int64)
     best = np.full(grid.shape, np.inf)
